@@ -1,0 +1,148 @@
+//! `coreg fly MISSION`: one headless flight.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use coreg::experiments::flight::{fly, ControllerSpec, FlightSettings, ReferenceMode};
+use coreg::experiments::output;
+use coreg::guidance::mission::Mission;
+use coreg::model::rotors::SaturationMode;
+use coreg::model::Params;
+use coreg::sim::Ground;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct FlyArgs {
+    /// Mission file (`missions/*.toml`).
+    pub mission: PathBuf,
+    /// Parameter file.
+    #[arg(long, default_value = "params/hummingbird.toml")]
+    pub params: PathBuf,
+    /// Controller.
+    #[arg(long, value_enum, default_value_t = ControllerKind::Dlqr)]
+    pub controller: ControllerKind,
+    /// Sampling rate of the fixed-rate DLQR, Hz (1 to 1000).
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Reference mode.
+    #[arg(long, value_enum, default_value_t = ReferenceMode::Timed)]
+    pub reference: ReferenceMode,
+    /// Replace every leg time of the mission, s.
+    #[arg(long)]
+    pub leg_time: Option<f64>,
+    /// Stop time, s (default: the mission's duration).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Input saturation mode.
+    #[arg(long, value_enum, default_value_t = SaturationMode::Rotor)]
+    pub saturation: SaturationMode,
+    /// Relative tolerance of the DP5(4) integrator.
+    #[arg(long, default_value_t = 1e-6)]
+    pub rtol: f64,
+    /// Absolute tolerance of the DP5(4) integrator.
+    #[arg(long, default_value_t = 1e-9)]
+    pub atol: f64,
+    /// Initial state overrides, e.g. `--init phi=0.2 --init z=1` (names:
+    /// x y z phi theta psi vx vy vz p q r, the last three the Euler-angle rates).
+    #[arg(long = "init", value_name = "NAME=VALUE")]
+    pub init: Vec<String>,
+    /// Fly with a ground plane at z = 0 (default: free flight, as in the thesis).
+    #[arg(long)]
+    pub ground: bool,
+    /// Write one JSON object with settings, vehicle, metrics, outcome, final_state.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write the sampled trajectory as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum ControllerKind {
+    /// Fixed-rate discrete LQR.
+    Dlqr,
+}
+
+/// State names accepted by `--init`, in thesis order.
+pub const STATE_NAMES: [&str; 12] = [
+    "x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r",
+];
+
+pub fn parse_init(overrides: &[String], x0: &mut [f64]) -> Result<()> {
+    for o in overrides {
+        let Some((name, value)) = o.split_once('=') else {
+            bail!("--init {o:?}: expected NAME=VALUE, e.g. phi=0.2");
+        };
+        let name = name.trim();
+        let Some(i) = STATE_NAMES.iter().position(|n| *n == name) else {
+            bail!("--init {o:?}: unknown state {name:?}; known: {}", STATE_NAMES.join(" "));
+        };
+        let v: f64 = value
+            .trim()
+            .parse()
+            .with_context(|| format!("--init {o:?}: {value:?} is not a number"))?;
+        if !v.is_finite() {
+            bail!("--init {o:?}: value must be finite");
+        }
+        x0[i] = v;
+    }
+    Ok(())
+}
+
+pub fn check_rate(rate: f64) -> Result<()> {
+    if !(rate.is_finite() && (1.0..=1000.0).contains(&rate)) {
+        bail!("--rate {rate}: the sampling rate must lie in [1, 1000] Hz");
+    }
+    Ok(())
+}
+
+pub fn run(args: FlyArgs) -> Result<()> {
+    let params = Params::load(&args.params)?;
+    let mission = Mission::load(&args.mission)?;
+    check_rate(args.rate)?;
+    let controller = match args.controller {
+        ControllerKind::Dlqr => ControllerSpec::Dlqr { rate_hz: args.rate },
+    };
+    let mut settings = FlightSettings::for_mission(&mission, controller);
+    settings.reference = args.reference;
+    if let Some(t) = args.leg_time {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--leg-time {t}: must be a positive number of seconds");
+        }
+        settings.leg_time = Some(t);
+        settings.duration = t * mission.waypoints.len() as f64;
+    }
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0 && d <= 1e5) {
+            bail!("--duration {d}: must be a positive number of seconds (at most 1e5)");
+        }
+        settings.duration = d;
+    }
+    settings.saturation = args.saturation;
+    for (flag, v) in [("--rtol", args.rtol), ("--atol", args.atol)] {
+        if !(v.is_finite() && v > 0.0 && v < 1.0) {
+            bail!("{flag} {v}: must lie in (0, 1)");
+        }
+    }
+    settings.tolerances.rtol = args.rtol;
+    settings.tolerances.atol = args.atol;
+    parse_init(&args.init, &mut settings.initial_state)?;
+    if args.ground {
+        settings.ground = Ground::Plane {
+            z: 0.0,
+            crash_speed: 3.0,
+        };
+    }
+    let flight = fly(&params, &mission, &settings, true)?;
+    output::print_flight(&flight);
+    if let Some(path) = &args.json {
+        output::write_json(path, &output::flight_json(&flight, &params))
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.csv {
+        output::write_flight_csv(path, &flight)
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

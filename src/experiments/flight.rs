@@ -1,0 +1,150 @@
+//! One headless flight from settings: build the controller and reference,
+//! run the engine, compute the metrics. Used by `coreg fly` and every
+//! experiment.
+
+use crate::control::physical::FixedRateDlqr;
+use crate::control::ControlError;
+use crate::guidance::mission::Mission;
+use crate::guidance::timed::TimedWaypoints;
+use crate::guidance::ReferenceSource;
+use crate::metrics::{self, MetricConfig, Metrics};
+use crate::model::rotors::SaturationMode;
+use crate::model::{Params, PhysState};
+use crate::sim::engine::Stopwatch;
+use crate::sim::ode::Tolerances;
+use crate::sim::{Controller, Engine, EngineConfig, FlightRecord, Ground};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Which controller flies.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ControllerSpec {
+    /// Fixed-rate DLQR at `rate_hz`.
+    Dlqr { rate_hz: f64 },
+}
+
+impl ControllerSpec {
+    /// Build the controller for a vehicle.
+    pub fn build(&self, params: &Params) -> Result<Box<dyn Controller>, ControlError> {
+        match self {
+            ControllerSpec::Dlqr { rate_hz } => {
+                Ok(Box::new(FixedRateDlqr::design(params, 1.0 / rate_hz)?))
+            }
+        }
+    }
+
+    pub fn label(&self) -> String {
+        match self {
+            ControllerSpec::Dlqr { rate_hz } => {
+                format!("DLQR @ {}", crate::control::physical::fmt_rate(*rate_hz)) + " Hz"
+            }
+        }
+    }
+}
+
+/// How the mission becomes a reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ReferenceMode {
+    /// Next waypoint at fixed times (thesis Chapters 3-4).
+    Timed,
+}
+
+/// Everything that defines one flight.
+#[derive(Debug, Clone, Serialize)]
+pub struct FlightSettings {
+    pub mission: String,
+    pub controller: ControllerSpec,
+    pub reference: ReferenceMode,
+    /// Replaces every leg time of the mission, s.
+    pub leg_time: Option<f64>,
+    /// Stop time, s (default: the mission's duration).
+    pub duration: f64,
+    pub saturation: SaturationMode,
+    pub tolerances: Tolerances,
+    pub sample_dt: f64,
+    pub ground: Ground,
+    /// Initial physical state (thesis order).
+    pub initial_state: Vec<f64>,
+}
+
+impl FlightSettings {
+    /// Defaults for a mission: DLQR at 1 kHz, timed, rotor saturation, free flight.
+    pub fn for_mission(mission: &Mission, controller: ControllerSpec) -> Self {
+        let mut x0 = vec![0.0; 12];
+        x0[..3].copy_from_slice(mission.start.as_slice());
+        FlightSettings {
+            mission: mission.name.clone(),
+            controller,
+            reference: ReferenceMode::Timed,
+            leg_time: None,
+            duration: mission.duration(),
+            saturation: SaturationMode::Rotor,
+            tolerances: Tolerances::default(),
+            sample_dt: 1e-3,
+            ground: Ground::None,
+            initial_state: x0,
+        }
+    }
+}
+
+/// The result of one flight.
+pub struct Flight {
+    pub settings: FlightSettings,
+    pub record: FlightRecord,
+    pub metrics: Metrics,
+    pub label: String,
+}
+
+/// A [`Stopwatch`] on the monotonic clock.
+#[derive(Default)]
+pub struct MonotonicStopwatch {
+    started: Option<Instant>,
+}
+
+impl Stopwatch for MonotonicStopwatch {
+    fn start(&mut self) {
+        self.started = Some(Instant::now());
+    }
+    fn stop(&mut self) -> f64 {
+        self.started.map(|s| s.elapsed().as_secs_f64()).unwrap_or(0.0)
+    }
+}
+
+/// Fly one mission. `measure` times every control step on the monotonic clock.
+pub fn fly(
+    params: &Params,
+    mission: &Mission,
+    settings: &FlightSettings,
+    measure: bool,
+) -> Result<Flight, ControlError> {
+    let mut controller = settings.controller.build(params)?;
+    let mut reference: Box<dyn ReferenceSource> = match settings.reference {
+        ReferenceMode::Timed => Box::new(TimedWaypoints::new(mission, settings.leg_time)),
+    };
+    let config = EngineConfig {
+        t_stop: settings.duration,
+        sample_dt: settings.sample_dt,
+        tolerances: settings.tolerances,
+        saturation: settings.saturation,
+        ground: settings.ground,
+    };
+    let x0 = PhysState::from_column_slice(&settings.initial_state);
+    let mut sw = MonotonicStopwatch::default();
+    let mut engine = Engine::new(&params.vehicle, config);
+    if measure {
+        engine = engine.with_stopwatch(&mut sw);
+    }
+    let record = engine.run(controller.as_mut(), reference.as_mut(), x0);
+    let metric_cfg = MetricConfig {
+        rate_max: params.cyber.as_ref().map(|c| c.rate_max).unwrap_or(1000.0),
+    };
+    let metrics = metrics::compute(&record, &params.vehicle, &metric_cfg);
+    Ok(Flight {
+        settings: settings.clone(),
+        record,
+        metrics,
+        label: controller.label(),
+    })
+}

@@ -1,0 +1,14 @@
+//! coreg: a software-in-the-loop quadrotor autopilot whose discrete LQR
+//! co-regulates its own sampling rate (Doebbeling 2017, see `ARCHITECTURE.md`).
+//!
+//! Core (no I/O, no clocks, deterministic): [`model`], [`control`], [`sim`],
+//! [`guidance`], [`metrics`], [`autopilot`].
+//! Shell: [`experiments`] (files, figures, progress), and the CLI in `main.rs`.
+
+pub mod autopilot;
+pub mod control;
+pub mod experiments;
+pub mod guidance;
+pub mod metrics;
+pub mod model;
+pub mod sim;

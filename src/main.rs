@@ -1,0 +1,7 @@
+//! `coreg`: the command-line face of the project.
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    cli::main()
+}

@@ -1,0 +1,132 @@
+//! Nonlinear 6-DOF quadrotor dynamics, thesis eq. 3.1 / App. A.
+//!
+//! Translational (world frame, ENU): `m a = R(phi,theta,psi) e3 (m g + N) - D v - m g e3`
+//! with linear drag `D = diag(Dx, Dy, Dz)` on the world-frame velocity (eq. A.7).
+//! Rotational (body frame, FLU): `I w' = tau - w x I w` (eq. A.3, A.6).
+//!
+//! Attitude is ZYX Tait-Bryan, `R = Rz(psi) Ry(theta) Rx(phi)` (body to world).
+//! The thesis's eq. A.4 for the body rates is not consistent with A.1; we use
+//! the standard ZYX kinematics:
+//! `p = phidot - sin(theta) psidot`,
+//! `q = cos(phi) thetadot + sin(phi) cos(theta) psidot`,
+//! `r = -sin(phi) thetadot + cos(phi) cos(theta) psidot`,
+//! and obtain the Euler-angle accelerations by differentiating that map.
+//! At hover this reduces exactly to the linear model of eq. 3.2.
+
+use super::{Input, PhysState, VehicleParams};
+
+/// Time derivative of the physical state for a held input `u` (thesis eq. 3.1).
+pub fn derivative(p: &VehicleParams, x: &PhysState, u: &Input) -> PhysState {
+    let (phi, theta, psi) = (x[3], x[4], x[5]);
+    let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
+    let (sf, cf) = phi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    let (sp, cp) = psi.sin_cos();
+
+    // Translational: thrust along body z, rotated to world.
+    let thrust = p.mass * p.gravity + u[3];
+    let inv_m = 1.0 / p.mass;
+    let ax = (cp * st * cf + sp * sf) * thrust * inv_m - p.drag[0] * inv_m * x[6];
+    let ay = (sp * st * cf - cp * sf) * thrust * inv_m - p.drag[1] * inv_m * x[7];
+    let az = (ct * cf) * thrust * inv_m - p.drag[2] * inv_m * x[8] - p.gravity;
+
+    // Body rates from Euler-angle rates (ZYX).
+    let wp = dphi - st * dpsi;
+    let wq = cf * dtheta + sf * ct * dpsi;
+    let wr = -sf * dtheta + cf * ct * dpsi;
+
+    // Euler's equation in the body frame.
+    let [ixx, iyy, izz] = p.inertia;
+    let dwp = (u[0] - (izz - iyy) * wq * wr) / ixx;
+    let dwq = (u[1] - (ixx - izz) * wp * wr) / iyy;
+    let dwr = (u[2] - (iyy - ixx) * wp * wq) / izz;
+
+    // Differentiate w = W(phi, theta) etadot and solve for etaddot:
+    // dw = W etaddot + Wdot etadot.
+    // W = [[1, 0, -st], [0, cf, sf ct], [0, -sf, cf ct]].
+    let wdot_eta = [
+        -ct * dtheta * dpsi,
+        -sf * dphi * dtheta + (cf * ct * dphi - sf * st * dtheta) * dpsi,
+        -cf * dphi * dtheta + (-sf * ct * dphi - cf * st * dtheta) * dpsi,
+    ];
+    let b = [dwp - wdot_eta[0], dwq - wdot_eta[1], dwr - wdot_eta[2]];
+    // W^-1 = [[1, sf tt, cf tt], [0, cf, -sf], [0, sf/ct, cf/ct]].
+    let inv_ct = 1.0 / ct;
+    let tt = st * inv_ct;
+    let ddphi = b[0] + sf * tt * b[1] + cf * tt * b[2];
+    let ddtheta = cf * b[1] - sf * b[2];
+    let ddpsi = (sf * b[1] + cf * b[2]) * inv_ct;
+
+    PhysState::from_column_slice(&[
+        x[6], x[7], x[8], dphi, dtheta, dpsi, ax, ay, az, ddphi, ddtheta, ddpsi,
+    ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Params;
+
+    #[test]
+    fn hover_is_an_equilibrium() {
+        let p = Params::hummingbird().vehicle;
+        let d = derivative(&p, &PhysState::zeros(), &Input::zeros());
+        assert!(d.norm() < 1e-15, "{d}");
+    }
+
+    #[test]
+    fn free_fall_without_thrust() {
+        let p = Params::hummingbird().vehicle;
+        let u = Input::new(0.0, 0.0, 0.0, -p.mass * p.gravity);
+        let d = derivative(&p, &PhysState::zeros(), &u);
+        assert!((d[8] + p.gravity).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pure_yaw_spin_has_constant_rate() {
+        // With only psidot non-zero and no torque, w = (0, 0, psidot) is a
+        // principal-axis spin: nothing accelerates.
+        let p = Params::hummingbird().vehicle;
+        let mut x = PhysState::zeros();
+        x[11] = 2.0;
+        let d = derivative(&p, &x, &Input::zeros());
+        assert!(d.fixed_rows::<3>(9).norm() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn rotational_kinetic_energy_is_conserved_without_torque() {
+        // Torque-free rigid body: 0.5 w^T I w is constant (checked by
+        // integrating the Euler-angle form with small RK4 steps).
+        let p = Params::hummingbird().vehicle;
+        let mut x = PhysState::zeros();
+        x[3] = 0.3;
+        x[4] = -0.2;
+        x[9] = 1.0;
+        x[10] = -2.0;
+        x[11] = 3.0;
+        let energy = |x: &PhysState| {
+            let (sf, cf) = x[3].sin_cos();
+            let (st, ct) = x[4].sin_cos();
+            let w = [
+                x[9] - st * x[11],
+                cf * x[10] + sf * ct * x[11],
+                -sf * x[10] + cf * ct * x[11],
+            ];
+            0.5 * (p.inertia[0] * w[0] * w[0] + p.inertia[1] * w[1] * w[1] + p.inertia[2] * w[2] * w[2])
+        };
+        // Thrust exactly cancels gravity only at hover, so zero the thrust-related
+        // translational part by examining rotation only.
+        let u = Input::zeros();
+        let e0 = energy(&x);
+        let h = 1e-4;
+        for _ in 0..5000 {
+            let k1 = derivative(&p, &x, &u);
+            let k2 = derivative(&p, &(x + k1 * (h / 2.0)), &u);
+            let k3 = derivative(&p, &(x + k2 * (h / 2.0)), &u);
+            let k4 = derivative(&p, &(x + k3 * h), &u);
+            x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        }
+        let e1 = energy(&x);
+        assert!(((e1 - e0) / e0).abs() < 1e-8, "{e0} -> {e1}");
+    }
+}

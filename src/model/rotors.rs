@@ -1,0 +1,249 @@
+//! The '+' rotor layout, the mixer between `U_p` and four rotor thrusts, the
+//! input saturation modes, and momentum-theory rotor power (thesis eq. 4.5).
+//!
+//! Rotors in the body frame (FLU): 1 at +x (front), 2 at +y (left),
+//! 3 at -x (back), 4 at -y (right). Rotors 1 and 3 turn one way, 2 and 4 the
+//! other, so the yaw reaction is `kappa (T1 - T2 + T3 - T4)`.
+//! `tau_phi = l (T2 - T4)`, `tau_theta = l (T3 - T1)` (a front rotor pushes the
+//! nose up, a negative pitch about FLU y), `m g + N = T1 + T2 + T3 + T4`.
+
+use super::{Input, VehicleParams};
+use nalgebra::Vector4;
+use serde::{Deserialize, Serialize};
+
+/// Four rotor thrusts (T1..T4), N.
+pub type RotorThrusts = Vector4<f64>;
+
+/// How the commanded input is limited before it reaches the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SaturationMode {
+    /// No limits: the plant receives whatever the controller asks for.
+    None,
+    /// Each input channel clipped to its own bound (thesis 3.1.2's reading:
+    /// the inputs are independent), see [`ChannelLimits`].
+    Channel,
+    /// Mix to rotor thrusts, clip each to `[T_min, T_max]`, mix back (physical).
+    Rotor,
+}
+
+/// Rotor thrusts for an input `U_p` (the inverse mixer).
+pub fn mix(p: &VehicleParams, u: &Input) -> RotorThrusts {
+    let total = p.mass * p.gravity + u[3];
+    let l = p.arm_length;
+    let k = p.yaw_moment_coefficient;
+    let base = total / 4.0;
+    let yaw = u[2] / (4.0 * k);
+    RotorThrusts::new(
+        base - u[1] / (2.0 * l) + yaw,
+        base + u[0] / (2.0 * l) - yaw,
+        base + u[1] / (2.0 * l) + yaw,
+        base - u[0] / (2.0 * l) - yaw,
+    )
+}
+
+/// Input `U_p` produced by four rotor thrusts (the forward mixer).
+pub fn unmix(p: &VehicleParams, t: &RotorThrusts) -> Input {
+    let l = p.arm_length;
+    let k = p.yaw_moment_coefficient;
+    Input::new(
+        l * (t[1] - t[3]),
+        l * (t[2] - t[0]),
+        k * (t[0] - t[1] + t[2] - t[3]),
+        t.sum() - p.mass * p.gravity,
+    )
+}
+
+/// Per-channel bounds for [`SaturationMode::Channel`]: the range each input
+/// can take on its own while the others stay at hover, derived from the rotor
+/// thrust limits. With `d = min(T_max - T_h, T_h - T_min)` and hover thrust
+/// `T_h = m g / 4`: `|tau_phi|, |tau_theta| <= 2 l d`, `|tau_psi| <= 4 kappa d`,
+/// `4 T_min - m g <= N <= 4 T_max - m g`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ChannelLimits {
+    pub lower: [f64; 4],
+    pub upper: [f64; 4],
+}
+
+impl ChannelLimits {
+    pub fn from_vehicle(p: &VehicleParams) -> Self {
+        let weight = p.mass * p.gravity;
+        let hover = weight / 4.0;
+        let d = (p.rotor_thrust_max - hover).min(hover - p.rotor_thrust_min);
+        let tau = 2.0 * p.arm_length * d;
+        let yaw = 4.0 * p.yaw_moment_coefficient * d;
+        ChannelLimits {
+            lower: [-tau, -tau, -yaw, 4.0 * p.rotor_thrust_min - weight],
+            upper: [tau, tau, yaw, 4.0 * p.rotor_thrust_max - weight],
+        }
+    }
+}
+
+/// What the actuators did with a commanded input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuation {
+    /// Input reaching the plant.
+    pub applied: Input,
+    /// Rotor thrusts producing it, N.
+    pub thrusts: RotorThrusts,
+    /// Whether any limit was active.
+    pub saturated: bool,
+}
+
+/// The actuator model: the mixer plus one saturation mode.
+#[derive(Debug, Clone)]
+pub struct Actuators {
+    params: VehicleParams,
+    mode: SaturationMode,
+    channel: ChannelLimits,
+}
+
+impl Actuators {
+    pub fn new(params: &VehicleParams, mode: SaturationMode) -> Self {
+        Actuators {
+            params: params.clone(),
+            mode,
+            channel: ChannelLimits::from_vehicle(params),
+        }
+    }
+
+    pub fn mode(&self) -> SaturationMode {
+        self.mode
+    }
+
+    pub fn channel_limits(&self) -> &ChannelLimits {
+        &self.channel
+    }
+
+    /// Apply the saturation mode to a commanded input. A non-finite command is
+    /// passed through unchanged in mode `none` (the engine reports it as lost
+    /// control) and clipped to the limits otherwise.
+    pub fn actuate(&self, cmd: &Input) -> Actuation {
+        let p = &self.params;
+        match self.mode {
+            SaturationMode::None => Actuation {
+                applied: *cmd,
+                thrusts: mix(p, cmd),
+                saturated: false,
+            },
+            SaturationMode::Channel => {
+                let mut applied = *cmd;
+                let mut saturated = false;
+                for i in 0..4 {
+                    let v = clip(cmd[i], self.channel.lower[i], self.channel.upper[i]);
+                    saturated |= v != cmd[i];
+                    applied[i] = v;
+                }
+                Actuation {
+                    applied,
+                    thrusts: mix(p, &applied),
+                    saturated,
+                }
+            }
+            SaturationMode::Rotor => {
+                let raw = mix(p, cmd);
+                let mut thrusts = raw;
+                let mut saturated = false;
+                for i in 0..4 {
+                    let v = clip(raw[i], p.rotor_thrust_min, p.rotor_thrust_max);
+                    saturated |= v != raw[i];
+                    thrusts[i] = v;
+                }
+                Actuation {
+                    applied: unmix(p, &thrusts),
+                    thrusts,
+                    saturated,
+                }
+            }
+        }
+    }
+}
+
+/// Clip to `[lo, hi]`; NaN goes to the midpoint so that a broken command cannot
+/// reach the plant under a limiting mode.
+fn clip(v: f64, lo: f64, hi: f64) -> f64 {
+    if v.is_nan() {
+        0.5 * (lo + hi)
+    } else {
+        v.clamp(lo, hi)
+    }
+}
+
+/// Momentum-theory power of one rotor, `P = sqrt(T^3 / (2 rho A))`, thesis
+/// eq. 4.5, with `A = pi r^2`. Negative thrust (possible only without
+/// saturation) is counted by its magnitude.
+pub fn rotor_power(p: &VehicleParams, thrust: f64) -> f64 {
+    let area = std::f64::consts::PI * p.rotor_radius * p.rotor_radius;
+    let t = thrust.abs();
+    (t * t * t / (2.0 * p.air_density * area)).sqrt()
+}
+
+/// Total propulsion power of four rotors, W.
+pub fn propulsion_power(p: &VehicleParams, thrusts: &RotorThrusts) -> f64 {
+    thrusts.iter().map(|&t| rotor_power(p, t)).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Params;
+
+    #[test]
+    fn mixer_round_trip() {
+        let p = Params::hummingbird().vehicle;
+        let u = Input::new(0.01, -0.02, 0.003, 0.4);
+        let back = unmix(&p, &mix(&p, &u));
+        assert!((back - u).norm() < 1e-12);
+    }
+
+    #[test]
+    fn hover_thrust_is_shared_equally() {
+        let p = Params::hummingbird().vehicle;
+        let t = mix(&p, &Input::zeros());
+        for i in 0..4 {
+            assert!((t[i] - p.mass * p.gravity / 4.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn rotor_mode_respects_rotor_limits() {
+        let p = Params::hummingbird().vehicle;
+        let a = Actuators::new(&p, SaturationMode::Rotor);
+        let out = a.actuate(&Input::new(5.0, -3.0, 1.0, 40.0));
+        assert!(out.saturated);
+        for i in 0..4 {
+            assert!(out.thrusts[i] >= p.rotor_thrust_min - 1e-12);
+            assert!(out.thrusts[i] <= p.rotor_thrust_max + 1e-12);
+        }
+        // Small commands pass untouched.
+        let small = Input::new(0.001, 0.001, 0.0001, 0.01);
+        let out = a.actuate(&small);
+        assert!(!out.saturated && (out.applied - small).norm() < 1e-12);
+    }
+
+    #[test]
+    fn channel_limits_are_reachable_by_the_rotors() {
+        let p = Params::hummingbird().vehicle;
+        let lim = ChannelLimits::from_vehicle(&p);
+        for i in 0..4 {
+            for bound in [lim.lower[i], lim.upper[i]] {
+                let mut u = Input::zeros();
+                u[i] = bound;
+                let t = mix(&p, &u);
+                for j in 0..4 {
+                    assert!(t[j] >= p.rotor_thrust_min - 1e-9 && t[j] <= p.rotor_thrust_max + 1e-9);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn hover_power_matches_momentum_theory() {
+        let p = Params::hummingbird().vehicle;
+        let t = p.mass * p.gravity / 4.0;
+        let area = std::f64::consts::PI * p.rotor_radius.powi(2);
+        let expected = 4.0 * (t.powi(3) / (2.0 * p.air_density * area)).sqrt();
+        let got = propulsion_power(&p, &mix(&p, &Input::zeros()));
+        assert!((got - expected).abs() < 1e-12);
+    }
+}
