@@ -9,6 +9,7 @@ pub mod autopilot;
 pub mod control;
 pub mod experiments;
 pub mod guidance;
+pub mod mavlink;
 pub mod metrics;
 pub mod model;
 pub mod sim;
