@@ -3,11 +3,13 @@
 //!
 //! Core (no I/O, no clocks, deterministic): [`model`], [`control`], [`sim`],
 //! [`guidance`], [`metrics`], [`autopilot`].
-//! Shell: [`experiments`] (files, figures, progress), and the CLI in `main.rs`.
+//! Shell: [`files`] (loading from disk), [`experiments`] (figures, tables,
+//! progress), [`mavlink`] (the MAVLink face), and the CLI in `main.rs`.
 
 pub mod autopilot;
 pub mod control;
 pub mod experiments;
+pub mod files;
 pub mod guidance;
 pub mod mavlink;
 pub mod metrics;

@@ -58,15 +58,6 @@ impl Mission {
         self.waypoints.iter().map(|w| w.leg_time).sum()
     }
 
-    /// Read and validate a mission file.
-    pub fn load(path: &Path) -> Result<Self, MissionError> {
-        let text = std::fs::read_to_string(path).map_err(|source| MissionError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_toml_str(&text, path)
-    }
-
     /// Parse and validate TOML text; `origin` names the file in messages.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, MissionError> {
         let raw: RawMission = toml::from_str(text).map_err(|e| MissionError::Parse {

@@ -93,15 +93,6 @@ pub enum ParamsError {
 }
 
 impl Params {
-    /// Read, parse and validate a params file.
-    pub fn load(path: &Path) -> Result<Self, ParamsError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_toml_str(&text, path)
-    }
-
     /// Parse and validate TOML text; `origin` names the file in error messages.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self, ParamsError> {
         let params: Params = toml::from_str(text).map_err(|e| ParamsError::Parse {

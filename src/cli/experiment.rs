@@ -1,0 +1,52 @@
+//! `coreg experiment NAME`: reproduce a thesis table or figure.
+
+use anyhow::Result;
+use clap::Args;
+use coreg::experiments::{self, runner::Context};
+use coreg::model::rotors::SaturationMode;
+use coreg::model::Params;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct ExperimentArgs {
+    /// Experiment name: roll, fig-3.3, sweep, table-3.3, utilization, or `all`.
+    pub name: String,
+    /// Output folder.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Parameter file.
+    #[arg(long, default_value = "params/hummingbird.toml")]
+    pub params: PathBuf,
+    /// Folder of mission files.
+    #[arg(long, default_value = "missions")]
+    pub missions: PathBuf,
+    /// Input saturation mode of every flight.
+    #[arg(long, value_enum, default_value_t = SaturationMode::Channel)]
+    pub saturation: SaturationMode,
+    /// Skip the PNG figures.
+    #[arg(long)]
+    pub no_figures: bool,
+}
+
+pub fn run(args: ExperimentArgs) -> Result<()> {
+    let params = Params::load(&args.params)?;
+    let mut ctx = Context::new(params, &args.missions, &args.out);
+    ctx.saturation = args.saturation;
+    ctx.figures = !args.no_figures;
+    ctx.progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let names: Vec<&str> = if args.name == "all" {
+        experiments::EXPERIMENTS.to_vec()
+    } else {
+        vec![args.name.as_str()]
+    };
+    for name in names {
+        let started = std::time::Instant::now();
+        let report = experiments::run(name, &ctx)?;
+        print!("{}", report.text);
+        for f in &report.files {
+            println!("wrote {}", f.display());
+        }
+        println!("{name}: {:.2} s wall\n", started.elapsed().as_secs_f64());
+    }
+    Ok(())
+}

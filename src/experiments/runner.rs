@@ -1,0 +1,130 @@
+//! Shared plumbing of the experiments: the context (params, folders,
+//! saturation mode), a deterministic parallel map over flights, and the report
+//! each experiment returns.
+
+use super::flight::{fly, ControllerSpec, Flight, FlightSettings};
+use crate::guidance::mission::Mission;
+use crate::model::rotors::SaturationMode;
+use crate::model::Params;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// What every experiment needs.
+#[derive(Debug, Clone)]
+pub struct Context {
+    pub params: Params,
+    /// Folder holding the mission files.
+    pub missions_dir: PathBuf,
+    /// Folder the outputs go to (`out/` by default).
+    pub out_dir: PathBuf,
+    /// Saturation mode of every flight (stated in each output).
+    pub saturation: SaturationMode,
+    /// Show progress bars.
+    pub progress: bool,
+    /// Write PNG figures.
+    pub figures: bool,
+}
+
+impl Context {
+    pub fn new(params: Params, missions_dir: &Path, out_dir: &Path) -> Self {
+        Context {
+            params,
+            missions_dir: missions_dir.to_path_buf(),
+            out_dir: out_dir.to_path_buf(),
+            saturation: SaturationMode::Channel,
+            progress: false,
+            figures: true,
+        }
+    }
+
+    /// Load `missions_dir/<name>.toml`.
+    pub fn mission(&self, name: &str) -> anyhow::Result<Mission> {
+        let path = self.missions_dir.join(format!("{name}.toml"));
+        Ok(Mission::load(&path)?)
+    }
+
+    /// Default settings for a mission under this context.
+    pub fn settings(&self, mission: &Mission, controller: ControllerSpec) -> FlightSettings {
+        let mut s = FlightSettings::for_mission(mission, controller);
+        s.saturation = self.saturation;
+        s
+    }
+
+    pub fn out_path(&self, file: &str) -> PathBuf {
+        self.out_dir.join(file)
+    }
+}
+
+/// What an experiment produced.
+#[derive(Debug, Default)]
+pub struct Report {
+    /// Tables and notes for the terminal.
+    pub text: String,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Fly every `(mission, settings)` pair on all cores. Results come back in
+/// input order, each flight independent and deterministic.
+pub fn fly_all(
+    params: &Params,
+    jobs: &[(Mission, FlightSettings)],
+    progress: bool,
+) -> anyhow::Result<Vec<Flight>> {
+    let bar = if progress {
+        let b = indicatif::ProgressBar::new(jobs.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} flights {elapsed}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<anyhow::Result<Flight>>>> =
+        Mutex::new((0..jobs.len()).map(|_| None).collect());
+    let workers = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(jobs.len().max(1));
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= jobs.len() {
+                    break;
+                }
+                let (mission, settings) = &jobs[i];
+                let r = fly(params, mission, settings, true).map_err(anyhow::Error::from);
+                if let Ok(mut guard) = results.lock() {
+                    guard[i] = Some(r);
+                }
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+            });
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let results = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a flight worker panicked"))?;
+    results
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| r.unwrap_or_else(|| Err(anyhow::anyhow!("flight {i} did not run"))))
+        .collect()
+}
+
+/// Relative difference `(ours - thesis) / |thesis|` in percent.
+pub fn rel_diff_percent(ours: f64, thesis: f64) -> f64 {
+    if thesis == 0.0 {
+        f64::NAN
+    } else {
+        100.0 * (ours - thesis) / thesis.abs()
+    }
+}
