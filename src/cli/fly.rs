@@ -5,6 +5,7 @@ use clap::Args;
 use coreg::experiments::flight::{fly, ControllerSpec, FlightSettings, ReferenceMode};
 use coreg::experiments::output;
 use coreg::guidance::mission::Mission;
+use coreg::control::gains::GainSourceKind;
 use coreg::model::rotors::SaturationMode;
 use coreg::model::Params;
 use coreg::sim::Ground;
@@ -23,6 +24,12 @@ pub struct FlyArgs {
     /// Sampling rate of the fixed-rate DLQR, Hz (1 to 1000).
     #[arg(long, default_value_t = 1000.0)]
     pub rate: f64,
+    /// Rate reference x_c,ref of co-regulation, Hz (default: the params file's).
+    #[arg(long)]
+    pub rate_ref: Option<f64>,
+    /// Where co-regulation gets its gain for each new period.
+    #[arg(long, value_enum, default_value_t = GainSourceKind::Schedule)]
+    pub gain_source: GainSourceKind,
     /// Reference mode.
     #[arg(long, value_enum, default_value_t = ReferenceMode::Timed)]
     pub reference: ReferenceMode,
@@ -60,6 +67,8 @@ pub struct FlyArgs {
 pub enum ControllerKind {
     /// Fixed-rate discrete LQR.
     Dlqr,
+    /// Co-regulated DLQR: the sampling rate is a controlled state.
+    Coreg,
 }
 
 /// State names accepted by `--init`, in thesis order.
@@ -101,6 +110,20 @@ pub fn run(args: FlyArgs) -> Result<()> {
     check_rate(args.rate)?;
     let controller = match args.controller {
         ControllerKind::Dlqr => ControllerSpec::Dlqr { rate_hz: args.rate },
+        ControllerKind::Coreg => {
+            let Some(cyber) = &params.cyber else {
+                bail!("{}: --controller coreg needs a [cyber] section", args.params.display());
+            };
+            let rate_ref = args.rate_ref.unwrap_or(cyber.rate_ref);
+            if !(rate_ref.is_finite() && rate_ref >= cyber.rate_min && rate_ref <= cyber.rate_max) {
+                bail!(
+                    "--rate-ref {rate_ref}: must lie in [{}, {}] Hz (cyber.rate_min, cyber.rate_max)",
+                    cyber.rate_min,
+                    cyber.rate_max
+                );
+            }
+            ControllerSpec::Coreg { rate_ref_hz: rate_ref, gains: args.gain_source }
+        }
     };
     let mut settings = FlightSettings::for_mission(&mission, controller);
     settings.reference = args.reference;

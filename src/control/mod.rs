@@ -3,7 +3,10 @@
 //! physical controller that the simulation engine calls at every control instant.
 
 pub mod analysis;
+pub mod coregulated;
+pub mod cyber;
 pub mod discretize;
+pub mod gains;
 pub mod linalg;
 pub mod physical;
 pub mod riccati;
@@ -59,4 +62,6 @@ pub enum ControlError {
     PeriodOutOfRange { period: f64 },
     #[error("no stabilising DARE solution at sampling period {period} s: {reason}")]
     NoStabilisingSolution { period: f64, reason: String },
+    #[error("co-regulation needs a [cyber] section in the params file")]
+    MissingCyberParams,
 }

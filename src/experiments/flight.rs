@@ -2,6 +2,8 @@
 //! run the engine, compute the metrics. Used by `coreg fly` and every
 //! experiment.
 
+use crate::control::coregulated::CoRegulated;
+use crate::control::gains::GainSourceKind;
 use crate::control::physical::FixedRateDlqr;
 use crate::control::ControlError;
 use crate::guidance::mission::Mission;
@@ -22,6 +24,8 @@ use std::time::Instant;
 pub enum ControllerSpec {
     /// Fixed-rate DLQR at `rate_hz`.
     Dlqr { rate_hz: f64 },
+    /// Co-regulation with a rate reference and a gain source.
+    Coreg { rate_ref_hz: f64, gains: GainSourceKind },
 }
 
 impl ControllerSpec {
@@ -31,14 +35,23 @@ impl ControllerSpec {
             ControllerSpec::Dlqr { rate_hz } => {
                 Ok(Box::new(FixedRateDlqr::design(params, 1.0 / rate_hz)?))
             }
+            ControllerSpec::Coreg { rate_ref_hz, gains } => {
+                let cyber = params.cyber.as_ref().ok_or(ControlError::MissingCyberParams)?;
+                Ok(Box::new(CoRegulated::new(params, cyber, *rate_ref_hz, *gains)?))
+            }
         }
     }
 
     pub fn label(&self) -> String {
         match self {
             ControllerSpec::Dlqr { rate_hz } => {
-                format!("DLQR @ {}", crate::control::physical::fmt_rate(*rate_hz)) + " Hz"
+                format!("DLQR @ {} Hz", crate::control::physical::fmt_rate(*rate_hz))
             }
+            ControllerSpec::Coreg { rate_ref_hz, gains } => format!(
+                "Co-Reg @ {} Hz ({})",
+                crate::control::physical::fmt_rate(*rate_ref_hz),
+                serde_json::to_value(gains).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()
+            ),
         }
     }
 }

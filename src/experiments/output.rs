@@ -56,15 +56,22 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> std::io::Result<()>
 }
 
 /// Write the sampled trajectory as CSV: time, the 12 states, the reference
-/// position, the applied input, the rotor thrusts and the sampling rate.
+/// position, the applied input, the rotor thrusts, the sampling rate `x_c`,
+/// its reference and the cyber input `u_c` of the hold containing each sample.
 pub fn write_flight_csv(path: &Path, f: &Flight) -> std::io::Result<()> {
     create_parent(path)?;
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(
         w,
-        "t,x,y,z,phi,theta,psi,vx,vy,vz,phi_dot,theta_dot,psi_dot,x_ref,y_ref,z_ref,tau_phi,tau_theta,tau_psi,thrust_dev,T1,T2,T3,T4,rate_hz"
+        "t,x,y,z,phi,theta,psi,vx,vy,vz,phi_dot,theta_dot,psi_dot,x_ref,y_ref,z_ref,tau_phi,tau_theta,tau_psi,thrust_dev,T1,T2,T3,T4,rate_hz,rate_ref_hz,u_c"
     )?;
+    let holds = &f.record.holds;
+    let mut h = 0;
     for s in &f.record.samples {
+        while h + 1 < holds.len() && holds[h + 1].t <= s.t {
+            h += 1;
+        }
+        let (rate_ref, u_c) = holds.get(h).map(|x| (x.rate_ref, x.rate_input)).unwrap_or((0.0, 0.0));
         write!(w, "{}", s.t)?;
         for v in s.state.iter() {
             write!(w, ",{v}")?;
@@ -78,7 +85,7 @@ pub fn write_flight_csv(path: &Path, f: &Flight) -> std::io::Result<()> {
         for v in s.thrusts.iter() {
             write!(w, ",{v}")?;
         }
-        writeln!(w, ",{}", s.rate_hz)?;
+        writeln!(w, ",{},{rate_ref},{u_c}", s.rate_hz)?;
     }
     w.flush()
 }

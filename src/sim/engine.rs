@@ -141,7 +141,7 @@ impl<'a> Engine<'a> {
                 };
                 break;
             }
-            if !act.applied.iter().all(|v| v.is_finite()) {
+            if !cmd.input.iter().all(|v| v.is_finite()) || !act.applied.iter().all(|v| v.is_finite()) {
                 outcome = Outcome::LostControl {
                     time: t,
                     reason: "non-finite control input".into(),
