@@ -14,7 +14,7 @@ use crate::model::rotors::SaturationMode;
 use crate::model::{Params, PhysState};
 use crate::sim::engine::Stopwatch;
 use crate::sim::ode::Tolerances;
-use crate::sim::{Controller, Engine, EngineConfig, FlightRecord, Ground};
+use crate::sim::{Controller, Engine, EngineConfig, FlightRecord, Ground, Observer};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -132,6 +132,18 @@ pub fn fly(
     settings: &FlightSettings,
     measure: bool,
 ) -> Result<Flight, ControlError> {
+    fly_observed(params, mission, settings, measure, None)
+}
+
+/// [`fly`], reporting every hold and sample to `observer` as it flies
+/// (e.g. the Rerun logger).
+pub fn fly_observed(
+    params: &Params,
+    mission: &Mission,
+    settings: &FlightSettings,
+    measure: bool,
+    observer: Option<&mut dyn Observer>,
+) -> Result<Flight, ControlError> {
     let mut controller = settings.controller.build(params)?;
     let mut reference: Box<dyn ReferenceSource> = match settings.reference {
         ReferenceMode::Timed => Box::new(TimedWaypoints::new(mission, settings.leg_time)),
@@ -148,6 +160,9 @@ pub fn fly(
     let mut engine = Engine::new(&params.vehicle, config);
     if measure {
         engine = engine.with_stopwatch(&mut sw);
+    }
+    if let Some(obs) = observer {
+        engine = engine.with_observer(obs);
     }
     let record = engine.run(controller.as_mut(), reference.as_mut(), x0);
     let metric_cfg = MetricConfig {

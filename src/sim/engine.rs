@@ -67,11 +67,21 @@ pub trait Stopwatch {
     fn stop(&mut self) -> f64;
 }
 
+/// Sees the flight as it happens (e.g. a telemetry logger in the shell).
+/// Called on the simulation thread: implementations must not block.
+pub trait Observer {
+    /// A control instant and the hold it starts.
+    fn on_hold(&mut self, hold: &Hold);
+    /// A sample on the uniform grid.
+    fn on_sample(&mut self, sample: &Sample);
+}
+
 /// The simulation engine: one vehicle, one controller, one reference source.
 pub struct Engine<'a> {
     pub vehicle: VehicleParams,
     pub config: EngineConfig,
     pub stopwatch: Option<&'a mut dyn Stopwatch>,
+    pub observer: Option<&'a mut dyn Observer>,
 }
 
 impl<'a> Engine<'a> {
@@ -80,7 +90,14 @@ impl<'a> Engine<'a> {
             vehicle: vehicle.clone(),
             config,
             stopwatch: None,
+            observer: None,
         }
+    }
+
+    /// Report every hold and sample to `obs` while flying.
+    pub fn with_observer(mut self, obs: &'a mut dyn Observer) -> Self {
+        self.observer = Some(obs);
+        self
     }
 
     /// Measure each control step with `sw`.
@@ -150,7 +167,7 @@ impl<'a> Engine<'a> {
             }
             let t_end = (t + cmd.period).min(cfg.t_stop);
             let rate_hz = 1.0 / cmd.period;
-            holds.push(Hold {
+            let hold = Hold {
                 t,
                 period: cmd.period,
                 commanded: cmd.input,
@@ -160,7 +177,12 @@ impl<'a> Engine<'a> {
                 rate_input: cmd.rate_input,
                 rate_ref: cmd.rate_ref,
                 exec_time,
-            });
+            };
+            if let Some(obs) = self.observer.as_deref_mut() {
+                obs.on_hold(&hold);
+            }
+            holds.push(hold);
+            let observer = &mut self.observer;
 
             let u = act.applied;
             let f = |y: &PhysState| derivative(&p, y, &u);
@@ -185,14 +207,18 @@ impl<'a> Engine<'a> {
                         break;
                     }
                     let rs = reference.at(ts, &xs);
-                    samples.push(Sample {
+                    let sample = Sample {
                         t: ts,
                         state: xs,
                         reference: rs,
                         input: act.applied,
                         thrusts: act.thrusts,
                         rate_hz,
-                    });
+                    };
+                    if let Some(obs) = observer.as_deref_mut() {
+                        obs.on_sample(&sample);
+                    }
+                    samples.push(sample);
                     next_sample += 1;
                 }
             });

@@ -7,7 +7,7 @@ pub mod engine;
 pub mod ode;
 pub mod record;
 
-pub use engine::{Engine, EngineConfig, Ground};
+pub use engine::{Engine, EngineConfig, Ground, Observer, Stopwatch};
 pub use record::{FlightRecord, Hold, Outcome, Sample};
 
 use crate::guidance::Reference;
