@@ -15,3 +15,5 @@ pub mod mavlink;
 pub mod metrics;
 pub mod model;
 pub mod sim;
+#[cfg(feature = "telemetry")]
+pub mod telemetry;

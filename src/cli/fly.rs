@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use coreg::experiments::flight::{fly, ControllerSpec, FlightSettings, ReferenceMode};
+use coreg::experiments::flight::{fly_observed, ControllerSpec, FlightSettings, ReferenceMode};
 use coreg::experiments::output;
 use coreg::guidance::mission::Mission;
 use coreg::control::gains::GainSourceKind;
@@ -61,6 +61,9 @@ pub struct FlyArgs {
     /// Write the sampled trajectory as CSV.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    #[cfg(feature = "telemetry")]
+    #[command(flatten)]
+    pub telemetry: coreg::telemetry::TelemetryArgs,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -155,7 +158,13 @@ pub fn run(args: FlyArgs) -> Result<()> {
             crash_speed: 3.0,
         };
     }
-    let flight = fly(&params, &mission, &settings, true)?;
+    #[cfg(feature = "telemetry")]
+    let mut logger = coreg::telemetry::start_for_fly(&args.telemetry, &params, &mission, &settings)?;
+    #[cfg(feature = "telemetry")]
+    let observer = logger.as_mut().map(|l| l as &mut dyn coreg::sim::Observer);
+    #[cfg(not(feature = "telemetry"))]
+    let observer = None;
+    let flight = fly_observed(&params, &mission, &settings, true, observer)?;
     output::print_flight(&flight);
     if let Some(path) = &args.json {
         output::write_json(path, &output::flight_json(&flight, &params))
@@ -166,6 +175,10 @@ pub fn run(args: FlyArgs) -> Result<()> {
         output::write_flight_csv(path, &flight)
             .with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {}", path.display());
+    }
+    #[cfg(feature = "telemetry")]
+    if let Some(l) = logger {
+        l.finish()?;
     }
     Ok(())
 }

@@ -1,0 +1,259 @@
+//! Telemetry flags shared by `coreg fly` and `coreg experiment` (flatten
+//! [`TelemetryArgs`] into a command), and the two entry points the commands
+//! call: [`start_for_flight`] and [`start_for_experiment`].
+
+use super::{scene, FeedStats, FlightFeed, FlightInfo, Rates, Recorder, RecorderConfig, Sink, Stats, TelemetryError};
+use crate::experiments::flight::FlightSettings;
+use crate::guidance::mission::Mission;
+use crate::model::rotors::{ChannelLimits, SaturationMode};
+use crate::model::Params;
+use crate::sim::{Hold, Observer, Sample};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// Where telemetry goes and how densely. Sinks combine: `--rrd` with
+/// `--rerun-serve` records and serves at once.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TelemetryArgs {
+    /// Record to this `.rrd` file (fly: default out/<mission>-<controller>.rrd;
+    /// experiment: no file unless given).
+    #[arg(long, value_name = "PATH", conflicts_with = "no_rrd")]
+    pub rrd: Option<PathBuf>,
+    /// Do not record to a file.
+    #[arg(long)]
+    pub no_rrd: bool,
+    /// Serve the recording over gRPC in-process; a viewer connects with the
+    /// printed `rerun --connect ...` command.
+    #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "9876")]
+    pub rerun_serve: Option<u16>,
+    /// Address the gRPC server binds to.
+    #[arg(long, value_name = "IP", default_value = "127.0.0.1")]
+    pub rerun_bind: String,
+    /// History the gRPC server keeps for late viewers, MiB (oldest dropped first).
+    #[arg(long, value_name = "MIB", default_value_t = 512)]
+    pub rerun_server_memory: u64,
+    /// After the flight, keep serving this many seconds (default with
+    /// --rerun-serve: until Ctrl-C).
+    #[arg(long, value_name = "SECS")]
+    pub rerun_linger: Option<f64>,
+    /// Stream to a running viewer or server (default rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = rerun::DEFAULT_CONNECT_URL)]
+    pub rerun_connect: Option<String>,
+    /// Start the `rerun` viewer on PATH (pip install rerun-sdk==0.36.3) and stream to it.
+    #[arg(long)]
+    pub rerun_spawn: bool,
+    /// Rate of the time-series plots, Hz of simulated time (0: off).
+    #[arg(long, value_name = "HZ", default_value_t = Rates::default().plots_hz)]
+    pub rerun_plot_hz: f64,
+    /// Rate of the 3D pose, reference and trail, Hz (0: off).
+    #[arg(long, value_name = "HZ", default_value_t = Rates::default().pose_hz)]
+    pub rerun_pose_hz: f64,
+    /// Rate of the points of the full flown path, Hz (0: off).
+    #[arg(long, value_name = "HZ", default_value_t = Rates::default().path_hz)]
+    pub rerun_path_hz: f64,
+    /// Capacity of the channel to the logging thread; beyond it snapshots are dropped.
+    #[arg(long, value_name = "N", default_value_t = 8192)]
+    pub rerun_queue: usize,
+}
+
+impl Default for TelemetryArgs {
+    fn default() -> Self {
+        let r = Rates::default();
+        TelemetryArgs {
+            rrd: None,
+            no_rrd: false,
+            rerun_serve: None,
+            rerun_bind: "127.0.0.1".into(),
+            rerun_server_memory: 512,
+            rerun_linger: None,
+            rerun_connect: None,
+            rerun_spawn: false,
+            rerun_plot_hz: r.plots_hz,
+            rerun_pose_hz: r.pose_hz,
+            rerun_path_hz: r.path_hz,
+            rerun_queue: 8192,
+        }
+    }
+}
+
+impl TelemetryArgs {
+    /// The decimation rates these flags ask for.
+    pub fn rates(&self) -> Result<Rates, TelemetryError> {
+        let r = Rates {
+            plots_hz: self.rerun_plot_hz,
+            pose_hz: self.rerun_pose_hz,
+            path_hz: self.rerun_path_hz,
+            ..Rates::default()
+        };
+        r.validate()?;
+        Ok(r)
+    }
+
+    /// The sinks these flags ask for; `default_file` is used unless `--rrd`
+    /// or `--no-rrd` is given.
+    pub fn sinks(&self, default_file: Option<PathBuf>) -> Vec<Sink> {
+        let mut sinks = Vec::new();
+        if !self.no_rrd {
+            if let Some(p) = self.rrd.clone().or(default_file) {
+                sinks.push(Sink::File(p));
+            }
+        }
+        if let Some(port) = self.rerun_serve {
+            sinks.push(Sink::Serve {
+                bind_ip: self.rerun_bind.clone(),
+                port,
+                memory_limit_bytes: self.rerun_server_memory.saturating_mul(1 << 20),
+            });
+        }
+        if let Some(url) = &self.rerun_connect {
+            sinks.push(Sink::Connect(url.clone()));
+        }
+        if self.rerun_spawn {
+            sinks.push(Sink::Spawn { port: rerun::DEFAULT_SERVER_PORT });
+        }
+        sinks
+    }
+
+    /// How long to keep serving after the flight: `None` for no wait,
+    /// `Some(None)` until Ctrl-C.
+    fn linger(&self) -> Result<Option<Option<Duration>>, TelemetryError> {
+        if self.rerun_serve.is_none() {
+            return Ok(None);
+        }
+        match self.rerun_linger {
+            None => Ok(Some(None)),
+            Some(s) if s.is_finite() && s >= 0.0 && s <= 1e6 => Ok(Some(Some(Duration::from_secs_f64(s)))),
+            Some(s) => Err(TelemetryError::Other(format!("--rerun-linger {s}: must be seconds in [0, 1e6]"))),
+        }
+    }
+}
+
+/// The default recording of `coreg fly`: `out/<mission>-<controller>.rrd`,
+/// e.g. `out/step-dlqr_1000_hz.rrd`.
+pub fn default_rrd_path(mission: &str, controller_label: &str) -> PathBuf {
+    PathBuf::from("out").join(format!("{}-{}.rrd", scene::slug(mission), scene::slug(controller_label)))
+}
+
+/// Telemetry of one flight: a [`Recorder`] with one [`FlightFeed`] at the
+/// root of the entity tree. Pass it to the engine as its observer, then call
+/// [`FlightLogger::finish`].
+pub struct FlightLogger {
+    recorder: Recorder,
+    feed: Option<FlightFeed>,
+    linger: Option<Option<Duration>>,
+}
+
+impl FlightLogger {
+    /// Where the recording goes (print these for the user).
+    pub fn endpoints(&self) -> &[String] {
+        self.recorder.endpoints()
+    }
+
+    /// End the flight, keep serving if asked (`--rerun-linger`, Ctrl-C ends
+    /// it and still finalises), then flush and finalise the recording.
+    pub fn finish(mut self) -> Result<(FeedStats, Stats), TelemetryError> {
+        let feed = self.feed.take().map(|f| f.finish()).unwrap_or_default();
+        match self.linger {
+            Some(None) => {
+                eprintln!("telemetry: flight done; still serving, press Ctrl-C to stop");
+                loop {
+                    std::thread::sleep(Duration::from_secs(3600));
+                }
+            }
+            Some(Some(d)) if !d.is_zero() => {
+                eprintln!("telemetry: flight done; serving {:.1} s more", d.as_secs_f64());
+                std::thread::sleep(d);
+            }
+            _ => {}
+        }
+        let stats = self.recorder.finish()?;
+        Ok((feed, stats))
+    }
+}
+
+impl Observer for FlightLogger {
+    fn on_hold(&mut self, hold: &Hold) {
+        if let Some(f) = self.feed.as_mut() {
+            f.on_hold(hold);
+        }
+    }
+    fn on_sample(&mut self, sample: &Sample) {
+        if let Some(f) = self.feed.as_mut() {
+            f.on_sample(sample);
+        }
+    }
+}
+
+/// Start telemetry for one flight (`coreg fly`). `name` names the recording
+/// (e.g. "step / DLQR @ 1000 Hz"); `default_file` is the recording used when
+/// neither `--rrd` nor `--no-rrd` is given ([`default_rrd_path`]). Returns
+/// `None` when every sink is off. Prints where the data goes.
+pub fn start_for_flight(
+    args: &TelemetryArgs,
+    name: &str,
+    default_file: Option<PathBuf>,
+    info: &FlightInfo,
+) -> Result<Option<FlightLogger>, TelemetryError> {
+    let rates = args.rates()?;
+    let linger = args.linger()?;
+    let sinks = args.sinks(default_file);
+    if sinks.is_empty() {
+        return Ok(None);
+    }
+    let mut cfg = RecorderConfig::single(name, sinks);
+    cfg.queue = args.rerun_queue;
+    let recorder = Recorder::start(&cfg)?;
+    for e in recorder.endpoints() {
+        eprintln!("telemetry: {e}");
+    }
+    let feed = recorder.flight("", info, &rates);
+    Ok(Some(FlightLogger { recorder, feed: Some(feed), linger }))
+}
+
+/// [`start_for_flight`] for `coreg fly`: names the recording
+/// "<mission> / <controller>", records to [`default_rrd_path`] unless told
+/// otherwise, and keeps the settings, parameters and (with channel
+/// saturation) the input limits with the recording.
+pub fn start_for_fly(
+    args: &TelemetryArgs,
+    params: &Params,
+    mission: &Mission,
+    settings: &FlightSettings,
+) -> Result<Option<FlightLogger>, TelemetryError> {
+    let label = settings.controller.label();
+    let settings_json = serde_json::to_value(settings).unwrap_or(serde_json::Value::Null);
+    let mut info = FlightInfo::new(&label, mission, params, settings_json);
+    if settings.saturation == SaturationMode::Channel {
+        info.input_limits = Some(ChannelLimits::from_vehicle(&params.vehicle));
+    }
+    let name = format!("{} / {label}", mission.name);
+    start_for_flight(args, &name, Some(default_rrd_path(&mission.name, &label)), &info)
+}
+
+/// Start one recording for several flights (`coreg experiment --rrd FILE`):
+/// each flight logs under `flights/<name>` (see [`scene::flight_prefix`];
+/// pass the same names to [`Recorder::flight`] via that function) so that
+/// their paths overlay in one 3D view. `flight_names` lays out the blueprint.
+/// Returns `None` when every sink is off. The caller finishes the recorder.
+pub fn start_for_experiment(
+    args: &TelemetryArgs,
+    name: &str,
+    flight_names: &[String],
+) -> Result<Option<(Recorder, Rates)>, TelemetryError> {
+    let rates = args.rates()?;
+    let sinks = args.sinks(None);
+    if sinks.is_empty() {
+        return Ok(None);
+    }
+    let cfg = RecorderConfig {
+        recording_name: name.to_string(),
+        sinks,
+        queue: args.rerun_queue,
+        layout: flight_names.iter().map(|n| scene::flight_prefix(n)).collect(),
+    };
+    let recorder = Recorder::start(&cfg)?;
+    for e in recorder.endpoints() {
+        eprintln!("telemetry: {e}");
+    }
+    Ok(Some((recorder, rates)))
+}

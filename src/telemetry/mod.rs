@@ -1,0 +1,683 @@
+//! Telemetry to Rerun: watch a flight live, keep it as an `.rrd` recording
+//! (issue 6, DESIGN.md section 5). The only module that imports `rerun`
+//! (cargo feature `telemetry`, on by default).
+//!
+//! # Threads
+//!
+//! `RecordingStream::log` can block (a gRPC client sink with no viewer
+//! listening stalls once its buffers fill, see the research note), so it never
+//! runs on the flight thread. A [`FlightFeed`] (the engine's
+//! [`Observer`](crate::sim::Observer)) decimates the flight per stream and
+//! hands snapshots to one logging thread per [`Recorder`] through a bounded
+//! channel with `try_send`: when the channel is full the snapshot is dropped
+//! and counted, the flight goes on. Rerun's time is thread-local, so the
+//! logging thread sets `sim_time` itself from each message.
+//!
+//! # Entity paths (one flight; with several flights each sits under `flights/<name>/`)
+//!
+//! | path | what |
+//! |---|---|
+//! | `world/vehicle` | `Transform3D` world_from_body: position and `R = Rz(psi) Ry(theta) Rx(phi)` |
+//! | `world/vehicle/body/{arms,rotors}` | static arms and rotor discs (rotor 1, front, red) |
+//! | `world/trail` | bounded trail: the last `trail_points` poses |
+//! | `world/path/NNNN` | the decimated full path in bounded pieces of `path_piece_points` (consecutive pieces share their end point) |
+//! | `world/mission/{waypoints,plan}`, `world/home` | static mission: waypoints and the planned straight-line path |
+//! | `world/reference` | current reference point |
+//! | `state/position/{x,y,z,x_ref,y_ref,z_ref}`, `state/velocity/...`, `state/attitude/{phi,theta,psi}` | m, m/s, rad |
+//! | `control/input/{tau_phi,tau_theta,tau_psi,thrust_dev}` (+ `_min`/`_max` with channel saturation) | `U_p`, thesis eq. 3.2 |
+//! | `control/thrust/{T1..T4,T_min,T_max}` | rotor thrusts and their limits, N |
+//! | `cyber/{rate_hz,rate_ref_hz,u_c,exec_time_us,utilization}` | `x_c`, its reference, `u_c` (thesis ch. 4), control-step time and `exec_time / T_d` |
+//! | `power/total_w` | propulsion power, thesis eq. 4.5 |
+//! | `events` | text log: waypoint changes, rate-reference changes, flight end |
+//! | `info` | static text: vehicle parameters and controller settings |
+//!
+//! Streams and their default rates ([`Rates`]): plots (`state`, `control`,
+//! `cyber`, `power`) 50 Hz, pose (`world/vehicle`, `world/reference`,
+//! `world/trail`) 30 Hz, path 10 Hz. A stream logs the first sample of each
+//! `1 / rate` bucket of simulated time; the flight's last sample is always
+//! logged on every stream when the feed finishes.
+
+pub mod cli;
+pub mod scene;
+mod signals;
+mod writer;
+
+#[cfg(test)]
+mod tests;
+
+use crate::guidance::mission::Mission;
+use crate::model::rotors::{propulsion_power, ChannelLimits};
+use crate::model::{Params, VehicleParams};
+use crate::sim::{Hold, Observer, Sample};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+pub use cli::{start_for_experiment, start_for_flight, start_for_fly, FlightLogger, TelemetryArgs};
+
+/// Application id of every recording (Rerun matches blueprints by it).
+pub const APP_ID: &str = "coreg";
+
+/// What went wrong while opening a recording.
+#[derive(Debug, thiserror::Error)]
+pub enum TelemetryError {
+    #[error("telemetry: cannot create the recording file {path}: {reason}")]
+    File { path: PathBuf, reason: String },
+    #[error("telemetry: cannot serve gRPC on {addr}: {reason}")]
+    Serve { addr: String, reason: String },
+    #[error("telemetry: bad viewer URL {url:?}: {reason} (expected rerun+http://HOST:PORT/proxy)")]
+    Url { url: String, reason: String },
+    #[error("telemetry: cannot spawn a viewer: {0} (install one with `pip install rerun-sdk==0.36.3`)")]
+    Spawn(String),
+    #[error("telemetry: {0}")]
+    Other(String),
+}
+
+/// Per-stream decimation (Hz of simulated time; 0 turns a stream off) and
+/// the sizes of the bounded 3D pieces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rates {
+    /// Time series under `state/`, `control/`, `cyber/`, `power/`.
+    pub plots_hz: f64,
+    /// Vehicle pose, reference point and trail.
+    pub pose_hz: f64,
+    /// Points of the full flown path.
+    pub path_hz: f64,
+    /// Length of the trail, in pose samples.
+    pub trail_points: usize,
+    /// Points per piece of the full path (each log of a piece is at most this long).
+    pub path_piece_points: usize,
+}
+
+impl Default for Rates {
+    fn default() -> Self {
+        Rates {
+            plots_hz: 50.0,
+            pose_hz: 30.0,
+            path_hz: 10.0,
+            trail_points: 90,
+            path_piece_points: 200,
+        }
+    }
+}
+
+impl Rates {
+    /// Check that every rate is finite and non-negative and the sizes are usable.
+    pub fn validate(&self) -> Result<(), TelemetryError> {
+        for (name, v) in [("plots", self.plots_hz), ("pose", self.pose_hz), ("path", self.path_hz)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(TelemetryError::Other(format!(
+                    "{name} rate {v}: must be a finite number of Hz >= 0 (0 turns the stream off)"
+                )));
+            }
+        }
+        if self.trail_points < 2 || self.path_piece_points < 2 {
+            return Err(TelemetryError::Other(format!(
+                "trail_points {} and path_piece_points {} must both be at least 2",
+                self.trail_points, self.path_piece_points
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Where a recording goes. Several at once are teed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Sink {
+    /// An `.rrd` file (parent folders are created).
+    File(PathBuf),
+    /// An in-process gRPC server viewers connect to
+    /// (`rerun --connect rerun+http://IP:PORT/proxy`). It keeps at most
+    /// `memory_limit_bytes` of history and drops the oldest beyond that.
+    Serve { bind_ip: String, port: u16, memory_limit_bytes: u64 },
+    /// A running viewer or server at a `rerun+http://HOST:PORT/proxy` URL.
+    Connect(String),
+    /// Start the `rerun` viewer found on PATH and connect to it on `port`.
+    Spawn { port: u16 },
+}
+
+/// Settings of one recording.
+#[derive(Debug, Clone)]
+pub struct RecorderConfig {
+    /// Shown in the viewer's recording list.
+    pub recording_name: String,
+    pub sinks: Vec<Sink>,
+    /// Capacity of the channel to the logging thread, in messages.
+    pub queue: usize,
+    /// Entity prefixes of the flights the blueprint lays out (`[""]` for one
+    /// flight at the root, `flights/<name>` from [`scene::flight_prefix`] for
+    /// several).
+    pub layout: Vec<String>,
+}
+
+impl RecorderConfig {
+    /// One flight at the root of the entity tree.
+    pub fn single(recording_name: &str, sinks: Vec<Sink>) -> Self {
+        RecorderConfig {
+            recording_name: recording_name.to_string(),
+            sinks,
+            queue: 8192,
+            layout: vec![String::new()],
+        }
+    }
+}
+
+/// Static description of one flight, logged once.
+#[derive(Debug, Clone)]
+pub struct FlightInfo {
+    /// Controller label, e.g. "DLQR @ 50 Hz".
+    pub label: String,
+    pub mission: String,
+    pub vehicle: VehicleParams,
+    /// Start position and waypoints (ENU, m): the planned straight-line path.
+    pub start: [f64; 3],
+    pub waypoints: Vec<[f64; 3]>,
+    /// Per-channel input limits, if the flight saturates per channel.
+    pub input_limits: Option<ChannelLimits>,
+    /// Free-form settings shown as JSON in `info` (controller, tolerances, ...).
+    pub settings: serde_json::Value,
+    /// The full parameter set, shown in `info`.
+    pub params: serde_json::Value,
+}
+
+impl FlightInfo {
+    /// From a mission, the parameters and whatever settings the caller wants
+    /// kept with the recording.
+    pub fn new(label: &str, mission: &Mission, params: &Params, settings: serde_json::Value) -> Self {
+        let p = |v: &crate::model::Vec3| [v[0], v[1], v[2]];
+        FlightInfo {
+            label: label.to_string(),
+            mission: mission.name.clone(),
+            vehicle: params.vehicle.clone(),
+            start: p(&mission.start),
+            waypoints: mission.waypoints.iter().map(|w| p(&w.position)).collect(),
+            input_limits: None,
+            settings,
+            params: serde_json::to_value(params).unwrap_or(serde_json::Value::Null),
+        }
+    }
+}
+
+/// Severity of a text event.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    Info,
+    Warn,
+    Error,
+}
+
+/// Which streams a snapshot feeds (bit set).
+pub(crate) const PLOTS: u8 = 1;
+pub(crate) const POSE: u8 = 2;
+pub(crate) const PATH: u8 = 4;
+
+/// One decimated instant of one flight, as the logging thread needs it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Snapshot {
+    pub flight: u32,
+    pub streams: u8,
+    pub t: f64,
+    pub state: [f64; 12],
+    pub ref_pos: [f64; 3],
+    pub ref_vel: [f64; 3],
+    pub input: [f64; 4],
+    pub thrusts: [f64; 4],
+    pub rate_hz: f64,
+    pub rate_ref_hz: f64,
+    pub u_c: f64,
+    pub exec_time_s: f64,
+    pub period: f64,
+    pub power_w: f64,
+}
+
+/// Messages to the logging thread.
+pub(crate) enum Msg {
+    Begin { flight: u32, prefix: String, info: Box<FlightInfo>, rates: Rates },
+    Snapshot(Snapshot),
+    Event { flight: Option<u32>, t: f64, level: Level, text: String },
+    End { flight: u32, t: f64 },
+    Shutdown,
+}
+
+/// Counters of a recording.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Messages handed to the logging thread.
+    pub sent: u64,
+    /// Messages dropped because the channel was full (or closed).
+    pub dropped: u64,
+    /// Messages the logging thread has processed.
+    pub logged: u64,
+    /// `log` calls Rerun refused.
+    pub log_errors: u64,
+}
+
+/// State shared by a recorder, its feeds, its logging thread and the signal handler.
+pub(crate) struct Shared {
+    pub tx: SyncSender<Msg>,
+    pub sent: AtomicU64,
+    pub dropped: AtomicU64,
+    pub logged: AtomicU64,
+    pub log_errors: AtomicU64,
+    pub first_error: Mutex<Option<String>>,
+    pub done: Mutex<bool>,
+    pub done_cv: Condvar,
+    pub next_flight: AtomicU32,
+}
+
+impl Shared {
+    fn stats(&self) -> Stats {
+        Stats {
+            sent: self.sent.load(Ordering::Relaxed),
+            dropped: self.dropped.load(Ordering::Relaxed),
+            logged: self.logged.load(Ordering::Relaxed),
+            log_errors: self.log_errors.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Never blocks: a full channel drops the message and counts it.
+    pub fn try_send(&self, msg: Msg) -> bool {
+        match self.tx.try_send(msg) {
+            Ok(()) => {
+                self.sent.fetch_add(1, Ordering::Relaxed);
+                true
+            }
+            Err(_) => {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+                false
+            }
+        }
+    }
+
+    /// For messages that must arrive (static data, the end of a flight,
+    /// shutdown) and are sent off the flight loop: retry until `timeout`.
+    pub fn send_within(&self, mut msg: Msg, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        loop {
+            match self.tx.try_send(msg) {
+                Ok(()) => {
+                    self.sent.fetch_add(1, Ordering::Relaxed);
+                    return true;
+                }
+                Err(TrySendError::Full(m)) if Instant::now() < deadline => {
+                    msg = m;
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                Err(_) => {
+                    self.dropped.fetch_add(1, Ordering::Relaxed);
+                    return false;
+                }
+            }
+        }
+    }
+
+    /// Ask the logging thread to flush and finalise, then wait for it.
+    pub fn shutdown_and_wait(&self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        if !self.is_done() {
+            self.send_within(Msg::Shutdown, timeout);
+        }
+        let mut done = self.done.lock().unwrap_or_else(|e| e.into_inner());
+        while !*done {
+            let now = Instant::now();
+            if now >= deadline {
+                return false;
+            }
+            done = match self.done_cv.wait_timeout(done, deadline - now) {
+                Ok((g, _)) => g,
+                Err(e) => e.into_inner().0,
+            };
+        }
+        true
+    }
+
+    fn is_done(&self) -> bool {
+        *self.done.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// How long finishing waits for the logging thread to flush and write the
+/// footer before giving up (a stalled viewer connection must not hang the CLI).
+pub const FINISH_TIMEOUT: Duration = Duration::from_secs(20);
+
+/// One recording: its sinks and its logging thread. Flights log into it
+/// through [`Recorder::flight`]; [`Recorder::finish`] (or drop, or Ctrl-C /
+/// SIGTERM) flushes it and writes the file footer.
+pub struct Recorder {
+    shared: Arc<Shared>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    endpoints: Vec<String>,
+    signal_id: Option<u64>,
+    layout: Vec<String>,
+}
+
+impl Recorder {
+    /// Open the sinks and start the logging thread.
+    pub fn start(cfg: &RecorderConfig) -> Result<Recorder, TelemetryError> {
+        if cfg.queue == 0 {
+            return Err(TelemetryError::Other("queue: the channel needs room for at least one message".into()));
+        }
+        let (rec, endpoints) = writer::open(cfg)?;
+        let mut r = Recorder::with_stream(rec, cfg.queue, cfg.layout.clone());
+        r.endpoints = endpoints;
+        r.signal_id = Some(signals::register(r.shared.clone()));
+        Ok(r)
+    }
+
+    /// Start the logging thread on an already built stream (tests: a memory sink).
+    pub(crate) fn with_stream(rec: rerun::RecordingStream, queue: usize, layout: Vec<String>) -> Recorder {
+        let (tx, rx): (SyncSender<Msg>, Receiver<Msg>) = sync_channel(queue.max(1));
+        let shared = Arc::new(Shared {
+            tx,
+            sent: AtomicU64::new(0),
+            dropped: AtomicU64::new(0),
+            logged: AtomicU64::new(0),
+            log_errors: AtomicU64::new(0),
+            first_error: Mutex::new(None),
+            done: Mutex::new(false),
+            done_cv: Condvar::new(),
+            next_flight: AtomicU32::new(0),
+        });
+        let s = shared.clone();
+        let thread = std::thread::Builder::new()
+            .name("coreg-telemetry".into())
+            .spawn(move || writer::run(rec, rx, s))
+            .ok();
+        if thread.is_none() {
+            // No thread: nothing will ever drain the channel; mark done so
+            // that finishing does not wait.
+            *shared.done.lock().unwrap_or_else(|e| e.into_inner()) = true;
+        }
+        Recorder {
+            shared,
+            thread,
+            endpoints: Vec::new(),
+            signal_id: None,
+            layout,
+        }
+    }
+
+    /// Human-readable list of where the recording goes (file paths, the
+    /// `rerun --connect ...` command of a served stream, ...).
+    pub fn endpoints(&self) -> &[String] {
+        &self.endpoints
+    }
+
+    /// The flight prefixes the blueprint was built for.
+    pub fn layout(&self) -> &[String] {
+        &self.layout
+    }
+
+    /// Start logging one flight under the entity `prefix` ("" for the root,
+    /// [`scene::flight_prefix`] for one of several). Logs the static data now
+    /// (waiting up to a second for room in the channel: this runs before the
+    /// flight, not in it).
+    pub fn flight(&self, prefix: &str, info: &FlightInfo, rates: &Rates) -> FlightFeed {
+        let id = self.shared.next_flight.fetch_add(1, Ordering::Relaxed);
+        self.shared.send_within(
+            Msg::Begin {
+                flight: id,
+                prefix: prefix.to_string(),
+                info: Box::new(info.clone()),
+                rates: *rates,
+            },
+            Duration::from_secs(1),
+        );
+        FlightFeed::new(self.shared.clone(), id, info.vehicle.clone(), rates)
+    }
+
+    /// A text event not tied to a flight (e.g. a daemon's mode change), at
+    /// simulated time `t`. Never blocks.
+    pub fn event(&self, t: f64, level: Level, text: &str) -> bool {
+        self.shared.try_send(Msg::Event { flight: None, t, level, text: text.to_string() })
+    }
+
+    pub fn stats(&self) -> Stats {
+        self.shared.stats()
+    }
+
+    /// Flush every sink, write the file footer and stop the logging thread.
+    /// Returns the counters; fails if the thread did not finish within
+    /// [`FINISH_TIMEOUT`] or a sink reported an error (a file is complete
+    /// even when a live sink failed).
+    pub fn finish(mut self) -> Result<Stats, TelemetryError> {
+        self.finish_inner()
+    }
+
+    fn finish_inner(&mut self) -> Result<Stats, TelemetryError> {
+        if let Some(id) = self.signal_id.take() {
+            signals::unregister(id);
+        }
+        let Some(thread) = self.thread.take() else {
+            return Ok(self.shared.stats());
+        };
+        if !self.shared.shutdown_and_wait(FINISH_TIMEOUT) {
+            return Err(TelemetryError::Other(format!(
+                "the logging thread did not finish within {} s (a viewer connection stalled?); \
+                 the recording may lack its footer",
+                FINISH_TIMEOUT.as_secs()
+            )));
+        }
+        let _ = thread.join();
+        let err = self.shared.first_error.lock().unwrap_or_else(|e| e.into_inner()).take();
+        match err {
+            Some(e) => Err(TelemetryError::Other(e)),
+            None => Ok(self.shared.stats()),
+        }
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        if self.thread.is_some() {
+            if let Err(e) = self.finish_inner() {
+                eprintln!("warning: {e}");
+            }
+        }
+    }
+}
+
+/// Picks the first sample of every `1 / rate` bucket of simulated time.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Decimator {
+    rate: f64,
+    next: i64,
+}
+
+impl Decimator {
+    pub fn new(rate_hz: f64) -> Self {
+        Decimator { rate: rate_hz, next: 0 }
+    }
+
+    /// Whether the sample at `t` is the first of a new bucket. The small
+    /// offset puts grid times such as `0.1 = 100 * 1e-3` that round just
+    /// below a bucket edge into the bucket they name.
+    pub fn due(&mut self, t: f64) -> bool {
+        if !(self.rate > 0.0) {
+            return false;
+        }
+        if self.rate.is_infinite() {
+            return true;
+        }
+        let k = (t * self.rate + 1e-6).floor() as i64;
+        if k >= self.next {
+            self.next = k + 1;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+/// Counters of one flight's feed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FeedStats {
+    /// Snapshots handed to the logging thread.
+    pub sent: u64,
+    /// Snapshots and events dropped because the channel was full.
+    pub dropped: u64,
+}
+
+/// The flight-side producer of one flight: an [`Observer`] that decimates
+/// and never blocks. Send it to the flight's thread; call
+/// [`FlightFeed::finish`] after the flight.
+pub struct FlightFeed {
+    shared: Arc<Shared>,
+    flight: u32,
+    vehicle: VehicleParams,
+    plots: Decimator,
+    pose: Decimator,
+    path: Decimator,
+    enabled: u8,
+    hold: Option<Hold>,
+    last: Option<Sample>,
+    /// Time and streams of the last snapshot sent.
+    last_sent: Option<(f64, u8)>,
+    waypoint: Option<usize>,
+    rate_ref: Option<f64>,
+    stats: FeedStats,
+}
+
+impl FlightFeed {
+    fn new(shared: Arc<Shared>, flight: u32, vehicle: VehicleParams, rates: &Rates) -> Self {
+        FlightFeed {
+            shared,
+            flight,
+            vehicle,
+            plots: Decimator::new(rates.plots_hz),
+            pose: Decimator::new(rates.pose_hz),
+            path: Decimator::new(rates.path_hz),
+            enabled: [(rates.plots_hz, PLOTS), (rates.pose_hz, POSE), (rates.path_hz, PATH)]
+                .iter()
+                .filter(|(r, _)| *r > 0.0)
+                .fold(0, |m, (_, bit)| m | bit),
+            hold: None,
+            last: None,
+            last_sent: None,
+            waypoint: None,
+            rate_ref: None,
+            stats: FeedStats::default(),
+        }
+    }
+
+    fn snapshot(&self, s: &Sample, streams: u8) -> Snapshot {
+        let arr3 = |v: &crate::model::Vec3| [v[0], v[1], v[2]];
+        let mut state = [0.0; 12];
+        state.copy_from_slice(s.state.as_slice());
+        let (rate_ref_hz, u_c, exec_time_s, period) = match &self.hold {
+            Some(h) => (h.rate_ref, h.rate_input, h.exec_time, h.period),
+            None => (0.0, 0.0, 0.0, 1.0 / s.rate_hz),
+        };
+        Snapshot {
+            flight: self.flight,
+            streams,
+            t: s.t,
+            state,
+            ref_pos: arr3(&s.reference.position),
+            ref_vel: arr3(&s.reference.velocity),
+            input: [s.input[0], s.input[1], s.input[2], s.input[3]],
+            thrusts: [s.thrusts[0], s.thrusts[1], s.thrusts[2], s.thrusts[3]],
+            rate_hz: s.rate_hz,
+            rate_ref_hz,
+            u_c,
+            exec_time_s,
+            period,
+            power_w: propulsion_power(&self.vehicle, &s.thrusts),
+        }
+    }
+
+    /// A text event of this flight at simulated time `t`. Never blocks.
+    pub fn event(&mut self, t: f64, level: Level, text: impl Into<String>) {
+        let ok = self.shared.try_send(Msg::Event {
+            flight: Some(self.flight),
+            t,
+            level,
+            text: text.into(),
+        });
+        if !ok {
+            self.stats.dropped += 1;
+        }
+    }
+
+    pub fn stats(&self) -> FeedStats {
+        self.stats
+    }
+
+    /// End the flight: log its last sample on every enabled stream that has
+    /// not logged it yet, then the end marker. Waits up to a second for room
+    /// in the channel; call it after the flight.
+    pub fn finish(mut self) -> FeedStats {
+        let wait = Duration::from_secs(1);
+        let mut t_end = 0.0;
+        if let Some(s) = self.last {
+            t_end = s.t;
+            let done = match self.last_sent {
+                Some((t, streams)) if t == s.t => streams,
+                _ => 0,
+            };
+            let missing = self.enabled & !done;
+            if missing != 0 {
+                let snap = self.snapshot(&s, missing);
+                if self.shared.send_within(Msg::Snapshot(snap), wait) {
+                    self.stats.sent += 1;
+                } else {
+                    self.stats.dropped += 1;
+                }
+            }
+        }
+        self.shared.send_within(Msg::End { flight: self.flight, t: t_end }, wait);
+        self.stats
+    }
+}
+
+impl Observer for FlightFeed {
+    fn on_hold(&mut self, hold: &Hold) {
+        if let Some(prev) = self.rate_ref {
+            if (hold.rate_ref - prev).abs() > 1e-9 * prev.abs().max(1.0) {
+                self.event(
+                    hold.t,
+                    Level::Info,
+                    format!("rate reference {prev} Hz -> {} Hz", hold.rate_ref),
+                );
+            }
+        }
+        self.rate_ref = Some(hold.rate_ref);
+        self.hold = Some(*hold);
+    }
+
+    fn on_sample(&mut self, sample: &Sample) {
+        let wp = sample.reference.waypoint;
+        if self.waypoint != Some(wp) {
+            let p = sample.reference.position;
+            self.event(
+                sample.t,
+                Level::Info,
+                format!("waypoint {} active: ({:.3}, {:.3}, {:.3})", wp + 1, p[0], p[1], p[2]),
+            );
+            self.waypoint = Some(wp);
+        }
+        let t = sample.t;
+        let mut streams = 0;
+        if self.plots.due(t) {
+            streams |= PLOTS;
+        }
+        if self.pose.due(t) {
+            streams |= POSE;
+        }
+        if self.path.due(t) {
+            streams |= PATH;
+        }
+        self.last = Some(*sample);
+        if streams != 0 {
+            let snap = self.snapshot(sample, streams);
+            if self.shared.try_send(Msg::Snapshot(snap)) {
+                self.stats.sent += 1;
+                self.last_sent = Some((t, streams));
+            } else {
+                self.stats.dropped += 1;
+            }
+        }
+    }
+}

@@ -1,0 +1,358 @@
+//! Telemetry tests: fly through the logger, decode the recording back and
+//! compare with the flight record; the producer never blocks.
+
+use super::*;
+use crate::control::gains::GainSourceKind;
+use crate::experiments::flight::ControllerSpec;
+use crate::guidance::timed::TimedWaypoints;
+use crate::model::PhysState;
+use crate::sim::{Engine, EngineConfig, FlightRecord};
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+const MISSION: &str = r#"
+name = "two_legs"
+description = "test"
+start = [0.0, 0.0, 0.0]
+leg_time = 0.6
+
+[[waypoint]]
+position = [0.5, 0.2, 0.4]
+
+[[waypoint]]
+position = [0.3, -0.2, 0.6]
+"#;
+
+fn mission() -> Mission {
+    Mission::from_toml_str(MISSION, Path::new("test.toml")).expect("test mission parses")
+}
+
+/// Fly `t_stop` seconds of the test mission with co-regulation (so the
+/// sampling rate varies), reporting to `obs`.
+fn fly(obs: &mut dyn Observer, t_stop: f64) -> FlightRecord {
+    let params = Params::hummingbird();
+    let m = mission();
+    let spec = ControllerSpec::Coreg { rate_ref_hz: 50.0, gains: GainSourceKind::Dare };
+    let mut controller = spec.build(&params).expect("coreg controller builds");
+    let mut reference = TimedWaypoints::new(&m, None);
+    let cfg = EngineConfig { t_stop, ..EngineConfig::default() };
+    let mut engine = Engine::new(&params.vehicle, cfg).with_observer(obs);
+    let x0 = PhysState::zeros();
+    engine.run(controller.as_mut(), &mut reference, x0)
+}
+
+fn info() -> FlightInfo {
+    let params = Params::hummingbird();
+    FlightInfo::new("Co-Reg @ 50 Hz", &mission(), &params, serde_json::json!({"controller": "coreg"}))
+}
+
+/// Every time-stamped value of one component of one entity, by `sim_time`
+/// (seconds), decoded from the chunks.
+fn series<C: rerun::Component + Clone>(
+    msgs: &[LogMsg],
+    entity: &str,
+    component: rerun::ComponentIdentifier,
+) -> Vec<(f64, Vec<C>)> {
+    let timeline = rerun::TimelineName::from("sim_time");
+    let mut out = Vec::new();
+    for msg in msgs {
+        let LogMsg::ArrowMsg(_, arrow) = msg else { continue };
+        let chunk = Chunk::from_arrow_msg(arrow).expect("chunk decodes");
+        if chunk.entity_path().to_string() != entity || chunk.is_static() {
+            continue;
+        }
+        let times = chunk.iter_component_indices(timeline, component).map(|(t, _)| t.as_i64() as f64 * 1e-9);
+        let values = chunk.iter_component::<C>(component);
+        for (t, batch) in times.zip(values) {
+            out.push((t, batch.to_vec()));
+        }
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+fn entities(msgs: &[LogMsg]) -> std::collections::BTreeSet<String> {
+    msgs.iter()
+        .filter_map(|m| match m {
+            LogMsg::ArrowMsg(_, a) => Chunk::from_arrow_msg(a).ok().map(|c| c.entity_path().to_string()),
+            _ => None,
+        })
+        .collect()
+}
+
+fn decode_file(path: &Path) -> Vec<LogMsg> {
+    let r = std::io::BufReader::new(std::fs::File::open(path).expect("rrd exists"));
+    DecoderApp::decode_lazy(r).map(|m| m.expect("message decodes")).collect()
+}
+
+/// Number of samples a `rate` stream logs over a flight ending at `t_end`
+/// on a 1 ms grid: the first sample of each `1/rate` bucket, plus the final
+/// sample when it is not itself the first of a bucket.
+fn expected_count(rate: f64, t_end: f64) -> usize {
+    let buckets = (t_end * rate + 1e-6).floor() as usize + 1;
+    let on_edge = ((t_end * rate).round() - t_end * rate).abs() < 1e-6;
+    buckets + usize::from(!on_edge)
+}
+
+#[test]
+fn expected_count_cases() {
+    assert_eq!(expected_count(10.0, 1.0), 11);
+    assert_eq!(expected_count(10.0, 1.05), 12);
+    assert_eq!(expected_count(50.0, 1.05), 54);
+}
+
+#[test]
+fn decimator_keeps_the_first_sample_of_each_bucket() {
+    let mut d = Decimator::new(50.0);
+    let kept: Vec<usize> = (0..=1000).filter(|&i| d.due(i as f64 * 1e-3)).collect();
+    assert_eq!(kept, (0..=50).map(|k| k * 20).collect::<Vec<_>>());
+    let mut off = Decimator::new(0.0);
+    assert!(!(0..100).any(|i| off.due(i as f64 * 1e-3)));
+    let mut all = Decimator::new(f64::INFINITY);
+    assert!((0..100).all(|i| all.due(i as f64 * 1e-3)));
+}
+
+/// Flies a short co-regulated mission through `start_for_flight` into a
+/// temporary `.rrd`, decodes it and checks it against the flight record.
+#[test]
+fn flight_recording_reads_back() {
+    let dir = std::env::temp_dir().join(format!("coreg-telemetry-{}", std::process::id()));
+    let path = dir.join("flight.rrd");
+    let args = TelemetryArgs { rrd: Some(path.clone()), ..TelemetryArgs::default() };
+    let mut logger = start_for_flight(&args, "test flight", None, &info())
+        .expect("telemetry starts")
+        .expect("a file sink is on");
+    let t_stop = 1.05;
+    let record = fly(&mut logger, t_stop);
+    assert!(record.outcome.completed(), "{:?}", record.outcome);
+    let (feed, stats) = logger.finish().expect("telemetry finishes");
+    assert_eq!(feed.dropped, 0);
+    assert_eq!(stats.dropped, 0);
+    assert_eq!(stats.log_errors, 0);
+
+    let msgs = decode_file(&path);
+    let names = entities(&msgs);
+    for e in [
+        "/world/vehicle",
+        "/world/vehicle/body/arms",
+        "/world/vehicle/body/rotors",
+        "/world/trail",
+        "/world/path/0000",
+        "/world/mission/waypoints",
+        "/world/mission/plan",
+        "/world/reference",
+        "/state/position/x",
+        "/state/position/z_ref",
+        "/state/velocity/y",
+        "/state/attitude/psi",
+        "/control/input/thrust_dev",
+        "/control/thrust/T4",
+        "/control/thrust/T_max",
+        "/cyber/rate_hz",
+        "/cyber/rate_ref_hz",
+        "/cyber/u_c",
+        "/cyber/exec_time_us",
+        "/power/total_w",
+        "/events",
+        "/info",
+    ] {
+        assert!(names.contains(e), "missing entity {e}; have {names:?}");
+    }
+
+    let last = record.samples.last().expect("samples");
+    assert!((last.t - t_stop).abs() < 1e-12);
+    let by_time: BTreeMap<i64, &Sample> = record.samples.iter().map(|s| ((s.t * 1e3).round() as i64, s)).collect();
+
+    // The path: one piece (200 points > 12), as many points as the 10 Hz
+    // decimation implies, ending at the final position.
+    let strips = series::<rerun::components::LineStrip3D>(
+        &msgs,
+        "/world/path/0000",
+        rerun::LineStrips3D::descriptor_strips().component,
+    );
+    let final_strip = &strips.last().expect("path logged").1[0].0;
+    assert_eq!(final_strip.len(), expected_count(10.0, t_stop));
+    let p = final_strip.last().expect("points");
+    for i in 0..3 {
+        assert!((p.0[i] as f64 - last.state[i]).abs() < 1e-6, "path end {p:?} vs {:?}", last.state);
+    }
+
+    // The last logged vehicle translation equals the final sample position.
+    let tr = series::<rerun::components::Translation3D>(
+        &msgs,
+        "/world/vehicle",
+        rerun::Transform3D::descriptor_translation().component,
+    );
+    assert_eq!(tr.len(), expected_count(30.0, t_stop));
+    let (t_last, v) = tr.last().expect("pose logged");
+    assert!((t_last - t_stop).abs() < 1e-9);
+    for i in 0..3 {
+        assert!((v[0].0 .0[i] as f64 - last.state[i]).abs() < 1e-6);
+    }
+
+    // The sampling-rate series equals the samples' rate at the decimated times.
+    let rate = series::<rerun::components::Scalar>(&msgs, "/cyber/rate_hz", rerun::Scalars::descriptor_scalars().component);
+    assert_eq!(rate.len(), expected_count(50.0, t_stop));
+    let mut distinct = std::collections::BTreeSet::new();
+    for (t, v) in &rate {
+        let s = by_time[&((t * 1e3).round() as i64)];
+        assert!((s.t - t).abs() < 1e-9);
+        assert_eq!(v[0].0 .0, s.rate_hz, "rate at t = {t}");
+        distinct.insert(s.rate_hz.to_bits());
+    }
+    assert!(distinct.len() > 1, "co-regulation should vary the rate");
+    // Plot times: every 20 ms and the end.
+    let times: Vec<i64> = rate.iter().map(|(t, _)| (t * 1e3).round() as i64).collect();
+    let mut want: Vec<i64> = (0..=52).map(|k| k * 20).collect();
+    want.push(1050);
+    assert_eq!(times, want);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// With nothing draining the channel, `on_sample` never blocks: the first
+/// `queue` snapshots go in and every later one is dropped and counted.
+#[test]
+fn full_channel_drops_instead_of_blocking() {
+    let queue = 16;
+    let (tx, rx) = sync_channel(queue);
+    let shared = Arc::new(Shared {
+        tx,
+        sent: AtomicU64::new(0),
+        dropped: AtomicU64::new(0),
+        logged: AtomicU64::new(0),
+        log_errors: AtomicU64::new(0),
+        first_error: Mutex::new(None),
+        done: Mutex::new(false),
+        done_cv: Condvar::new(),
+        next_flight: AtomicU32::new(0),
+    });
+    let rates = Rates { plots_hz: f64::INFINITY, ..Rates::default() };
+    let mut feed = FlightFeed::new(shared.clone(), 0, Params::hummingbird().vehicle, &rates);
+    let m = mission();
+    let mut reference = TimedWaypoints::new(&m, None);
+    use crate::guidance::ReferenceSource;
+    let n = 20_000;
+    let mut waypoint_changes = 0;
+    let mut last_wp = None;
+    let started = Instant::now();
+    for i in 0..n {
+        let t = i as f64 * 1e-3;
+        let x = PhysState::zeros();
+        let r = reference.at(t, &x);
+        if last_wp != Some(r.waypoint) {
+            waypoint_changes += 1;
+            last_wp = Some(r.waypoint);
+        }
+        let s = Sample {
+            t,
+            state: x,
+            reference: r,
+            input: Default::default(),
+            thrusts: Default::default(),
+            rate_hz: 1000.0,
+        };
+        feed.on_sample(&s);
+    }
+    let elapsed = started.elapsed();
+    // Each waypoint change is a text event through the same channel.
+    let total = n as u64 + waypoint_changes;
+    assert_eq!(waypoint_changes, 2);
+    let stats = shared.stats();
+    assert_eq!(stats.sent, queue as u64);
+    assert_eq!(stats.sent + stats.dropped, total);
+    assert_eq!(feed.stats().sent + feed.stats().dropped, total);
+    // 20k non-blocking calls take microseconds each, far below a second.
+    assert!(elapsed < Duration::from_secs(2), "producer took {elapsed:?}");
+    assert_eq!(rx.try_iter().count(), queue);
+}
+
+/// Two flights in one in-memory recording, each under its own prefix.
+#[test]
+fn flights_share_one_recording_under_prefixes() {
+    let (rec, storage) = rerun::RecordingStreamBuilder::new(APP_ID).memory().expect("memory sink");
+    let names = ["DLQR @ 50 Hz".to_string(), "Co-Reg @ 50 Hz".to_string()];
+    let prefixes: Vec<String> = names.iter().map(|n| scene::flight_prefix(n)).collect();
+    let recorder = Recorder::with_stream(rec, 1024, prefixes.clone());
+    let rates = Rates { path_piece_points: 4, ..Rates::default() };
+    for p in &prefixes {
+        let mut feed = recorder.flight(p, &info(), &rates);
+        let record = fly(&mut feed, 0.5);
+        assert!(record.outcome.completed());
+        let s = feed.finish();
+        assert_eq!(s.dropped, 0);
+    }
+    recorder.finish().expect("finishes");
+    let msgs = storage.take();
+    let names = entities(&msgs);
+    for p in &prefixes {
+        for e in ["world/vehicle", "state/position/x", "cyber/rate_hz", "events", "world/path/0000", "world/path/0001"] {
+            let full = format!("/{p}/{e}");
+            assert!(names.contains(&full), "missing {full}; have {names:?}");
+        }
+        // Pieces of 4 points joined at their ends: 0.5 s at 10 Hz gives 6
+        // points, so pieces [0..4) and [3..6) -> lengths 4 and 3.
+        let comp = rerun::LineStrips3D::descriptor_strips().component;
+        let a = series::<rerun::components::LineStrip3D>(&msgs, &format!("/{p}/world/path/0000"), comp);
+        let b = series::<rerun::components::LineStrip3D>(&msgs, &format!("/{p}/world/path/0001"), comp);
+        let a = &a.last().expect("piece 0").1[0].0;
+        let b = &b.last().expect("piece 1").1[0].0;
+        assert_eq!((a.len(), b.len()), (4, 3));
+        assert_eq!(a[3], b[0]);
+    }
+    assert!(names.contains("/flights/dlqr_50_hz/world/vehicle"));
+}
+
+/// Benchmark figure for the resolution report (not part of the test run):
+/// lockstep wall time of a 20 s, 1 kHz DLQR flight of the five-waypoint
+/// mission with logging to an `.rrd` file against without, alternated three
+/// times in one process; prints the ratio of the best times.
+/// `cargo test --release telemetry::tests::logging_cost -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn logging_cost_ratio() {
+    let params = Params::hummingbird();
+    let m = Mission::load(Path::new("missions/five_waypoint.toml")).expect("mission loads");
+    let spec = ControllerSpec::Dlqr { rate_hz: 1000.0 };
+    let dir = std::env::temp_dir().join(format!("coreg-telemetry-bench-{}", std::process::id()));
+    let run = |log: bool| -> (Duration, u64) {
+        let mut controller = spec.build(&params).expect("controller");
+        let mut reference = TimedWaypoints::new(&m, None);
+        let cfg = EngineConfig { t_stop: 20.0, ..EngineConfig::default() };
+        let started = Instant::now();
+        let mut dropped = 0;
+        if log {
+            let args = TelemetryArgs { rrd: Some(dir.join("bench.rrd")), ..TelemetryArgs::default() };
+            let info = FlightInfo::new("DLQR @ 1000 Hz", &m, &params, serde_json::Value::Null);
+            let mut logger = start_for_flight(&args, "bench", None, &info).expect("start").expect("sink");
+            let mut engine = Engine::new(&params.vehicle, cfg).with_observer(&mut logger);
+            let rec = engine.run(controller.as_mut(), &mut reference, PhysState::zeros());
+            assert!(rec.outcome.completed());
+            let (feed, _) = logger.finish().expect("finish");
+            dropped = feed.dropped;
+        } else {
+            let mut engine = Engine::new(&params.vehicle, cfg);
+            let rec = engine.run(controller.as_mut(), &mut reference, PhysState::zeros());
+            assert!(rec.outcome.completed());
+        }
+        (started.elapsed(), dropped)
+    };
+    let (mut off, mut on) = (Duration::MAX, Duration::MAX);
+    for round in 0..3 {
+        let a = run(false).0;
+        let (b, dropped) = run(true);
+        println!("round {round}: off {:.3} s, on {:.3} s (file, dropped {dropped})", a.as_secs_f64(), b.as_secs_f64());
+        off = off.min(a);
+        on = on.min(b);
+    }
+    let size = std::fs::metadata(dir.join("bench.rrd")).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "logging cost: best off {:.3} s, best on {:.3} s, ratio on/off {:.3}; rrd {} KiB",
+        off.as_secs_f64(),
+        on.as_secs_f64(),
+        on.as_secs_f64() / off.as_secs_f64(),
+        size / 1024
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,398 @@
+//! The logging thread: opens the sinks, turns messages into Rerun archetypes
+//! on the `sim_time` timeline, and finalises the recording.
+
+use super::scene::{self, join};
+use super::{FlightInfo, Level, Msg, Rates, RecorderConfig, Shared, Sink, Snapshot, TelemetryError, PATH, PLOTS, POSE};
+use rerun::external::re_uri;
+use rerun::sink::{FileSink, GrpcSink, LogSink};
+use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder};
+use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::Ordering;
+use std::sync::mpsc::Receiver;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// The timeline every message is placed on, seconds of simulated time.
+pub const TIMELINE: &str = "sim_time";
+
+/// How long the final flush may take per sink before the stream is dropped anyway.
+const FLUSH_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// Build the stream and its sinks. Returns the stream and one line per sink
+/// saying where the data goes.
+pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>), TelemetryError> {
+    let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+    let mut endpoints = Vec::new();
+    for sink in &cfg.sinks {
+        match sink {
+            Sink::File(path) => {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(dir).map_err(|e| TelemetryError::File {
+                        path: path.clone(),
+                        reason: format!("creating {}: {e}", dir.display()),
+                    })?;
+                }
+                let f = FileSink::new(path).map_err(|e| TelemetryError::File {
+                    path: path.clone(),
+                    reason: e.to_string(),
+                })?;
+                sinks.push(Box::new(f));
+                endpoints.push(format!("recording to {}", path.display()));
+            }
+            Sink::Serve { bind_ip, port, memory_limit_bytes } => {
+                let addr = format!("{bind_ip}:{port}");
+                // The server binds on its own thread and only logs a failure;
+                // probe the address first so that a busy port is an error here.
+                let probe = std::net::TcpListener::bind(addr.as_str()).map_err(|e| TelemetryError::Serve {
+                    addr: addr.clone(),
+                    reason: e.to_string(),
+                })?;
+                drop(probe);
+                let opts = rerun::ServerOptions {
+                    memory_limit: rerun::MemoryLimit::from_bytes(*memory_limit_bytes),
+                    ..Default::default()
+                };
+                let server = rerun::grpc_server::GrpcServerSink::new(bind_ip, *port, opts).map_err(|e| {
+                    TelemetryError::Serve { addr: addr.clone(), reason: e.to_string() }
+                })?;
+                let host = if bind_ip == "0.0.0.0" { "127.0.0.1" } else { bind_ip.as_str() };
+                sinks.push(Box::new(server));
+                endpoints.push(format!(
+                    "serving gRPC on {addr}; watch with: rerun --connect rerun+http://{host}:{port}/proxy"
+                ));
+            }
+            Sink::Connect(url) => {
+                sinks.push(Box::new(GrpcSink::new(parse_proxy_url(url)?)));
+                endpoints.push(format!("streaming to {url}"));
+            }
+            Sink::Spawn { port } => {
+                let opts = rerun::SpawnOptions { port: *port, ..Default::default() };
+                let info = rerun::spawn(&opts).map_err(|e| TelemetryError::Spawn(e.to_string()))?;
+                let url = format!("rerun+http://127.0.0.1:{}/proxy", info.port);
+                sinks.push(Box::new(GrpcSink::new(parse_proxy_url(&url)?)));
+                endpoints.push(format!("streaming to the spawned viewer at {url}"));
+            }
+        }
+    }
+    if sinks.is_empty() {
+        return Err(TelemetryError::Other("no sink given (file, serve, connect or spawn)".into()));
+    }
+    let rec = RecordingStreamBuilder::new(super::APP_ID)
+        .recording_name(cfg.recording_name.clone())
+        .with_blueprint(scene::blueprint(&cfg.layout))
+        .set_sinks(sinks)
+        .map_err(|e| TelemetryError::Other(format!("opening the recording: {e}")))?;
+    Ok((rec, endpoints))
+}
+
+fn parse_proxy_url(url: &str) -> Result<re_uri::ProxyUri, TelemetryError> {
+    match url.parse::<re_uri::RedapUri>() {
+        Ok(re_uri::RedapUri::Proxy(uri)) => Ok(uri),
+        Ok(_) => Err(TelemetryError::Url { url: url.into(), reason: "not a /proxy endpoint".into() }),
+        Err(e) => Err(TelemetryError::Url { url: url.into(), reason: e.to_string() }),
+    }
+}
+
+/// Precomputed entity paths of one flight (building an `EntityPath` parses
+/// the string; these are cloned, which is cheap).
+struct Paths {
+    vehicle: EntityPath,
+    reference: EntityPath,
+    trail: EntityPath,
+    path_prefix: String,
+    events: EntityPath,
+    position: [EntityPath; 6],
+    velocity: [EntityPath; 6],
+    attitude: [EntityPath; 3],
+    input: [EntityPath; 4],
+    thrust: [EntityPath; 4],
+    thrust_limits: [EntityPath; 2],
+    input_limits: [[EntityPath; 2]; 4],
+    rate: EntityPath,
+    rate_ref: EntityPath,
+    u_c: EntityPath,
+    exec_us: EntityPath,
+    utilization: EntityPath,
+    power: EntityPath,
+}
+
+const POS_NAMES: [&str; 6] = ["x", "y", "z", "x_ref", "y_ref", "z_ref"];
+const ATT_NAMES: [&str; 3] = ["phi", "theta", "psi"];
+const INPUT_NAMES: [&str; 4] = ["tau_phi", "tau_theta", "tau_psi", "thrust_dev"];
+const THRUST_NAMES: [&str; 4] = ["T1", "T2", "T3", "T4"];
+
+impl Paths {
+    fn new(prefix: &str) -> Self {
+        let e = |p: &str| EntityPath::from(join(prefix, p));
+        Paths {
+            vehicle: e("world/vehicle"),
+            reference: e("world/reference"),
+            trail: e("world/trail"),
+            path_prefix: join(prefix, "world/path"),
+            events: e("events"),
+            position: POS_NAMES.map(|n| e(&format!("state/position/{n}"))),
+            velocity: POS_NAMES.map(|n| e(&format!("state/velocity/{n}"))),
+            attitude: ATT_NAMES.map(|n| e(&format!("state/attitude/{n}"))),
+            input: INPUT_NAMES.map(|n| e(&format!("control/input/{n}"))),
+            thrust: THRUST_NAMES.map(|n| e(&format!("control/thrust/{n}"))),
+            thrust_limits: [e("control/thrust/T_min"), e("control/thrust/T_max")],
+            input_limits: INPUT_NAMES.map(|n| [e(&format!("control/input/{n}_min")), e(&format!("control/input/{n}_max"))]),
+            rate: e("cyber/rate_hz"),
+            rate_ref: e("cyber/rate_ref_hz"),
+            u_c: e("cyber/u_c"),
+            exec_us: e("cyber/exec_time_us"),
+            utilization: e("cyber/utilization"),
+            power: e("power/total_w"),
+        }
+    }
+}
+
+/// What the logging thread keeps per flight.
+struct FlightState {
+    paths: Paths,
+    info: Box<FlightInfo>,
+    rates: Rates,
+    trail: VecDeque<[f32; 3]>,
+    piece: Vec<[f32; 3]>,
+    piece_index: usize,
+    limits_logged: bool,
+}
+
+struct Writer {
+    rec: RecordingStream,
+    shared: Arc<Shared>,
+    flights: HashMap<u32, FlightState>,
+    global_events: EntityPath,
+}
+
+impl Writer {
+    fn check<T, E: std::fmt::Display>(&self, r: Result<T, E>) {
+        if let Err(e) = r {
+            self.shared.log_errors.fetch_add(1, Ordering::Relaxed);
+            let mut first = self.shared.first_error.lock().unwrap_or_else(|e| e.into_inner());
+            if first.is_none() {
+                *first = Some(format!("logging: {e}"));
+            }
+        }
+    }
+
+    fn scalar(&self, path: &EntityPath, v: f64) {
+        self.check(self.rec.log(path.clone(), &rerun::Scalars::single(v)));
+    }
+
+    fn style(&self, path: &EntityPath, name: &str, color: [u8; 3]) {
+        self.check(self.rec.log_static(
+            path.clone(),
+            &rerun::SeriesLines::new().with_names([name]).with_colors([color]),
+        ));
+    }
+
+    fn begin(&mut self, flight: u32, prefix: String, info: Box<FlightInfo>, rates: Rates) {
+        let paths = Paths::new(&prefix);
+        let rec = &self.rec;
+        let f32x3 = |p: &[f64; 3]| [p[0] as f32, p[1] as f32, p[2] as f32];
+        self.check(rec.log_static(join(&prefix, "world"), &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()));
+        if !prefix.is_empty() {
+            // The 3D view of several flights has its origin at `flights`.
+            self.check(rec.log_static("flights", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()));
+        }
+        self.check(rec.log_static(join(&prefix, "world/vehicle/body/arms"), &scene::body_arms(&info.vehicle)));
+        self.check(rec.log_static(join(&prefix, "world/vehicle/body/rotors"), &scene::rotor_discs(&info.vehicle)));
+        let wps: Vec<[f32; 3]> = info.waypoints.iter().map(f32x3).collect();
+        self.check(rec.log_static(
+            join(&prefix, "world/mission/waypoints"),
+            &rerun::Points3D::new(wps.clone())
+                .with_radii([0.04])
+                .with_colors([[250, 170, 30]])
+                .with_labels((1..=wps.len()).map(|i| format!("{i}"))),
+        ));
+        let mut plan = vec![f32x3(&info.start)];
+        plan.extend(wps.iter().copied());
+        self.check(rec.log_static(
+            join(&prefix, "world/mission/plan"),
+            &rerun::LineStrips3D::new([plan]).with_colors([[250, 170, 30]]).with_radii([0.006]),
+        ));
+        self.check(rec.log_static(
+            join(&prefix, "world/home"),
+            &rerun::Points3D::new([f32x3(&info.start)]).with_radii([0.05]).with_colors([[30, 160, 60]]),
+        ));
+        let settings = serde_json::to_string_pretty(&info.settings).unwrap_or_default();
+        let params = serde_json::to_string_pretty(&info.params).unwrap_or_default();
+        let doc = format!(
+            "# {} on {}\n\n## Settings\n\n```json\n{settings}\n```\n\n## Parameters\n\n```json\n{params}\n```\n",
+            info.label, info.mission
+        );
+        self.check(rec.log_static(join(&prefix, "info"), &rerun::TextDocument::from_markdown(doc)));
+
+        let rgb = [[220, 50, 50], [40, 160, 40], [40, 80, 220]];
+        let light = [[240, 150, 150], [140, 210, 140], [140, 170, 240]];
+        for i in 0..3 {
+            self.style(&paths.position[i], POS_NAMES[i], rgb[i]);
+            self.style(&paths.position[i + 3], POS_NAMES[i + 3], light[i]);
+            self.style(&paths.velocity[i], &format!("v{}", POS_NAMES[i]), rgb[i]);
+            self.style(&paths.velocity[i + 3], &format!("v{}", POS_NAMES[i + 3]), light[i]);
+            self.style(&paths.attitude[i], ATT_NAMES[i], rgb[i]);
+        }
+        let four = [[220, 50, 50], [40, 160, 40], [40, 80, 220], [200, 140, 0]];
+        for i in 0..4 {
+            self.style(&paths.input[i], INPUT_NAMES[i], four[i]);
+            self.style(&paths.thrust[i], THRUST_NAMES[i], four[i]);
+        }
+        self.style(&paths.thrust_limits[0], "T_min", [120, 120, 120]);
+        self.style(&paths.thrust_limits[1], "T_max", [120, 120, 120]);
+        self.style(&paths.rate, "x_c", [40, 80, 220]);
+        self.style(&paths.rate_ref, "x_c,ref", [150, 150, 150]);
+        self.flights.insert(
+            flight,
+            FlightState {
+                paths,
+                info,
+                rates,
+                trail: VecDeque::new(),
+                piece: Vec::new(),
+                piece_index: 0,
+                limits_logged: false,
+            },
+        );
+    }
+
+    fn limits(&self, f: &FlightState) {
+        let v = &f.info.vehicle;
+        self.scalar(&f.paths.thrust_limits[0], v.rotor_thrust_min);
+        self.scalar(&f.paths.thrust_limits[1], v.rotor_thrust_max);
+        if let Some(l) = &f.info.input_limits {
+            for i in 0..4 {
+                self.scalar(&f.paths.input_limits[i][0], l.lower[i]);
+                self.scalar(&f.paths.input_limits[i][1], l.upper[i]);
+            }
+        }
+    }
+
+    fn snapshot(&mut self, s: &Snapshot) {
+        let Some(mut f) = self.flights.remove(&s.flight) else {
+            return;
+        };
+        self.rec.set_duration_secs(TIMELINE, s.t);
+        let x = &s.state;
+        let pos = [x[0] as f32, x[1] as f32, x[2] as f32];
+        if s.streams & POSE != 0 {
+            let [qx, qy, qz, qw] = scene::body_to_world_quaternion(x[3], x[4], x[5]);
+            let q = rerun::Quaternion::from_xyzw([qx as f32, qy as f32, qz as f32, qw as f32]);
+            self.check(self.rec.log(f.paths.vehicle.clone(), &rerun::Transform3D::from_translation_rotation(pos, q)));
+            let r = [s.ref_pos[0] as f32, s.ref_pos[1] as f32, s.ref_pos[2] as f32];
+            self.check(self.rec.log(
+                f.paths.reference.clone(),
+                &rerun::Points3D::new([r]).with_radii([0.03]).with_colors([[200, 40, 200]]),
+            ));
+            if f.trail.len() >= f.rates.trail_points {
+                f.trail.pop_front();
+            }
+            f.trail.push_back(pos);
+            let strip: Vec<[f32; 3]> = f.trail.iter().copied().collect();
+            self.check(self.rec.log(
+                f.paths.trail.clone(),
+                &rerun::LineStrips3D::new([strip]).with_colors([[30, 120, 230]]).with_radii([0.008]),
+            ));
+        }
+        if s.streams & PATH != 0 {
+            if f.piece.len() >= f.rates.path_piece_points {
+                // Close this piece (it keeps its last value) and start the
+                // next at its end point, so that the pieces join up.
+                let last = f.piece[f.piece.len() - 1];
+                f.piece.clear();
+                f.piece.push(last);
+                f.piece_index += 1;
+            }
+            f.piece.push(pos);
+            let path = format!("{}/{:04}", f.paths.path_prefix, f.piece_index);
+            self.check(self.rec.log(
+                path,
+                &rerun::LineStrips3D::new([f.piece.clone()]).with_colors([[20, 20, 20]]).with_radii([0.005]),
+            ));
+        }
+        if s.streams & PLOTS != 0 {
+            let p = &f.paths;
+            for i in 0..3 {
+                self.scalar(&p.position[i], x[i]);
+                self.scalar(&p.position[i + 3], s.ref_pos[i]);
+                self.scalar(&p.velocity[i], x[6 + i]);
+                self.scalar(&p.velocity[i + 3], s.ref_vel[i]);
+                self.scalar(&p.attitude[i], x[3 + i]);
+            }
+            for i in 0..4 {
+                self.scalar(&p.input[i], s.input[i]);
+                self.scalar(&p.thrust[i], s.thrusts[i]);
+            }
+            self.scalar(&p.rate, s.rate_hz);
+            self.scalar(&p.rate_ref, s.rate_ref_hz);
+            self.scalar(&p.u_c, s.u_c);
+            self.scalar(&p.exec_us, s.exec_time_s * 1e6);
+            self.scalar(&p.utilization, if s.period > 0.0 { s.exec_time_s / s.period } else { 0.0 });
+            self.scalar(&p.power, s.power_w);
+            if !f.limits_logged {
+                self.limits(&f);
+                f.limits_logged = true;
+            }
+        }
+        self.flights.insert(s.flight, f);
+    }
+
+    fn event(&self, flight: Option<u32>, t: f64, level: Level, text: &str) {
+        let path = match flight.and_then(|id| self.flights.get(&id)) {
+            Some(f) => f.paths.events.clone(),
+            None => self.global_events.clone(),
+        };
+        let level = match level {
+            Level::Info => rerun::TextLogLevel::INFO,
+            Level::Warn => rerun::TextLogLevel::WARN,
+            Level::Error => rerun::TextLogLevel::ERROR,
+        };
+        self.rec.set_duration_secs(TIMELINE, t);
+        self.check(self.rec.log(path, &rerun::TextLog::new(text).with_level(level)));
+    }
+
+    fn end(&mut self, flight: u32, t: f64) {
+        if let Some(f) = self.flights.remove(&flight) {
+            self.rec.set_duration_secs(TIMELINE, t);
+            // A second point of each limit series, so it draws as a line
+            // over the whole flight.
+            self.limits(&f);
+            let text = format!("{}: flight ended at t = {t:.3} s", f.info.label);
+            self.check(self.rec.log(
+                f.paths.events.clone(),
+                &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::INFO),
+            ));
+        }
+    }
+}
+
+/// Body of the logging thread: log every message until `Shutdown` (or
+/// until every sender is gone), then flush, drop the stream (this writes the
+/// file footer) and tell whoever waits.
+pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) {
+    let mut w = Writer {
+        rec,
+        shared: shared.clone(),
+        flights: HashMap::new(),
+        global_events: EntityPath::from("events"),
+    };
+    while let Ok(msg) = rx.recv() {
+        match msg {
+            Msg::Begin { flight, prefix, info, rates } => w.begin(flight, prefix, info, rates),
+            Msg::Snapshot(s) => w.snapshot(&s),
+            Msg::Event { flight, t, level, text } => w.event(flight, t, level, &text),
+            Msg::End { flight, t } => w.end(flight, t),
+            Msg::Shutdown => {
+                shared.logged.fetch_add(1, Ordering::Relaxed);
+                break;
+            }
+        }
+        shared.logged.fetch_add(1, Ordering::Relaxed);
+    }
+    let flushed = w.rec.flush_with_timeout(FLUSH_TIMEOUT);
+    w.check(flushed);
+    drop(w);
+    let mut done = shared.done.lock().unwrap_or_else(|e| e.into_inner());
+    *done = true;
+    shared.done_cv.notify_all();
+}
