@@ -3,7 +3,14 @@
 
 use std::path::Path;
 
-const CORE: [&str; 6] = ["model", "sim", "control", "guidance", "metrics", "autopilot"];
+const CORE: [&str; 6] = [
+    "model",
+    "sim",
+    "control",
+    "guidance",
+    "metrics",
+    "autopilot",
+];
 const FORBIDDEN: [&str; 14] = [
     "tokio",
     "mavlink",
@@ -40,7 +47,11 @@ fn core_modules_import_no_io_clock_or_network() {
     for module in CORE {
         let mut files = Vec::new();
         let dir = src.join(module);
-        assert!(dir.is_dir(), "core module folder {} is missing", dir.display());
+        assert!(
+            dir.is_dir(),
+            "core module folder {} is missing",
+            dir.display()
+        );
         rust_files(&dir, &mut files);
         for file in files {
             let text = std::fs::read_to_string(&file).expect("readable source file");
@@ -56,5 +67,9 @@ fn core_modules_import_no_io_clock_or_network() {
         }
     }
     assert!(checked >= 10, "only {checked} core files found");
-    assert!(violations.is_empty(), "core imports shell things:\n{}", violations.join("\n"));
+    assert!(
+        violations.is_empty(),
+        "core imports shell things:\n{}",
+        violations.join("\n")
+    );
 }

@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
+use coreg::control::gains::GainSourceKind;
 use coreg::experiments::{self, runner::Context};
 use coreg::model::rotors::SaturationMode;
 use coreg::model::Params;
@@ -9,7 +10,8 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct ExperimentArgs {
-    /// Experiment name: roll, fig-3.3, sweep, table-3.3, utilization, or `all`.
+    /// Experiment name (roll, fig-3.3, sweep, table-3.3, utilization, table-4.2,
+    /// fig-4.2, fig-4.3, stability), or `all`.
     pub name: String,
     /// Output folder.
     #[arg(long, default_value = "out")]
@@ -23,6 +25,9 @@ pub struct ExperimentArgs {
     /// Input saturation mode of every flight.
     #[arg(long, value_enum, default_value_t = SaturationMode::Channel)]
     pub saturation: SaturationMode,
+    /// Gain source of the co-regulated flights.
+    #[arg(long, value_enum, default_value_t = GainSourceKind::Schedule)]
+    pub gain_source: GainSourceKind,
     /// Skip the PNG figures.
     #[arg(long)]
     pub no_figures: bool,
@@ -33,6 +38,7 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     let mut ctx = Context::new(params, &args.missions, &args.out);
     ctx.saturation = args.saturation;
     ctx.figures = !args.no_figures;
+    ctx.gains = args.gain_source;
     ctx.progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let names: Vec<&str> = if args.name == "all" {
         experiments::EXPERIMENTS.to_vec()

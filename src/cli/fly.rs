@@ -2,10 +2,10 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use coreg::control::gains::GainSourceKind;
 use coreg::experiments::flight::{fly, ControllerSpec, FlightSettings, ReferenceMode};
 use coreg::experiments::output;
 use coreg::guidance::mission::Mission;
-use coreg::control::gains::GainSourceKind;
 use coreg::model::rotors::SaturationMode;
 use coreg::model::Params;
 use coreg::sim::Ground;
@@ -83,7 +83,10 @@ pub fn parse_init(overrides: &[String], x0: &mut [f64]) -> Result<()> {
         };
         let name = name.trim();
         let Some(i) = STATE_NAMES.iter().position(|n| *n == name) else {
-            bail!("--init {o:?}: unknown state {name:?}; known: {}", STATE_NAMES.join(" "));
+            bail!(
+                "--init {o:?}: unknown state {name:?}; known: {}",
+                STATE_NAMES.join(" ")
+            );
         };
         let v: f64 = value
             .trim()
@@ -112,7 +115,10 @@ pub fn run(args: FlyArgs) -> Result<()> {
         ControllerKind::Dlqr => ControllerSpec::Dlqr { rate_hz: args.rate },
         ControllerKind::Coreg => {
             let Some(cyber) = &params.cyber else {
-                bail!("{}: --controller coreg needs a [cyber] section", args.params.display());
+                bail!(
+                    "{}: --controller coreg needs a [cyber] section",
+                    args.params.display()
+                );
             };
             let rate_ref = args.rate_ref.unwrap_or(cyber.rate_ref);
             if !(rate_ref.is_finite() && rate_ref >= cyber.rate_min && rate_ref <= cyber.rate_max) {
@@ -122,7 +128,10 @@ pub fn run(args: FlyArgs) -> Result<()> {
                     cyber.rate_max
                 );
             }
-            ControllerSpec::Coreg { rate_ref_hz: rate_ref, gains: args.gain_source }
+            ControllerSpec::Coreg {
+                rate_ref_hz: rate_ref,
+                gains: args.gain_source,
+            }
         }
     };
     let mut settings = FlightSettings::for_mission(&mission, controller);

@@ -1,14 +1,20 @@
 //! Command-line interface (clap). Each subcommand parses its flags, loads
 //! files, and hands over to the library.
 
+mod bench;
 mod experiment;
 mod fly;
+mod tune;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "coreg", version, about = "Co-regulated quadrotor SITL autopilot and thesis reproductions")]
+#[command(
+    name = "coreg",
+    version,
+    about = "Co-regulated quadrotor SITL autopilot and thesis reproductions"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -20,6 +26,10 @@ enum Command {
     Fly(fly::FlyArgs),
     /// Reproduce a thesis table or figure (writes JSON, CSV, PNG under --out).
     Experiment(experiment::ExperimentArgs),
+    /// Search the co-regulation gains k_cp, k_c (writes nothing; prints the [cyber] lines).
+    Tune(tune::TuneArgs),
+    /// Speed figures of this machine, as JSON.
+    Bench(bench::BenchArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -27,6 +37,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Fly(args) => fly::run(args),
         Command::Experiment(args) => experiment::run(args),
+        Command::Tune(args) => tune::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,7 +4,9 @@
 //! computes the input held for it.
 
 use super::cyber::CyberController;
-use super::gains::{DareEachStep, ForwardRiccati, GainSchedule, GainSource, GainSourceKind, SCHEDULE_POINTS};
+use super::gains::{
+    DareEachStep, ForwardRiccati, GainSchedule, GainSource, GainSourceKind, SCHEDULE_POINTS,
+};
 use super::physical::{fmt_rate, FeedbackLaw};
 use super::{ControlError, LqrCost};
 use crate::guidance::Reference;

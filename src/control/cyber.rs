@@ -68,7 +68,10 @@ impl CyberController {
         let u_c = self.rate_input(x, r, rate_ref);
         let next = self.rate + u_c / self.rate;
         self.rate = clamp_rate(next, self.rate_min, self.rate_max);
-        RateUpdate { u_c, rate: self.rate }
+        RateUpdate {
+            u_c,
+            rate: self.rate,
+        }
     }
 }
 
@@ -89,7 +92,9 @@ mod tests {
 
     fn params() -> CyberParams {
         CyberParams {
-            k_cp: [10.0, 10.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            k_cp: [
+                10.0, 10.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            ],
             k_c: 2.0,
             rate_min: 1.0,
             rate_max: 1000.0,
@@ -108,7 +113,11 @@ mod tests {
             c.update(&x, &r, 30.0);
         }
         // Continuous-time picture: x_c - ref decays like exp(-k_c t).
-        assert!((c.rate - 30.0).abs() < 70.0 * (-2.0f64 * 4.0).exp(), "{}", c.rate);
+        assert!(
+            (c.rate - 30.0).abs() < 70.0 * (-2.0f64 * 4.0).exp(),
+            "{}",
+            c.rate
+        );
     }
 
     #[test]

@@ -87,7 +87,12 @@ pub struct ForwardRiccati {
 
 impl ForwardRiccati {
     /// `P` starts from the DARE solution at `initial_period`.
-    pub fn new(a: &AugA, b: &AugB, cost: &LqrCost, initial_period: f64) -> Result<Self, ControlError> {
+    pub fn new(
+        a: &AugA,
+        b: &AugB,
+        cost: &LqrCost,
+        initial_period: f64,
+    ) -> Result<Self, ControlError> {
         let model = zoh(a, b, initial_period)?;
         let sol = solve_dare(&model, cost)?;
         Ok(ForwardRiccati {

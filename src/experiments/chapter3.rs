@@ -118,8 +118,18 @@ fn roll_row(f: &Flight, rate_hz: f64) -> RollRow {
         }
     }
     let overshoot = s.iter().map(|x| -x.state[3]).fold(0.0_f64, f64::max) / ROLL_PHI0 * 100.0;
-    let peak = f.record.holds.iter().map(|h| h.applied[0].abs()).fold(0.0, f64::max);
-    let peak_cmd = f.record.holds.iter().map(|h| h.commanded[0].abs()).fold(0.0, f64::max);
+    let peak = f
+        .record
+        .holds
+        .iter()
+        .map(|h| h.applied[0].abs())
+        .fold(0.0, f64::max);
+    let peak_cmd = f
+        .record
+        .holds
+        .iter()
+        .map(|h| h.commanded[0].abs())
+        .fold(0.0, f64::max);
     let xf = &f.record.final_state;
     let recovered = f.record.outcome.completed()
         && xf[3].abs() < band
@@ -149,12 +159,18 @@ pub fn roll(ctx: &Context) -> anyhow::Result<Report> {
         "rate Hz", "settle s", "overshoot%", "peak|tau| Nm", "cmd|tau| Nm", "recovers"
     )?;
     for r in &rows {
-        let thesis = if r.rate_hz <= 1.0 { "does not recover" } else { "recovers" };
+        let thesis = if r.rate_hz <= 1.0 {
+            "does not recover"
+        } else {
+            "recovers"
+        };
         writeln!(
             text,
             "{:>8} {:>12} {:>11.2} {:>13.5} {:>13.5} {:>10}  {}",
             r.rate_hz,
-            r.settling_time.map(|t| format!("{t:.3}")).unwrap_or_else(|| "never".into()),
+            r.settling_time
+                .map(|t| format!("{t:.3}"))
+                .unwrap_or_else(|| "never".into()),
             r.overshoot_percent,
             r.peak_tau_phi,
             r.peak_tau_phi_commanded,
@@ -165,7 +181,10 @@ pub fn roll(ctx: &Context) -> anyhow::Result<Report> {
             writeln!(text, "{:>8} lost control at {time:.3} s: {reason}", "")?;
         }
     }
-    let mut report = Report { text, files: vec![] };
+    let mut report = Report {
+        text,
+        files: vec![],
+    };
     let json_path = ctx.out_path("roll.json");
     write_json(
         &json_path,
@@ -186,7 +205,12 @@ pub fn fig_3_3(ctx: &Context) -> anyhow::Result<Report> {
     let mission = ctx.mission("five_waypoint")?;
     let jobs: Vec<_> = FIG_3_3_RATES
         .iter()
-        .map(|&r| (mission.clone(), ctx.settings(&mission, ControllerSpec::Dlqr { rate_hz: r })))
+        .map(|&r| {
+            (
+                mission.clone(),
+                ctx.settings(&mission, ControllerSpec::Dlqr { rate_hz: r }),
+            )
+        })
         .collect();
     let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
     let mut text = String::new();
@@ -196,7 +220,10 @@ pub fn fig_3_3(ctx: &Context) -> anyhow::Result<Report> {
         FIG_3_3_RATES, ctx.saturation
     )?;
     metrics_table(&mut text, &flights)?;
-    let mut report = Report { text, files: vec![] };
+    let mut report = Report {
+        text,
+        files: vec![],
+    };
     let json_path = ctx.out_path("fig-3.3.json");
     write_json(
         &json_path,
@@ -219,7 +246,11 @@ pub fn metrics_table(text: &mut String, flights: &[Flight]) -> std::fmt::Result 
     }
     writeln!(text, "  outcome")?;
     for f in flights {
-        write!(text, "{:<26}", format!("{} {}", f.label, f.settings.mission))?;
+        write!(
+            text,
+            "{:<26}",
+            format!("{} {}", f.label, f.settings.mission)
+        )?;
         for (_, v) in metric_pairs(f) {
             write!(text, " {v:>10.4}")?;
         }
@@ -308,7 +339,17 @@ pub fn sweep(ctx: &Context) -> anyhow::Result<Report> {
     writeln!(
         text,
         "{:>9} {:>9} {:>10} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "T_d s", "||K||2", "H2", "rho", "resid", "stepCSE", "stepMSE", "stepCE", "trajCSE", "trajMSE", "trajCE"
+        "T_d s",
+        "||K||2",
+        "H2",
+        "rho",
+        "resid",
+        "stepCSE",
+        "stepMSE",
+        "stepCE",
+        "trajCSE",
+        "trajMSE",
+        "trajCE"
     )?;
     for r in &rows {
         let mark = |ok: bool| if ok { ' ' } else { '!' };
@@ -330,10 +371,19 @@ pub fn sweep(ctx: &Context) -> anyhow::Result<Report> {
             r.traj_ce
         )?;
     }
-    writeln!(text, "('!' marks a flight that lost control; its metrics cover the time flown.)")?;
-    let mut report = Report { text, files: vec![] };
+    writeln!(
+        text,
+        "('!' marks a flight that lost control; its metrics cover the time flown.)"
+    )?;
+    let mut report = Report {
+        text,
+        files: vec![],
+    };
     let json_path = ctx.out_path("sweep.json");
-    write_json(&json_path, &json!({"experiment": "sweep", "saturation": ctx.saturation, "rows": rows}))?;
+    write_json(
+        &json_path,
+        &json!({"experiment": "sweep", "saturation": ctx.saturation, "rows": rows}),
+    )?;
     report.files.push(json_path);
     let csv_path = ctx.out_path("sweep.csv");
     let mut csv = String::from(
@@ -376,7 +426,10 @@ pub fn table_3_3_flights(ctx: &Context) -> anyhow::Result<Vec<Vec<Flight>>> {
     for name in TABLE_3_3_MISSIONS {
         let m = ctx.mission(name)?;
         for &r in &TABLE_3_3_RATES {
-            jobs.push((m.clone(), ctx.settings(&m, ControllerSpec::Dlqr { rate_hz: r })));
+            jobs.push((
+                m.clone(),
+                ctx.settings(&m, ControllerSpec::Dlqr { rate_hz: r }),
+            ));
         }
     }
     let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
@@ -396,7 +449,10 @@ pub fn table_3_3(ctx: &Context) -> anyhow::Result<Report> {
         "table-3.3: CSE, MSE, CE for circle, square, spiral (thesis Table 3.3), saturation {:?}",
         ctx.saturation
     )?;
-    writeln!(text, "ratio = value / value at 1 kHz; diff = (ours - thesis) / thesis")?;
+    writeln!(
+        text,
+        "ratio = value / value at 1 kHz; diff = (ours - thesis) / thesis"
+    )?;
     let mut rows_json = Vec::new();
     for (mi, name) in TABLE_3_3_MISSIONS.iter().enumerate() {
         writeln!(text, "\n{name}")?;
@@ -427,8 +483,16 @@ pub fn table_3_3(ctx: &Context) -> anyhow::Result<Report> {
             let ours_ratio: Vec<f64> = ours.iter().map(|v| v / ours[0]).collect();
             let thesis_ratio: Vec<f64> = thesis.iter().map(|v| v / thesis[0]).collect();
             writeln!(text, "{}", line(&format!("{key} ratio"), &ours_ratio, 3))?;
-            writeln!(text, "{}", line(&format!("{key} th.ratio"), &thesis_ratio, 3))?;
-            let diffs: Vec<f64> = ours.iter().zip(&thesis).map(|(o, t)| rel_diff_percent(*o, *t)).collect();
+            writeln!(
+                text,
+                "{}",
+                line(&format!("{key} th.ratio"), &thesis_ratio, 3)
+            )?;
+            let diffs: Vec<f64> = ours
+                .iter()
+                .zip(&thesis)
+                .map(|(o, t)| rel_diff_percent(*o, *t))
+                .collect();
             writeln!(text, "{}", line(&format!("{key} diff %"), &diffs, 1))?;
             rows_json.push(json!({
                 "mission": name, "metric": key, "rates_hz": TABLE_3_3_RATES,
@@ -442,7 +506,10 @@ pub fn table_3_3(ctx: &Context) -> anyhow::Result<Report> {
             }
         }
     }
-    let mut report = Report { text, files: vec![] };
+    let mut report = Report {
+        text,
+        files: vec![],
+    };
     let json_path = ctx.out_path("table-3.3.json");
     let flights: Vec<_> = grid.iter().flatten().map(flight_entry).collect();
     write_json(
@@ -454,7 +521,12 @@ pub fn table_3_3(ctx: &Context) -> anyhow::Result<Report> {
         for (mi, name) in TABLE_3_3_MISSIONS.iter().enumerate() {
             let path = ctx.out_path(&format!("table-3.3-{name}.png"));
             let mission = ctx.mission(name)?;
-            super::figures::paths_figure(&path, &format!("Table 3.3: {name}"), &grid[mi], &mission)?;
+            super::figures::paths_figure(
+                &path,
+                &format!("Table 3.3: {name}"),
+                &grid[mi],
+                &mission,
+            )?;
             report.files.push(path);
         }
     }
@@ -497,7 +569,10 @@ pub fn utilization(ctx: &Context) -> anyhow::Result<Report> {
     let periods = sweep_periods(31);
     let measured = measure_control_step(ctx)?;
     let mut text = String::new();
-    writeln!(text, "utilization: control-task CPU utilisation e/p (thesis Fig. 3.8, WCET 0.5 ms)")?;
+    writeln!(
+        text,
+        "utilization: control-task CPU utilisation e/p (thesis Fig. 3.8, WCET 0.5 ms)"
+    )?;
     writeln!(
         text,
         "our control step (DLQR law + saturation + anti-windup), measured over {} steps at 1 kHz: mean {:.3} us, p99 {:.3} us, max {:.3} us",
@@ -506,7 +581,11 @@ pub fn utilization(ctx: &Context) -> anyhow::Result<Report> {
         measured.p99_s * 1e6,
         measured.max_s * 1e6
     )?;
-    writeln!(text, "{:>10} {:>14} {:>16}", "period s", "util (0.5 ms)", "util (ours,mean)")?;
+    writeln!(
+        text,
+        "{:>10} {:>14} {:>16}",
+        "period s", "util (0.5 ms)", "util (ours,mean)"
+    )?;
     let mut rows = Vec::new();
     for &p in &periods {
         let u_thesis = (FIG_3_8_WCET / p).min(1.0);
@@ -514,9 +593,15 @@ pub fn utilization(ctx: &Context) -> anyhow::Result<Report> {
         writeln!(text, "{p:>10.4} {u_thesis:>14.4} {u_ours:>16.2e}")?;
         rows.push(json!({"period": p, "utilization_wcet_0_5ms": u_thesis, "utilization_measured_mean": u_ours}));
     }
-    let mut report = Report { text, files: vec![] };
+    let mut report = Report {
+        text,
+        files: vec![],
+    };
     let json_path = ctx.out_path("utilization.json");
-    write_json(&json_path, &json!({"experiment": "utilization", "measured": measured, "rows": rows}))?;
+    write_json(
+        &json_path,
+        &json!({"experiment": "utilization", "measured": measured, "rows": rows}),
+    )?;
     report.files.push(json_path);
     if ctx.figures {
         let path = ctx.out_path("fig-3.8.png");

@@ -25,7 +25,10 @@ pub enum ControllerSpec {
     /// Fixed-rate DLQR at `rate_hz`.
     Dlqr { rate_hz: f64 },
     /// Co-regulation with a rate reference and a gain source.
-    Coreg { rate_ref_hz: f64, gains: GainSourceKind },
+    Coreg {
+        rate_ref_hz: f64,
+        gains: GainSourceKind,
+    },
 }
 
 impl ControllerSpec {
@@ -36,8 +39,16 @@ impl ControllerSpec {
                 Ok(Box::new(FixedRateDlqr::design(params, 1.0 / rate_hz)?))
             }
             ControllerSpec::Coreg { rate_ref_hz, gains } => {
-                let cyber = params.cyber.as_ref().ok_or(ControlError::MissingCyberParams)?;
-                Ok(Box::new(CoRegulated::new(params, cyber, *rate_ref_hz, *gains)?))
+                let cyber = params
+                    .cyber
+                    .as_ref()
+                    .ok_or(ControlError::MissingCyberParams)?;
+                Ok(Box::new(CoRegulated::new(
+                    params,
+                    cyber,
+                    *rate_ref_hz,
+                    *gains,
+                )?))
             }
         }
     }
@@ -50,7 +61,10 @@ impl ControllerSpec {
             ControllerSpec::Coreg { rate_ref_hz, gains } => format!(
                 "Co-Reg @ {} Hz ({})",
                 crate::control::physical::fmt_rate(*rate_ref_hz),
-                serde_json::to_value(gains).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()
+                serde_json::to_value(gains)
+                    .ok()
+                    .and_then(|v| v.as_str().map(String::from))
+                    .unwrap_or_default()
             ),
         }
     }
@@ -121,7 +135,9 @@ impl Stopwatch for MonotonicStopwatch {
         self.started = Some(Instant::now());
     }
     fn stop(&mut self) -> f64 {
-        self.started.map(|s| s.elapsed().as_secs_f64()).unwrap_or(0.0)
+        self.started
+            .map(|s| s.elapsed().as_secs_f64())
+            .unwrap_or(0.0)
     }
 }
 

@@ -71,7 +71,10 @@ pub fn write_flight_csv(path: &Path, f: &Flight) -> std::io::Result<()> {
         while h + 1 < holds.len() && holds[h + 1].t <= s.t {
             h += 1;
         }
-        let (rate_ref, u_c) = holds.get(h).map(|x| (x.rate_ref, x.rate_input)).unwrap_or((0.0, 0.0));
+        let (rate_ref, u_c) = holds
+            .get(h)
+            .map(|x| (x.rate_ref, x.rate_input))
+            .unwrap_or((0.0, 0.0));
         write!(w, "{}", s.t)?;
         for v in s.state.iter() {
             write!(w, ",{v}")?;

@@ -3,6 +3,7 @@
 //! each experiment returns.
 
 use super::flight::{fly, ControllerSpec, Flight, FlightSettings};
+use crate::control::gains::GainSourceKind;
 use crate::guidance::mission::Mission;
 use crate::model::rotors::SaturationMode;
 use crate::model::Params;
@@ -24,6 +25,8 @@ pub struct Context {
     pub progress: bool,
     /// Write PNG figures.
     pub figures: bool,
+    /// Gain source of every co-regulated flight.
+    pub gains: GainSourceKind,
 }
 
 impl Context {
@@ -35,6 +38,7 @@ impl Context {
             saturation: SaturationMode::Channel,
             progress: false,
             figures: true,
+            gains: GainSourceKind::Schedule,
         }
     }
 

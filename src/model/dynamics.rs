@@ -112,7 +112,9 @@ mod tests {
                 cf * x[10] + sf * ct * x[11],
                 -sf * x[10] + cf * ct * x[11],
             ];
-            0.5 * (p.inertia[0] * w[0] * w[0] + p.inertia[1] * w[1] * w[1] + p.inertia[2] * w[2] * w[2])
+            0.5 * (p.inertia[0] * w[0] * w[0]
+                + p.inertia[1] * w[1] * w[1]
+                + p.inertia[2] * w[2] * w[2])
         };
         // Thrust exactly cancels gravity only at hover, so zero the thrust-related
         // translational part by examining rotation only.

@@ -68,7 +68,12 @@ mod tests {
             xm[j] -= h;
             let col = (derivative(&p, &xp, &u0) - derivative(&p, &xm, &u0)) / (2.0 * h);
             for i in 0..12 {
-                assert!((col[i] - a[(i, j)]).abs() < 1e-7, "A[{i},{j}]: {} vs {}", col[i], a[(i, j)]);
+                assert!(
+                    (col[i] - a[(i, j)]).abs() < 1e-7,
+                    "A[{i},{j}]: {} vs {}",
+                    col[i],
+                    a[(i, j)]
+                );
             }
         }
         for j in 0..4 {
@@ -78,7 +83,12 @@ mod tests {
             um[j] -= h;
             let col = (derivative(&p, &x0, &up) - derivative(&p, &x0, &um)) / (2.0 * h);
             for i in 0..12 {
-                assert!((col[i] - b[(i, j)]).abs() < 1e-5, "B[{i},{j}]: {} vs {}", col[i], b[(i, j)]);
+                assert!(
+                    (col[i] - b[(i, j)]).abs() < 1e-5,
+                    "B[{i},{j}]: {} vs {}",
+                    col[i],
+                    b[(i, j)]
+                );
             }
         }
     }

@@ -44,5 +44,7 @@ pub fn position(x: &PhysState) -> Vec3 {
 
 /// Angle between the body z axis and the world z axis, rad.
 pub fn tilt(x: &PhysState) -> f64 {
-    (x[idx::PHI].cos() * x[idx::THETA].cos()).clamp(-1.0, 1.0).acos()
+    (x[idx::PHI].cos() * x[idx::THETA].cos())
+        .clamp(-1.0, 1.0)
+        .acos()
 }

@@ -167,11 +167,7 @@ impl Params {
             c.positive("cyber.rate_min", cy.rate_min)?;
             c.positive("cyber.rate_max", cy.rate_max)?;
             if cy.rate_max <= cy.rate_min {
-                return Err(c.invalid(
-                    "cyber.rate_max",
-                    cy.rate_max,
-                    "must exceed cyber.rate_min",
-                ));
+                return Err(c.invalid("cyber.rate_max", cy.rate_max, "must exceed cyber.rate_min"));
             }
             c.positive("cyber.rate_ref", cy.rate_ref)?;
             if cy.rate_ref < cy.rate_min || cy.rate_ref > cy.rate_max {
@@ -268,7 +264,10 @@ mod tests {
 
     #[test]
     fn unknown_field_is_named() {
-        let e = err_of(&bundled().replace("air_density = 1.225", "air_density = 1.225\nairdensity = 1.0"));
+        let e = err_of(&bundled().replace(
+            "air_density = 1.225",
+            "air_density = 1.225\nairdensity = 1.0",
+        ));
         assert!(e.contains("airdensity"), "{e}");
     }
 

@@ -158,7 +158,9 @@ impl<'a> Engine<'a> {
                 };
                 break;
             }
-            if !cmd.input.iter().all(|v| v.is_finite()) || !act.applied.iter().all(|v| v.is_finite()) {
+            if !cmd.input.iter().all(|v| v.is_finite())
+                || !act.applied.iter().all(|v| v.is_finite())
+            {
                 outcome = Outcome::LostControl {
                     time: t,
                     reason: "non-finite control input".into(),
@@ -253,7 +255,10 @@ impl<'a> Engine<'a> {
                 }
             }
             if let Some(reason) = lost_control(&p, &x) {
-                outcome = Outcome::LostControl { time: t_end, reason };
+                outcome = Outcome::LostControl {
+                    time: t_end,
+                    reason,
+                };
                 t = t_end;
                 break;
             }

@@ -49,7 +49,13 @@ pub trait Controller {
     fn command(&mut self, t: f64, state: &PhysState, reference: &Reference) -> Command;
     /// Learn what the actuators applied for the last command (anti-windup),
     /// and advance internal states (integrators) over the hold.
-    fn applied(&mut self, actuation: &Actuation, state: &PhysState, reference: &Reference, period: f64);
+    fn applied(
+        &mut self,
+        actuation: &Actuation,
+        state: &PhysState,
+        reference: &Reference,
+        period: f64,
+    );
     /// Work counters so far.
     fn counters(&self) -> ControlCounters;
     /// Short description for reports, e.g. `dlqr@50Hz`.

@@ -207,7 +207,11 @@ impl Dopri5 {
                 } else {
                     (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
                 };
-                let factor = if last_rejected { factor.min(1.0) } else { factor };
+                let factor = if last_rejected {
+                    factor.min(1.0)
+                } else {
+                    factor
+                };
                 let h_new = (h * factor).min(tol.h_max);
                 t = if last { t1 } else { t + h };
                 y = y_new;
@@ -228,7 +232,12 @@ impl Dopri5 {
     }
 
     /// Hairer's starting step heuristic (II.4).
-    fn initial_step<const N: usize, F>(&mut self, f: &F, y: &SVector<f64, N>, f0: &SVector<f64, N>) -> f64
+    fn initial_step<const N: usize, F>(
+        &mut self,
+        f: &F,
+        y: &SVector<f64, N>,
+        f0: &SVector<f64, N>,
+    ) -> f64
     where
         F: Fn(&SVector<f64, N>) -> SVector<f64, N>,
     {
@@ -243,7 +252,11 @@ impl Dopri5 {
         };
         let d0 = scale(y);
         let d1 = scale(f0);
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
         let y1 = y + f0 * h0;
         let f1 = f(&y1);
         self.stats.evaluations += 1;
