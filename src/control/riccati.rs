@@ -1,9 +1,20 @@
 //! The discrete algebraic Riccati equation and DLQR gains (thesis 3.2), and
 //! one forward Riccati recursion step (the FPRB controller of thesis 4.1).
 // OWNER: control-linalg helper.
+//
+// Algorithm: the structured doubling algorithm (SDA-1 of Chu, Fan & Lin 2005,
+// "A structure-preserving doubling algorithm for continuous-time algebraic
+// Riccati equations", and Lin & Xu 2006 for the DARE form). It needs no
+// eigen- or Schur decomposition, converges quadratically (the error falls like
+// rho^(2^k) with rho the closed-loop spectral radius), and each step costs a
+// handful of fixed-size products and one LU solve. It is followed by an
+// explicit residual check and the stabilising / PSD checks, so the answer is
+// verified rather than trusted.
 
-use super::{ControlError, DiscreteModel, Gain, LqrCost};
-use crate::model::linear::AugA;
+use super::analysis::spectral_radius;
+use super::{ControlError, DiscreteModel, Gain, InputWeight, LqrCost};
+use crate::model::linear::{AugA, AugB};
+use nalgebra::{Const, DimMin, SMatrix};
 
 /// A stabilising DARE solution and its gain.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,23 +29,369 @@ pub struct DareSolution {
     pub closed_loop_radius: f64,
 }
 
+/// Largest number of doubling steps. Each step squares the convergence
+/// factor, so 64 steps resolve closed-loop radii up to `1 - 1e-18`: failing to
+/// converge within it means there is no stabilising solution in practice.
+pub const SDA_MAX_ITER: usize = 64;
+/// Relative change of the iterate below which doubling stops.
+const SDA_TOL: f64 = 1e-14;
+/// Largest accepted relative Riccati residual after convergence.
+pub const RESIDUAL_MAX: f64 = 1e-8;
+
+/// Structured doubling for `X = A' X A - A' X G (I + X G)^-1 ... ` in the
+/// form `X = Q + A' X (I + G X)^-1 A` with `G = B R^-1 B'`:
+/// `W = I + G_k H_k`, `A_{k+1} = A_k W^-1 A_k`,
+/// `G_{k+1} = G_k + A_k W^-1 G_k A_k'`, `H_{k+1} = H_k + A_k' H_k W^-1 A_k`;
+/// `H_k` converges to the stabilising solution. Returns `(X, iterations)`.
+fn sda<const N: usize>(
+    phi: &SMatrix<f64, N, N>,
+    g: &SMatrix<f64, N, N>,
+    q: &SMatrix<f64, N, N>,
+) -> Result<(SMatrix<f64, N, N>, usize), String>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let ident = SMatrix::<f64, N, N>::identity();
+    let mut a = *phi;
+    let mut g = *g;
+    let mut h = *q;
+    for it in 1..=SDA_MAX_ITER {
+        let w = ident + g * h;
+        let lu = w.lu();
+        let mut wa = a;
+        let mut wg = g;
+        if !lu.solve_mut(&mut wa) || !lu.solve_mut(&mut wg) {
+            return Err(format!("I + G H singular at doubling step {it}"));
+        }
+        let at = a.transpose();
+        let h_next = h + at * h * wa;
+        let g_next = g + a * wg * at;
+        a *= wa;
+        let h_next = (h_next + h_next.transpose()) * 0.5;
+        g = (g_next + g_next.transpose()) * 0.5;
+        let change = (h_next - h).norm();
+        let size = h_next.norm();
+        h = h_next;
+        if !size.is_finite() || !change.is_finite() {
+            return Err(format!("iterate not finite at doubling step {it}"));
+        }
+        if change <= SDA_TOL * size {
+            return Ok((h, it));
+        }
+    }
+    Err(format!(
+        "structured doubling did not converge in {SDA_MAX_ITER} steps"
+    ))
+}
+
+/// Relative residual above which the doubling result gets Newton steps.
+const POLISH_ABOVE: f64 = 1e-13;
+/// Newton steps at most (each one roughly squares the relative error).
+const NEWTON_MAX_STEPS: usize = 3;
+
+/// Solve the Stein equation `X = A^T X A + E` by Smith's doubling,
+/// `X_{j+1} = X_j + A_j^T X_j A_j`, `A_{j+1} = A_j^2` (needs `rho(A) < 1`;
+/// converges like `rho^(2^j)`). `None` if it does not converge.
+fn stein(a: &AugA, e: &AugA) -> Option<AugA> {
+    let mut x = *e;
+    let mut a = *a;
+    for _ in 0..SDA_MAX_ITER {
+        let inc = a.transpose() * x * a;
+        x += inc;
+        if !all_finite(&x) {
+            return None;
+        }
+        if inc.norm() <= f64::EPSILON * x.norm() {
+            return Some((x + x.transpose()) * 0.5);
+        }
+        a = a * a;
+    }
+    None
+}
+
+fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
+    m.iter().all(|x| x.is_finite())
+}
+
 /// Solve the DARE for the model; errors (with the period) when no stabilising
 /// solution exists or the solver fails to converge.
+///
+/// Checks, each a named error: finite model and cost; `R` symmetric positive
+/// definite; doubling converged; `P` finite, symmetric and positive
+/// semidefinite; relative residual below [`RESIDUAL_MAX`]; closed-loop
+/// spectral radius `< 1`.
 pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution, ControlError> {
-    let _ = (model, cost);
-    todo!("control-linalg helper")
+    let fail = |reason: String| ControlError::NoStabilisingSolution {
+        period: model.period,
+        reason,
+    };
+    if !all_finite(&model.phi) || !all_finite(&model.gamma) {
+        return Err(fail("Phi or Gamma is not finite".into()));
+    }
+    if !all_finite(&cost.q) || !all_finite(&cost.r) {
+        return Err(fail("Q or R is not finite".into()));
+    }
+    let sym_tol = 1e-12;
+    if (cost.q - cost.q.transpose()).norm() > sym_tol * cost.q.norm() {
+        return Err(fail("Q is not symmetric".into()));
+    }
+    if (cost.r - cost.r.transpose()).norm() > sym_tol * cost.r.norm() {
+        return Err(fail("R is not symmetric".into()));
+    }
+    let r_chol = cost
+        .r
+        .cholesky()
+        .ok_or_else(|| fail("R is not positive definite".into()))?;
+    // G = Gamma R^-1 Gamma'
+    let rinv_gt = r_chol.solve(&model.gamma.transpose());
+    let g = model.gamma * rinv_gt;
+    let g = (g + g.transpose()) * 0.5;
+
+    let (mut p, _iterations) = sda::<15>(&model.phi, &g, &cost.q).map_err(fail)?;
+    check_p(&p).map_err(fail)?;
+    let (mut rhs, mut k) = riccati_step(model, cost, &p);
+    let mut residual = (rhs - p).norm() / p.norm();
+    // Newton (Hewer) polish where doubling's rounding left a visible residual
+    // (long periods, where Phi and Gamma are large and far from normal).
+    for _ in 0..NEWTON_MAX_STEPS {
+        if !(residual > POLISH_ABOVE) {
+            break;
+        }
+        let acl = model.phi - model.gamma * k;
+        let Some(x) = stein(&acl, &(rhs - p)) else {
+            break;
+        };
+        let candidate = p + x;
+        let (c_rhs, c_k) = riccati_step(model, cost, &candidate);
+        let c_res = (c_rhs - candidate).norm() / candidate.norm();
+        if !(c_res < residual) {
+            break;
+        }
+        (p, rhs, k, residual) = (candidate, c_rhs, c_k, c_res);
+    }
+    if !all_finite(&k) {
+        return Err(fail("R + Gamma' P Gamma is singular".into()));
+    }
+    check_p(&p).map_err(fail)?;
+    if residual.is_nan() || residual > RESIDUAL_MAX {
+        return Err(fail(format!(
+            "relative Riccati residual {residual:e} exceeds {RESIDUAL_MAX:e}"
+        )));
+    }
+    let acl = model.phi - model.gamma * k;
+    let radius = spectral_radius(&acl);
+    if radius.is_nan() || radius >= 1.0 {
+        return Err(fail(format!(
+            "closed loop not stable: spectral radius {radius}"
+        )));
+    }
+    Ok(DareSolution {
+        p,
+        k,
+        residual,
+        closed_loop_radius: radius,
+    })
+}
+
+/// `P` finite, symmetric (to `1e-10` relative: doubling symmetrises every
+/// iterate, so more means corruption) and positive semidefinite.
+fn check_p(p: &AugA) -> Result<(), String> {
+    if !all_finite(p) {
+        return Err("P is not finite".into());
+    }
+    let norm = p.norm();
+    let asym = (p - p.transpose()).norm();
+    if asym > 1e-10 * norm {
+        return Err(format!("P is not symmetric (relative asymmetry {:e})", asym / norm));
+    }
+    if p.cholesky().is_none() {
+        // Semidefinite but singular P is legitimate (Q singular); fall back to
+        // the eigenvalues, with a tolerance relative to the scale of P.
+        let min = p.symmetric_eigenvalues().min();
+        if min < -1e-10 * norm {
+            return Err(format!("P is not positive semidefinite (eigenvalue {min:e})"));
+        }
+    }
+    Ok(())
+}
+
+/// Solve `S X = B` for SPD `S` by Cholesky, falling back to LU when rounding
+/// has cost `S` its definiteness; NaN when `S` is singular.
+fn spd_solve<const C: usize>(s: &InputWeight, b: &SMatrix<f64, 4, C>) -> SMatrix<f64, 4, C> {
+    if let Some(ch) = s.cholesky() {
+        return ch.solve(b);
+    }
+    s.lu()
+        .solve(b)
+        .unwrap_or_else(|| SMatrix::<f64, 4, C>::from_element(f64::NAN))
 }
 
 /// The DLQR gain for a given Riccati matrix `P`: `(R + G^T P G)^-1 G^T P Phi`.
+///
+/// Solved with a Cholesky factorisation of the SPD `R + G^T P G` (no explicit
+/// inverse). All NaN if that matrix is singular (only for a `P` that is not
+/// positive semidefinite).
 pub fn gain_from_p(model: &DiscreteModel, cost: &LqrCost, p: &AugA) -> Gain {
-    let _ = (model, cost, p);
-    todo!("control-linalg helper")
+    let pg: AugB = p * model.gamma;
+    let s = cost.r + model.gamma.transpose() * pg;
+    let gtpphi = pg.transpose() * model.phi;
+    spd_solve(&s, &gtpphi)
 }
 
 /// One Riccati recursion step with the current model:
 /// `P+ = Phi^T P Phi - Phi^T P G (R + G^T P G)^-1 G^T P Phi + Q`; returns `(P+, K)`
 /// with `K` computed from the incoming `P`.
+///
+/// Evaluated in the Joseph form `P+ = (Phi - G K)^T P (Phi - G K) + K^T R K + Q`,
+/// algebraically equal for this `K`, but a sum of positive semidefinite terms:
+/// no cancellation between `Phi^T P Phi` and the correction (which at long
+/// periods are both much larger than `P`) and `P+` stays PSD. Symmetrised.
+/// This is the right-hand side of the DARE, so `riccati_step(P).0 - P` is the
+/// DARE residual at `P`.
 pub fn riccati_step(model: &DiscreteModel, cost: &LqrCost, p: &AugA) -> (AugA, Gain) {
-    let _ = (model, cost, p);
-    todo!("control-linalg helper")
+    let pg: AugB = p * model.gamma;
+    let s = cost.r + model.gamma.transpose() * pg;
+    let gtpphi = pg.transpose() * model.phi;
+    let k = spd_solve(&s, &gtpphi);
+    let acl = model.phi - model.gamma * k;
+    let next = acl.transpose() * (p * acl) + k.transpose() * (cost.r * k) + cost.q;
+    ((next + next.transpose()) * 0.5, k)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::analysis::gain_norm;
+    use crate::control::discretize::zoh;
+    use crate::control::{PERIOD_MAX, PERIOD_MIN};
+    use crate::model::linear::augmented_model;
+    use crate::model::Params;
+
+    fn setup() -> (AugA, AugB, LqrCost) {
+        let params = Params::hummingbird();
+        let (a, b) = augmented_model(&params.vehicle);
+        (a, b, LqrCost::from_weights(&params.lqr))
+    }
+
+    fn log_periods(n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                let f = i as f64 / (n - 1) as f64;
+                PERIOD_MIN * (PERIOD_MAX / PERIOD_MIN).powf(f)
+            })
+            .collect()
+    }
+
+    /// Every period of the accepted range gives a stabilising, accurate solution.
+    #[test]
+    fn dare_solves_across_period_range() {
+        let (a, b, cost) = setup();
+        for t in log_periods(31) {
+            let m = zoh(&a, &b, t).unwrap();
+            let s = solve_dare(&m, &cost).unwrap_or_else(|e| panic!("{e}"));
+            assert!(s.residual < 1e-10, "T {t}: residual {:e}", s.residual);
+            assert!(s.closed_loop_radius < 1.0, "T {t}");
+        }
+    }
+
+    /// Thesis 3.6.3.1 / Fig. 3.4: the gain norm falls as the period grows.
+    /// Measured on our model: strictly decreasing over 1 ms .. 1 s
+    /// (about 2.4e4 at 1 ms down to about 30 at 1 s; values printed).
+    #[test]
+    fn gain_norm_falls_with_period() {
+        let (a, b, cost) = setup();
+        let mut prev = f64::INFINITY;
+        for t in log_periods(16) {
+            let s = solve_dare(&zoh(&a, &b, t).unwrap(), &cost).unwrap();
+            let n = gain_norm(&s.k);
+            eprintln!("T {t:.5} s  ||K||_2 {n:.6e}");
+            assert!(n < prev, "T {t}: ||K|| {n} not below {prev}");
+            prev = n;
+        }
+    }
+
+    /// Iterating the forward recursion from P = Q converges to the DARE
+    /// solution (fixed point of `riccati_step`), and its K agrees.
+    #[test]
+    fn riccati_recursion_converges_to_dare() {
+        let (a, b, cost) = setup();
+        let m = zoh(&a, &b, 0.1).unwrap();
+        let s = solve_dare(&m, &cost).unwrap();
+        let mut p = cost.q;
+        let mut k = Gain::zeros();
+        for _ in 0..3000 {
+            (p, k) = riccati_step(&m, &cost, &p);
+        }
+        let rel_p = (p - s.p).norm() / s.p.norm();
+        let rel_k = (k - s.k).norm() / s.k.norm();
+        assert!(rel_p < 1e-9 && rel_k < 1e-9, "P {rel_p:e} K {rel_k:e}");
+        let k2 = gain_from_p(&m, &cost, &s.p);
+        assert!((k2 - s.k).norm() <= 1e-12 * s.k.norm());
+    }
+
+    /// Scalar case with a closed form: x+ = a x + b u, q, r. The DARE
+    /// `p = a^2 p - a^2 b^2 p^2/(r + b^2 p) + q` reduces to
+    /// `b^2 p^2 + (r - a^2 r - q b^2) p - q r = 0`.
+    #[test]
+    fn scalar_sda_matches_quadratic_root() {
+        for &(a, b, q, r) in &[(1.2, 0.5, 1.0, 2.0), (0.9, 1e-3, 10.0, 0.1), (3.0, 1.0, 0.5, 1.0)] {
+            let g = SMatrix::<f64, 1, 1>::new(b * b / r);
+            let (x, _) = sda::<1>(
+                &SMatrix::<f64, 1, 1>::new(a),
+                &g,
+                &SMatrix::<f64, 1, 1>::new(q),
+            )
+            .unwrap();
+            let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
+            let want = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
+            assert!((x[(0, 0)] - want).abs() <= 1e-10 * want.abs(), "{} vs {want}", x[(0, 0)]);
+        }
+    }
+
+    /// An uncontrollable unstable mode: no stabilising solution; the error
+    /// names the period.
+    #[test]
+    fn unstabilisable_model_is_an_error() {
+        let (a, b, cost) = setup();
+        let mut m = zoh(&a, &b, 0.05).unwrap();
+        m.gamma.fixed_view_mut::<15, 1>(0, 2).fill(0.0); // no yaw torque
+        m.phi[(5, 5)] = 1.5; // psi unstable and now uncontrollable
+        let err = solve_dare(&m, &cost).unwrap_err();
+        assert!(
+            matches!(err, ControlError::NoStabilisingSolution { period, .. } if period == 0.05),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("0.05"), "{err}");
+    }
+
+    #[test]
+    fn bad_inputs_are_named_errors() {
+        let (a, b, cost) = setup();
+        let m = zoh(&a, &b, 0.02).unwrap();
+        let mut bad = m.clone();
+        bad.phi[(0, 0)] = f64::NAN;
+        assert!(solve_dare(&bad, &cost).unwrap_err().to_string().contains("not finite"));
+        let mut c = cost.clone();
+        c.r[(1, 1)] = -1.0;
+        assert!(solve_dare(&m, &c).unwrap_err().to_string().contains("R is not positive definite"));
+    }
+}
+#[cfg(test)]
+mod dbg {
+    use super::*;
+    use crate::control::discretize::zoh;
+    use crate::model::linear::augmented_model;
+    use crate::model::Params;
+    #[test]
+    fn dbg_resid() {
+        let params = Params::hummingbird();
+        let (a, b) = augmented_model(&params.vehicle);
+        let cost = LqrCost::from_weights(&params.lqr);
+        for i in 0..13 {
+            let t = 1e-3 * 1000f64.powf(i as f64 / 12.0);
+            let m = zoh(&a, &b, t).unwrap();
+            let s = solve_dare(&m, &cost).unwrap();
+            eprintln!("T {t:.4} res {:.2e} rho {:.6}", s.residual, s.closed_loop_radius);
+        }
+    }
 }
