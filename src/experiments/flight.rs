@@ -139,6 +139,7 @@ pub fn fly(
     let record = engine.run(controller.as_mut(), reference.as_mut(), x0);
     let metric_cfg = MetricConfig {
         rate_max: params.cyber.as_ref().map(|c| c.rate_max).unwrap_or(1000.0),
+        ..MetricConfig::default()
     };
     let metrics = metrics::compute(&record, &params.vehicle, &metric_cfg);
     Ok(Flight {
