@@ -37,10 +37,13 @@ unit move on every axis. Held for 10 s, long enough for 1 Hz DLQR to settle.
 
 write("five_waypoint", """
 Five waypoints in space for Fig. 3.3 (thesis 3.6.2); the text does not list them.
-Chosen to mix acute and obtuse turns and climbs and descents, inside a 2 m box:
-(1,1,1) -> (2,0,2) -> (0,-1,1.5) -> (-1,1,1) -> (0,0,0.5).
+Chosen to mix acute and obtuse turns, climbs and descents, legs of 0.7-1.7 m:
+(1,1,1) -> (1.5,0,1.5) -> (0.5,-1,1) -> (-0.5,0,1.5) -> (0,0,1).
+Legs stay under 2 m: with the thesis's LQR weights a lateral step of more than
+about 2 m tilts the vehicle past 90 degrees even without input limits (a first
+version with a 2.3 m leg lost control at every rate).
 Leg time 5 s per waypoint, so that even 2 Hz DLQR can fly each leg.
-""", 5.0, [(1, 1, 1), (2, 0, 2), (0, -1, 1.5), (-1, 1, 1), (0, 0, 0.5)])
+""", 5.0, [(1, 1, 1), (1.5, 0, 1.5), (0.5, -1, 1), (-0.5, 0, 1.5), (0, 0, 1)])
 
 circle = [(math.cos(math.pi / 2 + k * math.pi / 4), math.sin(math.pi / 2 + k * math.pi / 4), 0.5)
           for k in range(8)]

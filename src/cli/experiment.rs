@@ -23,7 +23,7 @@ pub struct ExperimentArgs {
     #[arg(long, default_value = "missions")]
     pub missions: PathBuf,
     /// Input saturation mode of every flight.
-    #[arg(long, value_enum, default_value_t = SaturationMode::Channel)]
+    #[arg(long, value_enum, default_value_t = SaturationMode::Rotor)]
     pub saturation: SaturationMode,
     /// Gain source of the co-regulated flights.
     #[arg(long, value_enum, default_value_t = GainSourceKind::Schedule)]

@@ -20,7 +20,7 @@ pub struct TuneArgs {
     /// Largest number of cost evaluations (two flights each).
     #[arg(long, default_value_t = 120)]
     pub max_evals: usize,
-    #[arg(long, value_enum, default_value_t = SaturationMode::Channel)]
+    #[arg(long, value_enum, default_value_t = SaturationMode::Rotor)]
     pub saturation: SaturationMode,
     #[arg(long, value_enum, default_value_t = GainSourceKind::Schedule)]
     pub gain_source: GainSourceKind,

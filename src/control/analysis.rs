@@ -166,7 +166,11 @@ mod tests {
             gamma: nalgebra::SMatrix::<f64, 15, 4>::zeros(),
         };
         let h2 = closed_loop_h2(&model, &Gain::zeros());
-        let want: f64 = a.iter().map(|ai| 0.01 / (1.0 - ai * ai)).sum::<f64>().sqrt();
+        let want: f64 = a
+            .iter()
+            .map(|ai| 0.01 / (1.0 - ai * ai))
+            .sum::<f64>()
+            .sqrt();
         assert!((h2 - want).abs() < 1e-13 * want, "{h2} vs {want}");
         let mut unstable = model.clone();
         unstable.phi[(13, 13)] = 1.0;

@@ -187,7 +187,11 @@ mod tests {
                     let err = (e[(i, j)] - want).abs() / want.abs().max(1.0);
                     // exp's condition number at x is |x|: e^40 through three
                     // squarings is good to a few times 40 eps, not eps.
-                    assert!(err < 1e-13, "scale {scale} ({i},{j}): {} vs {want}", e[(i, j)]);
+                    assert!(
+                        err < 1e-13,
+                        "scale {scale} ({i},{j}): {} vs {want}",
+                        e[(i, j)]
+                    );
                 }
             }
         }

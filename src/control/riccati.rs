@@ -202,14 +202,19 @@ fn check_p(p: &AugA) -> Result<(), String> {
     let norm = p.norm();
     let asym = (p - p.transpose()).norm();
     if asym > 1e-10 * norm {
-        return Err(format!("P is not symmetric (relative asymmetry {:e})", asym / norm));
+        return Err(format!(
+            "P is not symmetric (relative asymmetry {:e})",
+            asym / norm
+        ));
     }
     if p.cholesky().is_none() {
         // Semidefinite but singular P is legitimate (Q singular); fall back to
         // the eigenvalues, with a tolerance relative to the scale of P.
         let min = p.symmetric_eigenvalues().min();
         if min < -1e-10 * norm {
-            return Err(format!("P is not positive semidefinite (eigenvalue {min:e})"));
+            return Err(format!(
+                "P is not positive semidefinite (eigenvalue {min:e})"
+            ));
         }
     }
     Ok(())
@@ -334,7 +339,11 @@ mod tests {
     /// `b^2 p^2 + (r - a^2 r - q b^2) p - q r = 0`.
     #[test]
     fn scalar_sda_matches_quadratic_root() {
-        for &(a, b, q, r) in &[(1.2, 0.5, 1.0, 2.0), (0.9, 1e-3, 10.0, 0.1), (3.0, 1.0, 0.5, 1.0)] {
+        for &(a, b, q, r) in &[
+            (1.2, 0.5, 1.0, 2.0),
+            (0.9, 1e-3, 10.0, 0.1),
+            (3.0, 1.0, 0.5, 1.0),
+        ] {
             let g = SMatrix::<f64, 1, 1>::new(b * b / r);
             let (x, _) = sda::<1>(
                 &SMatrix::<f64, 1, 1>::new(a),
@@ -344,7 +353,11 @@ mod tests {
             .unwrap();
             let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
             let want = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
-            assert!((x[(0, 0)] - want).abs() <= 1e-10 * want.abs(), "{} vs {want}", x[(0, 0)]);
+            assert!(
+                (x[(0, 0)] - want).abs() <= 1e-10 * want.abs(),
+                "{} vs {want}",
+                x[(0, 0)]
+            );
         }
     }
 
@@ -370,10 +383,16 @@ mod tests {
         let m = zoh(&a, &b, 0.02).unwrap();
         let mut bad = m.clone();
         bad.phi[(0, 0)] = f64::NAN;
-        assert!(solve_dare(&bad, &cost).unwrap_err().to_string().contains("not finite"));
+        assert!(solve_dare(&bad, &cost)
+            .unwrap_err()
+            .to_string()
+            .contains("not finite"));
         let mut c = cost.clone();
         c.r[(1, 1)] = -1.0;
-        assert!(solve_dare(&m, &c).unwrap_err().to_string().contains("R is not positive definite"));
+        assert!(solve_dare(&m, &c)
+            .unwrap_err()
+            .to_string()
+            .contains("R is not positive definite"));
     }
 }
 #[cfg(test)]
@@ -391,7 +410,10 @@ mod dbg {
             let t = 1e-3 * 1000f64.powf(i as f64 / 12.0);
             let m = zoh(&a, &b, t).unwrap();
             let s = solve_dare(&m, &cost).unwrap();
-            eprintln!("T {t:.4} res {:.2e} rho {:.6}", s.residual, s.closed_loop_radius);
+            eprintln!(
+                "T {t:.4} res {:.2e} rho {:.6}",
+                s.residual, s.closed_loop_radius
+            );
         }
     }
 }

@@ -26,7 +26,7 @@ pub const TABLE_3_3_RATES: [f64; 6] = [1000.0, 500.0, 100.0, 50.0, 10.0, 2.0];
 /// Missions of Table 3.3.
 pub const TABLE_3_3_MISSIONS: [&str; 3] = ["circle", "square", "spiral"];
 /// Rates of our Fig. 3.3, Hz.
-pub const FIG_3_3_RATES: [f64; 4] = [1000.0, 100.0, 10.0, 2.0];
+pub const FIG_3_3_RATES: [f64; 5] = [1000.0, 100.0, 10.0, 5.0, 2.0];
 
 /// Thesis Table 3.3, `[mission][metric CSE, MSE, CE][rate]` in
 /// [`TABLE_3_3_RATES`] order, transcribed from the thesis text.

@@ -35,7 +35,7 @@ impl Context {
             params,
             missions_dir: missions_dir.to_path_buf(),
             out_dir: out_dir.to_path_buf(),
-            saturation: SaturationMode::Channel,
+            saturation: SaturationMode::Rotor,
             progress: false,
             figures: true,
             gains: GainSourceKind::Schedule,

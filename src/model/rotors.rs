@@ -23,7 +23,8 @@ pub enum SaturationMode {
     /// Each input channel clipped to its own bound (thesis 3.1.2's reading:
     /// the inputs are independent), see [`ChannelLimits`].
     Channel,
-    /// Mix to rotor thrusts, clip each to `[T_min, T_max]`, mix back (physical).
+    /// Mix to rotor thrusts, bring them into `[T_min, T_max]` with roll/pitch
+    /// priority ([`desaturate`]), mix back (physical, the daemon's default).
     Rotor,
 }
 
@@ -141,14 +142,10 @@ impl Actuators {
                 }
             }
             SaturationMode::Rotor => {
+                let thrusts = desaturate(p, cmd);
                 let raw = mix(p, cmd);
-                let mut thrusts = raw;
-                let mut saturated = false;
-                for i in 0..4 {
-                    let v = clip(raw[i], p.rotor_thrust_min, p.rotor_thrust_max);
-                    saturated |= v != raw[i];
-                    thrusts[i] = v;
-                }
+                let saturated =
+                    (0..4).any(|i| (thrusts[i] - raw[i]).abs() > 1e-12 * (1.0 + raw[i].abs()));
                 Actuation {
                     applied: unmix(p, &thrusts),
                     thrusts,
@@ -157,6 +154,60 @@ impl Actuators {
             }
         }
     }
+}
+
+/// Rotor thrusts inside `[T_min, T_max]` that keep as much of the command as
+/// possible, in priority order roll/pitch, then yaw, then collective thrust
+/// (the desaturation of PX4's multicopter mixer): a naive per-rotor clip would
+/// remove the torque differential whenever the collective saturates, and the
+/// vehicle would tumble.
+///
+/// 1. Differential thrusts `d_i = T_i - mean(T)`. If the roll/pitch part alone
+///    spans more than `T_max - T_min`, it is scaled down to fit and yaw is
+///    dropped; otherwise yaw is scaled down as far as needed to fit.
+/// 2. The collective (mean) thrust is moved as little as possible so that every
+///    `mean + d_i` lies in the range.
+///
+/// Non-finite commands give hover thrust on every rotor.
+pub fn desaturate(p: &VehicleParams, cmd: &Input) -> RotorThrusts {
+    let (lo, hi) = (p.rotor_thrust_min, p.rotor_thrust_max);
+    if !cmd.iter().all(|v| v.is_finite()) {
+        return RotorThrusts::repeat(p.mass * p.gravity / 4.0);
+    }
+    let raw = mix(p, cmd);
+    if raw.iter().all(|&t| t >= lo && t <= hi) {
+        return raw;
+    }
+    let collective = (p.mass * p.gravity + cmd[3]) / 4.0;
+    let rp = mix(p, &Input::new(cmd[0], cmd[1], 0.0, 0.0)).add_scalar(-p.mass * p.gravity / 4.0);
+    let yaw = mix(p, &Input::new(0.0, 0.0, cmd[2], 0.0)).add_scalar(-p.mass * p.gravity / 4.0);
+    let span = |d: &RotorThrusts| d.max() - d.min();
+    let range = hi - lo;
+    let diff = if span(&rp) > range {
+        rp * (range / span(&rp))
+    } else if span(&(rp + yaw)) > range {
+        // Largest yaw share that fits, by bisection on the scale factor.
+        let (mut a, mut b) = (0.0, 1.0);
+        for _ in 0..50 {
+            let m = 0.5 * (a + b);
+            if span(&(rp + yaw * m)) <= range {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        rp + yaw * a
+    } else {
+        rp + yaw
+    };
+    let c_lo = lo - diff.min();
+    let c_hi = hi - diff.max();
+    let c = collective.clamp(c_lo, c_hi.max(c_lo));
+    let mut t = diff.add_scalar(c);
+    for v in t.iter_mut() {
+        *v = v.clamp(lo, hi);
+    }
+    t
 }
 
 /// Clip to `[lo, hi]`; NaN goes to the midpoint so that a broken command cannot
@@ -211,6 +262,7 @@ mod tests {
         let a = Actuators::new(&p, SaturationMode::Rotor);
         let out = a.actuate(&Input::new(5.0, -3.0, 1.0, 40.0));
         assert!(out.saturated);
+        assert!(out.applied.iter().all(|v| v.is_finite()));
         for i in 0..4 {
             assert!(out.thrusts[i] >= p.rotor_thrust_min - 1e-12);
             assert!(out.thrusts[i] <= p.rotor_thrust_max + 1e-12);
@@ -219,6 +271,30 @@ mod tests {
         let small = Input::new(0.001, 0.001, 0.0001, 0.01);
         let out = a.actuate(&small);
         assert!(!out.saturated && (out.applied - small).norm() < 1e-12);
+    }
+
+    #[test]
+    fn desaturation_keeps_the_torque_when_the_collective_saturates() {
+        let p = Params::hummingbird().vehicle;
+        let a = Actuators::new(&p, SaturationMode::Rotor);
+        // Full collective plus a modest roll torque: a plain clip would lose
+        // the torque; desaturation lowers the collective instead.
+        let cmd = Input::new(0.1, 0.0, 0.0, 30.0);
+        let out = a.actuate(&cmd);
+        assert!(out.saturated);
+        assert!((out.applied[0] - 0.1).abs() < 1e-9, "{}", out.applied);
+        assert!(out.applied[3] < 30.0);
+        // A torque beyond reach is scaled, keeping its sign and direction.
+        let cmd = Input::new(5.0, 2.5, 0.0, 0.0);
+        let out = a.actuate(&cmd);
+        assert!(out.applied[0] > 0.0 && out.applied[1] > 0.0);
+        assert!((out.applied[0] / out.applied[1] - 2.0).abs() < 1e-9);
+        for i in 0..4 {
+            assert!(
+                out.thrusts[i] >= p.rotor_thrust_min - 1e-12
+                    && out.thrusts[i] <= p.rotor_thrust_max + 1e-12
+            );
+        }
     }
 
     #[test]

@@ -167,7 +167,12 @@ impl<'a> Engine<'a> {
                 };
                 break;
             }
-            let t_end = (t + cmd.period).min(cfg.t_stop);
+            // Snap to the stop time when a hold would end within rounding of
+            // it, so that no sliver interval of a few ulps is left over.
+            let mut t_end = (t + cmd.period).min(cfg.t_stop);
+            if cfg.t_stop - t_end <= 1e-9 * cfg.t_stop.max(1.0) {
+                t_end = cfg.t_stop;
+            }
             let rate_hz = 1.0 / cmd.period;
             let hold = Hold {
                 t,
