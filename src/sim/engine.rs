@@ -113,176 +113,270 @@ impl<'a> Engine<'a> {
         reference: &mut dyn ReferenceSource,
         x0: PhysState,
     ) -> FlightRecord {
-        let cfg = self.config.clone();
-        let p = self.vehicle.clone();
-        let actuators = Actuators::new(&p, cfg.saturation);
-        let dt = cfg.sample_dt;
-        let n_samples_total = (cfg.t_stop / dt).floor() as usize + 1;
-        let mut samples = Vec::with_capacity(n_samples_total);
-        let mut holds = Vec::new();
-        let mut ode = Dopri5::new(cfg.tolerances);
-        let mut x = x0;
-        let mut t = 0.0_f64;
-        let mut next_sample = 0_usize;
-        let mut outcome = Outcome::Completed;
+        let mut sim = Simulation::new(&self.vehicle, self.config.clone(), x0, true);
+        while sim.outcome().is_none() {
+            sim.step(
+                controller,
+                reference,
+                self.stopwatch.as_deref_mut(),
+                self.observer.as_deref_mut(),
+            );
+        }
+        sim.into_record(controller)
+    }
+}
 
-        if let Some(reason) = lost_control(&p, &x) {
-            return FlightRecord {
-                dt,
-                samples,
-                holds,
-                outcome: Outcome::LostControl { time: 0.0, reason },
-                final_state: x,
-                t_end: 0.0,
-                counters: controller.counters(),
-                ode: ode.stats,
-            };
+/// The engine one hold at a time: what the daemon's flight thread drives.
+/// `Engine::run` is this in a loop.
+pub struct Simulation {
+    vehicle: VehicleParams,
+    config: EngineConfig,
+    actuators: Actuators,
+    ode: Dopri5,
+    x: PhysState,
+    t: f64,
+    next_sample: u64,
+    keep: bool,
+    samples: Vec<Sample>,
+    holds: Vec<Hold>,
+    outcome: Option<Outcome>,
+}
+
+/// What one [`Simulation::step`] did.
+#[derive(Debug, Clone, Copy)]
+pub struct StepReport {
+    /// The hold that was flown.
+    pub hold: Hold,
+    /// State at the end of the hold.
+    pub state: PhysState,
+    /// Time at the end of the hold, s.
+    pub t: f64,
+}
+
+impl Simulation {
+    /// Start at `x0`, time 0. With `keep_record`, every hold and grid sample
+    /// is kept for [`Simulation::into_record`]; without it (the daemon, which
+    /// may fly for hours) they only go to the observer. `config.t_stop` may
+    /// be infinite.
+    pub fn new(vehicle: &VehicleParams, config: EngineConfig, x0: PhysState, keep_record: bool) -> Self {
+        let cap = if keep_record && config.t_stop.is_finite() {
+            ((config.t_stop / config.sample_dt).floor() as usize).saturating_add(1).min(1 << 24)
+        } else {
+            0
+        };
+        let outcome = lost_control(vehicle, &x0).map(|reason| Outcome::LostControl { time: 0.0, reason });
+        Simulation {
+            actuators: Actuators::new(vehicle, config.saturation),
+            ode: Dopri5::new(config.tolerances),
+            vehicle: vehicle.clone(),
+            config,
+            x: x0,
+            t: 0.0,
+            next_sample: 0,
+            keep: keep_record,
+            samples: Vec::with_capacity(cap),
+            holds: Vec::new(),
+            outcome,
+        }
+    }
+
+    /// Current state.
+    pub fn state(&self) -> &PhysState {
+        &self.x
+    }
+
+    /// Current simulation time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// `Some` once the flight has ended (stop time or lost control).
+    pub fn outcome(&self) -> Option<&Outcome> {
+        self.outcome.as_ref()
+    }
+
+    /// Replace the state (the daemon uses it for a reset); clears the outcome.
+    pub fn set_state(&mut self, x: PhysState) {
+        self.x = x;
+        self.outcome = lost_control(&self.vehicle, &x).map(|reason| Outcome::LostControl { time: self.t, reason });
+    }
+
+    /// Integrator counters.
+    pub fn ode_stats(&self) -> super::ode::OdeStats {
+        self.ode.stats
+    }
+
+    /// One control instant and the hold that follows it. Does nothing once
+    /// the flight has ended.
+    pub fn step<'s, 'o>(
+        &mut self,
+        controller: &mut dyn Controller,
+        reference: &mut dyn ReferenceSource,
+        stopwatch: Option<&'s mut (dyn Stopwatch + 'o)>,
+        mut observer: Option<&'s mut (dyn Observer + 'o)>,
+    ) -> Option<StepReport> {
+        if self.outcome.is_some() {
+            return None;
+        }
+        let cfg = &self.config;
+        let t = self.t;
+        if t >= cfg.t_stop {
+            self.outcome = Some(Outcome::Completed);
+            return None;
+        }
+        let r = reference.at(t, &self.x);
+        let mut stopwatch = stopwatch;
+        if let Some(sw) = stopwatch.as_deref_mut() {
+            sw.start();
+        }
+        let cmd = controller.command(t, &self.x, &r);
+        let act: Actuation = self.actuators.actuate(&cmd.input);
+        controller.applied(&act, &self.x, &r, cmd.period);
+        let exec_time = match stopwatch.as_deref_mut() {
+            Some(sw) => sw.stop(),
+            None => 0.0,
+        };
+        if !(cmd.period.is_finite() && cmd.period > 0.0) {
+            self.outcome = Some(Outcome::LostControl {
+                time: t,
+                reason: format!("controller chose an invalid period {}", cmd.period),
+            });
+            return None;
+        }
+        if !cmd.input.iter().all(|v| v.is_finite()) || !act.applied.iter().all(|v| v.is_finite()) {
+            self.outcome = Some(Outcome::LostControl {
+                time: t,
+                reason: "non-finite control input".into(),
+            });
+            return None;
+        }
+        // Snap to the stop time when a hold would end within rounding of
+        // it, so that no sliver interval of a few ulps is left over.
+        let mut t_end = (t + cmd.period).min(cfg.t_stop);
+        if cfg.t_stop.is_finite() && cfg.t_stop - t_end <= 1e-9 * cfg.t_stop.max(1.0) {
+            t_end = cfg.t_stop;
+        }
+        let rate_hz = 1.0 / cmd.period;
+        let hold = Hold {
+            t,
+            period: cmd.period,
+            commanded: cmd.input,
+            applied: act.applied,
+            thrusts: act.thrusts,
+            saturated: act.saturated,
+            rate_input: cmd.rate_input,
+            rate_ref: cmd.rate_ref,
+            exec_time,
+        };
+        if let Some(obs) = observer.as_deref_mut() {
+            obs.on_hold(&hold);
+        }
+        if self.keep {
+            self.holds.push(hold);
         }
 
-        while t < cfg.t_stop {
-            let r = reference.at(t, &x);
-            if let Some(sw) = self.stopwatch.as_deref_mut() {
-                sw.start();
-            }
-            let cmd = controller.command(t, &x, &r);
-            let act: Actuation = actuators.actuate(&cmd.input);
-            controller.applied(&act, &x, &r, cmd.period);
-            let exec_time = match self.stopwatch.as_deref_mut() {
-                Some(sw) => sw.stop(),
-                None => 0.0,
-            };
-            if !(cmd.period.is_finite() && cmd.period > 0.0) {
-                outcome = Outcome::LostControl {
-                    time: t,
-                    reason: format!("controller chose an invalid period {}", cmd.period),
-                };
-                break;
-            }
-            if !cmd.input.iter().all(|v| v.is_finite())
-                || !act.applied.iter().all(|v| v.is_finite())
-            {
-                outcome = Outcome::LostControl {
-                    time: t,
-                    reason: "non-finite control input".into(),
-                };
-                break;
-            }
-            // Snap to the stop time when a hold would end within rounding of
-            // it, so that no sliver interval of a few ulps is left over.
-            let mut t_end = (t + cmd.period).min(cfg.t_stop);
-            if cfg.t_stop - t_end <= 1e-9 * cfg.t_stop.max(1.0) {
-                t_end = cfg.t_stop;
-            }
-            let rate_hz = 1.0 / cmd.period;
-            let hold = Hold {
-                t,
-                period: cmd.period,
-                commanded: cmd.input,
-                applied: act.applied,
-                thrusts: act.thrusts,
-                saturated: act.saturated,
-                rate_input: cmd.rate_input,
-                rate_ref: cmd.rate_ref,
-                exec_time,
-            };
-            if let Some(obs) = self.observer.as_deref_mut() {
-                obs.on_hold(&hold);
-            }
-            holds.push(hold);
-            let observer = &mut self.observer;
-
-            let u = act.applied;
-            let f = |y: &PhysState| derivative(&p, y, &u);
-            let is_last_hold = t_end >= cfg.t_stop;
-            let mut lost: Option<(f64, String)> = None;
-            let result = ode.integrate(f, t, t_end, x, |step| {
-                let step_end = step.t + step.h;
-                loop {
-                    if lost.is_some() || next_sample >= n_samples_total {
-                        break;
-                    }
-                    let ts = next_sample as f64 * dt;
-                    // Samples in [t, t_end) belong to this hold; the final
-                    // sample at t_stop is taken by the last hold.
-                    let in_hold = ts < t_end || (is_last_hold && ts <= t_end);
-                    if !in_hold || ts > step_end {
-                        break;
-                    }
-                    let xs = step.eval(ts);
-                    if let Some(reason) = lost_control(&p, &xs) {
-                        lost = Some((ts, reason));
-                        break;
-                    }
-                    let rs = reference.at(ts, &xs);
-                    let sample = Sample {
-                        t: ts,
-                        state: xs,
-                        reference: rs,
-                        input: act.applied,
-                        thrusts: act.thrusts,
-                        rate_hz,
-                    };
-                    if let Some(obs) = observer.as_deref_mut() {
-                        obs.on_sample(&sample);
-                    }
-                    samples.push(sample);
-                    next_sample += 1;
-                }
-            });
-            if let Some((time, reason)) = lost {
-                outcome = Outcome::LostControl { time, reason };
-                break;
-            }
-            match result {
-                Ok(x_new) => x = x_new,
-                Err(e) => {
-                    let time = match e {
-                        OdeError::StepUnderflow { t, .. } | OdeError::NonFinite { t } => t,
-                    };
-                    outcome = Outcome::LostControl {
-                        time,
-                        reason: format!("integration failed: {e}"),
-                    };
+        let p = &self.vehicle;
+        let u = act.applied;
+        let f = |y: &PhysState| derivative(p, y, &u);
+        let is_last_hold = t_end >= cfg.t_stop;
+        let dt = cfg.sample_dt;
+        let mut lost: Option<(f64, String)> = None;
+        let next_sample = &mut self.next_sample;
+        let samples = &mut self.samples;
+        let keep = self.keep;
+        let result = self.ode.integrate(f, t, t_end, self.x, |step| {
+            let step_end = step.t + step.h;
+            while lost.is_none() {
+                let ts = *next_sample as f64 * dt;
+                // Samples in [t, t_end) belong to this hold; the final
+                // sample at t_stop is taken by the last hold.
+                let in_hold = ts < t_end || (is_last_hold && ts <= t_end);
+                if !in_hold || ts > step_end {
                     break;
                 }
-            }
-            if let Ground::Plane { z, crash_speed } = cfg.ground {
-                if x[2] < z {
-                    if -x[8] > crash_speed {
-                        outcome = Outcome::LostControl {
-                            time: t_end,
-                            reason: format!("ground impact at {:.2} m/s", -x[8]),
-                        };
-                        t = t_end;
-                        break;
-                    }
-                    rest_on_ground(&mut x, z);
+                let xs = step.eval(ts);
+                if let Some(reason) = lost_control(p, &xs) {
+                    lost = Some((ts, reason));
+                    break;
                 }
-            }
-            if let Some(reason) = lost_control(&p, &x) {
-                outcome = Outcome::LostControl {
-                    time: t_end,
-                    reason,
+                let sample = Sample {
+                    t: ts,
+                    state: xs,
+                    reference: reference.at(ts, &xs),
+                    input: act.applied,
+                    thrusts: act.thrusts,
+                    rate_hz,
                 };
-                t = t_end;
-                break;
+                if let Some(obs) = observer.as_deref_mut() {
+                    obs.on_sample(&sample);
+                }
+                if keep {
+                    samples.push(sample);
+                }
+                *next_sample += 1;
             }
-            t = t_end;
+        });
+        if let Some((time, reason)) = lost {
+            self.outcome = Some(Outcome::LostControl { time, reason });
+            return None;
         }
+        match result {
+            Ok(x_new) => self.x = x_new,
+            Err(e) => {
+                let time = match e {
+                    OdeError::StepUnderflow { t, .. } | OdeError::NonFinite { t } => t,
+                };
+                self.outcome = Some(Outcome::LostControl {
+                    time,
+                    reason: format!("integration failed: {e}"),
+                });
+                return None;
+            }
+        }
+        if let Ground::Plane { z, crash_speed } = cfg.ground {
+            if self.x[2] < z {
+                if -self.x[8] > crash_speed {
+                    self.outcome = Some(Outcome::LostControl {
+                        time: t_end,
+                        reason: format!("ground impact at {:.2} m/s", -self.x[8]),
+                    });
+                    self.t = t_end;
+                    return None;
+                }
+                rest_on_ground(&mut self.x, z);
+            }
+        }
+        self.t = t_end;
+        if let Some(reason) = lost_control(p, &self.x) {
+            self.outcome = Some(Outcome::LostControl { time: t_end, reason });
+            return None;
+        }
+        if self.t >= cfg.t_stop {
+            self.outcome = Some(Outcome::Completed);
+        }
+        Some(StepReport {
+            hold,
+            state: self.x,
+            t: self.t,
+        })
+    }
+
+    /// The record of a flight kept with `keep_record`.
+    pub fn into_record(self, controller: &dyn Controller) -> FlightRecord {
+        let outcome = self.outcome.unwrap_or(Outcome::Completed);
         let t_end = match &outcome {
-            Outcome::Completed => cfg.t_stop,
+            Outcome::Completed => self.t,
             Outcome::LostControl { time, .. } => *time,
         };
-        let _ = t;
         FlightRecord {
-            dt,
-            samples,
-            holds,
+            dt: self.config.sample_dt,
+            samples: self.samples,
+            holds: self.holds,
             outcome,
-            final_state: x,
+            final_state: self.x,
             t_end,
             counters: controller.counters(),
-            ode: ode.stats,
+            ode: self.ode.stats,
         }
     }
 }

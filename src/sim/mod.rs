@@ -7,7 +7,7 @@ pub mod engine;
 pub mod ode;
 pub mod record;
 
-pub use engine::{Engine, EngineConfig, Ground, Observer, Stopwatch};
+pub use engine::{Engine, EngineConfig, Ground, Observer, Simulation, StepReport, Stopwatch};
 pub use record::{FlightRecord, Hold, Outcome, Sample};
 
 use crate::guidance::Reference;
