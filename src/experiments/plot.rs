@@ -208,25 +208,39 @@ pub fn ensure_font() -> Result<(), PlotError> {
 }
 
 fn register_first_font() -> Result<(), PlotError> {
-    let mut tried: Vec<PathBuf> = Vec::new();
+    let mut candidates: Vec<PathBuf> = Vec::new();
     if let Some(p) = std::env::var_os("COREG_FONT") {
-        tried.push(PathBuf::from(p));
+        candidates.push(PathBuf::from(p));
     }
-    tried.extend(FONT_PATHS.iter().map(PathBuf::from));
-    for path in &tried {
+    candidates.extend(FONT_PATHS.iter().map(PathBuf::from));
+    register_from(&candidates)
+}
+
+/// Register the first readable, valid font of `candidates`. If none is, the
+/// error is [`PlotError::BadFont`] for the first file that exists but is no
+/// font, or [`PlotError::NoFont`] if none exists.
+fn register_from(candidates: &[PathBuf]) -> Result<(), PlotError> {
+    let mut bad: Option<PlotError> = None;
+    for path in candidates {
         let Ok(bytes) = std::fs::read(path) else {
             continue;
         };
-        // plotters keeps fonts for the whole process and needs 'static bytes.
+        // plotters keeps fonts for the whole process and needs 'static bytes;
+        // a rejected file is leaked too (at most a few, once per process).
         let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-        return plotters::style::register_font(FONT, FontStyle::Normal, bytes).map_err(|_| {
-            PlotError::BadFont {
-                path: path.clone(),
-                reason: "not a TrueType/OpenType font".into(),
+        match plotters::style::register_font(FONT, FontStyle::Normal, bytes) {
+            Ok(()) => return Ok(()),
+            Err(_) => {
+                bad.get_or_insert(PlotError::BadFont {
+                    path: path.clone(),
+                    reason: "not a TrueType/OpenType font".into(),
+                });
             }
-        });
+        }
     }
-    Err(PlotError::NoFont { tried })
+    Err(bad.unwrap_or(PlotError::NoFont {
+        tried: candidates.to_vec(),
+    }))
 }
 
 fn check_size(path: &Path, (w, h): (u32, u32)) -> Result<(), PlotError> {
@@ -969,6 +983,19 @@ mod tests {
             self.color = Some(c);
             self
         }
+    }
+
+    #[test]
+    fn missing_or_invalid_fonts_are_reported() {
+        let none = [PathBuf::from("/nonexistent/font.ttf")];
+        let err = register_from(&none).unwrap_err();
+        assert!(matches!(err, PlotError::NoFont { .. }));
+        assert!(err.to_string().contains("fonts-dejavu-core"), "{err}");
+        let junk = tmp("not-a-font.ttf");
+        std::fs::write(&junk, b"definitely not a font").unwrap();
+        let err = register_from(std::slice::from_ref(&junk)).unwrap_err();
+        assert!(matches!(err, PlotError::BadFont { .. }), "{err}");
+        assert!(err.to_string().contains("not-a-font.ttf"), "{err}");
     }
 
     #[test]

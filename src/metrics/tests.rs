@@ -458,3 +458,75 @@ fn cr_ignores_a_sliver_hold_at_the_end() {
     let m = compute(&rec, &vehicle(), &MetricConfig::default());
     assert!(close(m.cr, 0.05, 1e-12), "CR {}", m.cr);
 }
+
+/// Zero input at a fixed rate: the vehicle hovers where it starts.
+struct Idle {
+    period: f64,
+}
+
+impl crate::sim::Controller for Idle {
+    fn command(&mut self, _t: f64, _x: &PhysState, r: &Reference) -> crate::sim::Command {
+        crate::sim::Command {
+            input: Input::zeros(),
+            period: self.period,
+            rate_input: 0.0,
+            rate_ref: r.rate_ref.unwrap_or(1.0 / self.period),
+        }
+    }
+    fn applied(
+        &mut self,
+        _a: &crate::model::rotors::Actuation,
+        _x: &PhysState,
+        _r: &Reference,
+        _p: f64,
+    ) {
+    }
+    fn counters(&self) -> ControlCounters {
+        ControlCounters::default()
+    }
+    fn label(&self) -> String {
+        "idle".into()
+    }
+}
+
+struct HoldAt(Vec3);
+
+impl crate::guidance::ReferenceSource for HoldAt {
+    fn at(&mut self, _t: f64, _x: &PhysState) -> Reference {
+        Reference::hold(self.0)
+    }
+}
+
+#[test]
+fn engine_record_of_a_hover_gives_the_hand_computed_metrics() {
+    // Hover 0.5 m below a held reference for 10 s at 50 Hz with zero input:
+    // the state stays put, so CSE = 0.25 T/2, TE = 0.5 T/2, MSE = 0.5,
+    // CE = 0, PWR = P_hover T/2, MXP = P_hover, CR = 0.05.
+    let v = vehicle();
+    let mut engine = crate::sim::Engine::new(&v, crate::sim::EngineConfig::default());
+    let mut x0 = PhysState::zeros();
+    x0[2] = 0.5;
+    let rec = engine.run(
+        &mut Idle { period: 0.02 },
+        &mut HoldAt(Vec3::new(0.0, 0.0, 1.0)),
+        x0,
+    );
+    assert!(rec.outcome.completed());
+    assert_eq!(rec.samples.len(), 10_001);
+    let m = compute(&rec, &v, &MetricConfig::default());
+    let t = 10.0;
+    let area = PI * v.rotor_radius * v.rotor_radius;
+    let p_hover = 4.0 * ((v.mass * v.gravity / 4.0).powi(3) / (2.0 * v.air_density * area)).sqrt();
+    assert!(close(m.cse, 0.25 * t / 2.0, 1e-9), "CSE {}", m.cse);
+    assert!(close(m.te, 0.5 * t / 2.0, 1e-9), "TE {}", m.te);
+    assert!(close(m.mse, 0.5, 1e-9), "MSE {}", m.mse);
+    assert_eq!(m.ce, 0.0);
+    assert!(close(m.pwr, p_hover * t / 2.0, 1e-9), "PWR {}", m.pwr);
+    assert!(close(m.mxp, p_hover, 1e-12), "MXP {}", m.mxp);
+    assert!(
+        close(m.cr, 0.05, 1e-12),
+        "CR {} from {} holds",
+        m.cr,
+        rec.holds.len()
+    );
+}
