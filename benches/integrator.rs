@@ -46,10 +46,15 @@ fn main() {
     let u = Input::new(0.01, -0.005, 0.001, 0.3);
     let (rtol, atol, h) = (1e-6, 1e-9, 1e-3);
 
-    let mut ours = Dopri5::new(Tolerances { rtol, atol, h_max: 0.1 });
+    let mut ours = Dopri5::new(Tolerances {
+        rtol,
+        atol,
+        h_max: 0.1,
+    });
     let (ours_ns, ours_end) = time_per_call(|| {
         let f = |y: &PhysState| derivative(&p, y, &u);
-        ours.integrate(f, 0.0, h, black_box(x0), |_| {}).expect("integrates")
+        ours.integrate(f, 0.0, h, black_box(x0), |_| {})
+            .expect("integrates")
     });
 
     let (crate_ns, crate_end) = time_per_call(|| {

@@ -12,7 +12,11 @@ use std::path::Path;
 
 fn ctx() -> Context {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    Context::new(Params::hummingbird(), &root.join("missions"), &std::env::temp_dir())
+    Context::new(
+        Params::hummingbird(),
+        &root.join("missions"),
+        &std::env::temp_dir(),
+    )
 }
 
 fn bits(x: &PhysState) -> Vec<u64> {
@@ -25,7 +29,10 @@ fn same_inputs_give_bit_identical_flights() {
     let m = c.mission("five_waypoint").unwrap();
     for spec in [
         ControllerSpec::Dlqr { rate_hz: 50.0 },
-        ControllerSpec::Coreg { rate_ref_hz: 30.0, gains: GainSourceKind::Fprb },
+        ControllerSpec::Coreg {
+            rate_ref_hz: 30.0,
+            gains: GainSourceKind::Fprb,
+        },
     ] {
         let s = c.settings(&m, spec);
         let a = fly(&c.params, &m, &s, false).unwrap();
@@ -62,7 +69,10 @@ fn stepping_one_hold_at_a_time_equals_running_whole() {
     let p = Params::hummingbird();
     let c = ctx();
     let m = c.mission("step").unwrap();
-    let cfg = EngineConfig { t_stop: 3.0, ..Default::default() };
+    let cfg = EngineConfig {
+        t_stop: 3.0,
+        ..Default::default()
+    };
     let mut ctl = FixedRateDlqr::design(&p, 0.02).unwrap();
     let mut r = TimedWaypoints::new(&m, None);
     let whole = Engine::new(&p.vehicle, cfg.clone()).run(&mut ctl, &mut r, PhysState::zeros());

@@ -158,13 +158,21 @@ impl Simulation {
     /// is kept for [`Simulation::into_record`]; without it (the daemon, which
     /// may fly for hours) they only go to the observer. `config.t_stop` may
     /// be infinite.
-    pub fn new(vehicle: &VehicleParams, config: EngineConfig, x0: PhysState, keep_record: bool) -> Self {
+    pub fn new(
+        vehicle: &VehicleParams,
+        config: EngineConfig,
+        x0: PhysState,
+        keep_record: bool,
+    ) -> Self {
         let cap = if keep_record && config.t_stop.is_finite() {
-            ((config.t_stop / config.sample_dt).floor() as usize).saturating_add(1).min(1 << 24)
+            ((config.t_stop / config.sample_dt).floor() as usize)
+                .saturating_add(1)
+                .min(1 << 24)
         } else {
             0
         };
-        let outcome = lost_control(vehicle, &x0).map(|reason| Outcome::LostControl { time: 0.0, reason });
+        let outcome =
+            lost_control(vehicle, &x0).map(|reason| Outcome::LostControl { time: 0.0, reason });
         Simulation {
             actuators: Actuators::new(vehicle, config.saturation),
             ode: Dopri5::new(config.tolerances),
@@ -198,7 +206,10 @@ impl Simulation {
     /// Replace the state (the daemon uses it for a reset); clears the outcome.
     pub fn set_state(&mut self, x: PhysState) {
         self.x = x;
-        self.outcome = lost_control(&self.vehicle, &x).map(|reason| Outcome::LostControl { time: self.t, reason });
+        self.outcome = lost_control(&self.vehicle, &x).map(|reason| Outcome::LostControl {
+            time: self.t,
+            reason,
+        });
     }
 
     /// Integrator counters.
@@ -348,7 +359,10 @@ impl Simulation {
         }
         self.t = t_end;
         if let Some(reason) = lost_control(p, &self.x) {
-            self.outcome = Some(Outcome::LostControl { time: t_end, reason });
+            self.outcome = Some(Outcome::LostControl {
+                time: t_end,
+                reason,
+            });
             return None;
         }
         if self.t >= cfg.t_stop {
