@@ -6,6 +6,9 @@
 //! Shell: [`files`] (loading from disk), [`experiments`] (figures, tables,
 //! progress), [`mavlink`] (the MAVLink face), and the CLI in `main.rs`.
 
+// Index loops in the numerical code mirror the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod autopilot;
 pub mod control;
 pub mod experiments;

@@ -237,13 +237,13 @@ impl Simulation {
         }
         let r = reference.at(t, &self.x);
         let mut stopwatch = stopwatch;
-        if let Some(sw) = stopwatch.as_deref_mut() {
+        if let Some(sw) = stopwatch.as_mut() {
             sw.start();
         }
         let cmd = controller.command(t, &self.x, &r);
         let act: Actuation = self.actuators.actuate(&cmd.input);
         controller.applied(&act, &self.x, &r, cmd.period);
-        let exec_time = match stopwatch.as_deref_mut() {
+        let exec_time = match stopwatch {
             Some(sw) => sw.stop(),
             None => 0.0,
         };
