@@ -3,9 +3,10 @@
 // OWNER: control-linalg helper.
 
 use super::discretize::reference_input;
+use super::linalg::coupled_blocks;
 use super::{DiscreteModel, Gain};
 use crate::model::linear::AugA;
-use nalgebra::Schur;
+use nalgebra::{DMatrix, Schur};
 
 /// Largest number of Francis QR sweeps in the Schur decomposition before the
 /// power-of-norms fallback is used.
@@ -21,14 +22,26 @@ pub fn spectral_radius(m: &AugA) -> f64 {
     if !m.iter().all(|x| x.is_finite()) {
         return f64::NAN;
     }
-    if let Some(schur) = Schur::try_new(*m, f64::EPSILON, SCHUR_MAX_ITER) {
-        return schur
-            .complex_eigenvalues()
-            .iter()
-            .map(|z| z.norm())
-            .fold(0.0, f64::max);
+    // The eigenvalues of a block-diagonal matrix (after a symmetric
+    // permutation) are those of its blocks: cheaper, and exact.
+    let mut radius = 0.0_f64;
+    for idx in coupled_blocks(&[m]) {
+        let n = idx.len();
+        if n == 1 {
+            radius = radius.max(m[(idx[0], idx[0])].abs());
+            continue;
+        }
+        let block = DMatrix::from_fn(n, n, |i, j| m[(idx[i], idx[j])]);
+        match Schur::try_new(block, f64::EPSILON, SCHUR_MAX_ITER) {
+            Some(schur) => {
+                for z in schur.complex_eigenvalues().iter() {
+                    radius = radius.max(z.norm());
+                }
+            }
+            None => return gelfand_radius(m),
+        }
     }
-    gelfand_radius(m)
+    radius
 }
 
 /// `||M^(2^j)||_F^(1/2^j)` for large `j`, with the scale carried in logs so
@@ -166,7 +179,11 @@ mod tests {
             gamma: nalgebra::SMatrix::<f64, 15, 4>::zeros(),
         };
         let h2 = closed_loop_h2(&model, &Gain::zeros());
-        let want: f64 = a.iter().map(|ai| 0.01 / (1.0 - ai * ai)).sum::<f64>().sqrt();
+        let want: f64 = a
+            .iter()
+            .map(|ai| 0.01 / (1.0 - ai * ai))
+            .sum::<f64>()
+            .sqrt();
         assert!((h2 - want).abs() < 1e-13 * want, "{h2} vs {want}");
         let mut unstable = model.clone();
         unstable.phi[(13, 13)] = 1.0;

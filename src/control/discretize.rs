@@ -122,7 +122,10 @@ mod tests {
             ];
             for (k, (got, want)) in checks.iter().enumerate() {
                 let rel = (got - want).abs() / want.abs();
-                assert!(rel < 1e-12, "T {t} check {k}: {got} vs {want} (rel {rel:e})");
+                assert!(
+                    rel < 1e-12,
+                    "T {t} check {k}: {got} vs {want} (rel {rel:e})"
+                );
             }
         }
     }

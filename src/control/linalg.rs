@@ -61,6 +61,7 @@ const B13: [f64; 14] = [
 ];
 /// `theta_m`: the largest 1-norm for which the [m/m] Padé approximant is
 /// accurate to double precision (Higham 2005, Table 2.3), m = 3, 5, 7, 9, 13.
+#[allow(clippy::excessive_precision)] // digits as printed by Higham (2005)
 const THETA: [f64; 5] = [
     1.495585217958292e-2,
     2.539398330063230e-1,
@@ -158,6 +159,52 @@ where
     }
 }
 
+/// Groups of indices that the matrices couple: the connected components of
+/// the undirected graph with an edge `i - j` wherever any of `mats` has a
+/// nonzero (or NaN) `(i, j)` or `(j, i)` element. Each group is ascending;
+/// groups are ordered by their smallest index.
+///
+/// Why: after a symmetric permutation the matrices are block diagonal with
+/// these groups as blocks, so a Riccati or eigenvalue problem splits exactly
+/// into independent smaller ones. The hover model of thesis eq. 3.2/3.3 with
+/// the diagonal weights of Table 3.1 splits into the x, y, z and yaw channels
+/// (5 + 5 + 3 + 2 states), which makes a DARE solve about ten times cheaper.
+/// Exact zeros survive [`expm`], LU solves and products, so the split is
+/// exact, not a thresholded approximation.
+pub fn coupled_blocks<const N: usize>(mats: &[&SMatrix<f64, N, N>]) -> Vec<Vec<usize>> {
+    let mut parent: [usize; N] = std::array::from_fn(|i| i);
+    fn root<const N: usize>(parent: &mut [usize; N], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for m in mats {
+        for j in 0..N {
+            for i in 0..N {
+                if i != j && m[(i, j)] != 0.0 {
+                    let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
+                    if ri != rj {
+                        parent[ri.max(rj)] = ri.min(rj);
+                    }
+                }
+            }
+        }
+    }
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut group_of_root = [usize::MAX; N];
+    for i in 0..N {
+        let r = root(&mut parent, i);
+        if group_of_root[r] == usize::MAX {
+            group_of_root[r] = groups.len();
+            groups.push(Vec::new());
+        }
+        groups[group_of_root[r]].push(i);
+    }
+    groups
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,7 +234,11 @@ mod tests {
                     let err = (e[(i, j)] - want).abs() / want.abs().max(1.0);
                     // exp's condition number at x is |x|: e^40 through three
                     // squarings is good to a few times 40 eps, not eps.
-                    assert!(err < 1e-13, "scale {scale} ({i},{j}): {} vs {want}", e[(i, j)]);
+                    assert!(
+                        err < 1e-13,
+                        "scale {scale} ({i},{j}): {} vs {want}",
+                        e[(i, j)]
+                    );
                 }
             }
         }
@@ -237,6 +288,25 @@ mod tests {
         assert!(expm(&m).iter().all(|x| x.is_nan()));
         m[(0, 1)] = f64::INFINITY;
         assert!(expm(&m).iter().all(|x| x.is_nan()));
+    }
+
+    #[test]
+    fn blocks_are_connected_components() {
+        let mut a = SMatrix::<f64, 5, 5>::identity();
+        a[(0, 3)] = 2.0; // 0 - 3
+        let mut b = SMatrix::<f64, 5, 5>::zeros();
+        b[(4, 1)] = f64::NAN; // NaN couples (stays visible)
+        assert_eq!(
+            coupled_blocks(&[&a, &b]),
+            vec![vec![0, 3], vec![1, 4], vec![2]]
+        );
+        assert_eq!(
+            coupled_blocks(&[&a]),
+            vec![vec![0, 3], vec![1], vec![2], vec![4]]
+        );
+        b[(2, 3)] = 1.0;
+        b[(1, 0)] = -1.0;
+        assert_eq!(coupled_blocks(&[&a, &b]), vec![vec![0, 1, 2, 3, 4]]);
     }
 
     #[test]

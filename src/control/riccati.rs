@@ -12,6 +12,7 @@
 // verified rather than trusted.
 
 use super::analysis::spectral_radius;
+use super::linalg::coupled_blocks;
 use super::{ControlError, DiscreteModel, Gain, InputWeight, LqrCost};
 use crate::model::linear::{AugA, AugB};
 use nalgebra::{Const, DimMin, SMatrix};
@@ -92,7 +93,10 @@ const NEWTON_MAX_STEPS: usize = 3;
 /// Solve the Stein equation `X = A^T X A + E` by Smith's doubling,
 /// `X_{j+1} = X_j + A_j^T X_j A_j`, `A_{j+1} = A_j^2` (needs `rho(A) < 1`;
 /// converges like `rho^(2^j)`). `None` if it does not converge.
-fn stein(a: &AugA, e: &AugA) -> Option<AugA> {
+fn stein<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    e: &SMatrix<f64, N, N>,
+) -> Option<SMatrix<f64, N, N>> {
     let mut x = *e;
     let mut a = *a;
     for _ in 0..SDA_MAX_ITER {
@@ -107,6 +111,92 @@ fn stein(a: &AugA, e: &AugA) -> Option<AugA> {
         a = a * a;
     }
     None
+}
+
+/// Calls `$f::<n>(args)` for a runtime block size `n` in 1..=15, so that
+/// every block is solved on stack matrices of its own size.
+macro_rules! with_block_size {
+    ($n:expr, $f:ident ( $($arg:expr),* )) => {
+        match $n {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            9 => $f::<9>($($arg),*),
+            10 => $f::<10>($($arg),*),
+            11 => $f::<11>($($arg),*),
+            12 => $f::<12>($($arg),*),
+            13 => $f::<13>($($arg),*),
+            14 => $f::<14>($($arg),*),
+            15 => $f::<15>($($arg),*),
+            n => Err(format!("block of {n} states (at most 15)")),
+        }
+    };
+}
+
+fn extract<const N: usize>(m: &AugA, idx: &[usize]) -> SMatrix<f64, N, N> {
+    SMatrix::<f64, N, N>::from_fn(|i, j| m[(idx[i], idx[j])])
+}
+
+fn insert<const N: usize>(out: &mut AugA, idx: &[usize], block: &SMatrix<f64, N, N>) {
+    for j in 0..N {
+        for i in 0..N {
+            out[(idx[i], idx[j])] = block[(i, j)];
+        }
+    }
+}
+
+/// Doubling on the `idx` block of `(Phi, G, Q)`; writes the block of `P`.
+fn sda_block<const N: usize>(
+    phi: &AugA,
+    g: &AugA,
+    q: &AugA,
+    idx: &[usize],
+    out: &mut AugA,
+) -> Result<(), String>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let (x, _) = sda::<N>(&extract(phi, idx), &extract(g, idx), &extract(q, idx))
+        .map_err(|e| format!("{e} (states {idx:?})"))?;
+    insert(out, idx, &x);
+    Ok(())
+}
+
+/// Stein solve on the `idx` block of `(A, E)`; writes the block of `X`.
+fn stein_block<const N: usize>(
+    a: &AugA,
+    e: &AugA,
+    idx: &[usize],
+    out: &mut AugA,
+) -> Result<(), String> {
+    let x = stein::<N>(&extract(a, idx), &extract(e, idx))
+        .ok_or_else(|| format!("Stein equation did not converge (states {idx:?})"))?;
+    insert(out, idx, &x);
+    Ok(())
+}
+
+/// The stabilising DARE solution by doubling, block by block over the groups
+/// of states that `Phi`, `G` and `Q` couple ([`coupled_blocks`]).
+fn sda_blockwise(phi: &AugA, g: &AugA, q: &AugA) -> Result<AugA, String> {
+    let mut p = AugA::zeros();
+    for idx in coupled_blocks(&[phi, g, q]) {
+        with_block_size!(idx.len(), sda_block(phi, g, q, &idx, &mut p))?;
+    }
+    Ok(p)
+}
+
+/// `X = A^T X A + E`, block by block.
+fn stein_blockwise(a: &AugA, e: &AugA) -> Result<AugA, String> {
+    let mut x = AugA::zeros();
+    for idx in coupled_blocks(&[a, e]) {
+        with_block_size!(idx.len(), stein_block(a, e, &idx, &mut x))?;
+    }
+    Ok(x)
 }
 
 fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
@@ -147,24 +237,24 @@ pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution,
     let g = model.gamma * rinv_gt;
     let g = (g + g.transpose()) * 0.5;
 
-    let (mut p, _iterations) = sda::<15>(&model.phi, &g, &cost.q).map_err(fail)?;
+    let mut p = sda_blockwise(&model.phi, &g, &cost.q).map_err(fail)?;
     check_p(&p).map_err(fail)?;
     let (mut rhs, mut k) = riccati_step(model, cost, &p);
     let mut residual = (rhs - p).norm() / p.norm();
     // Newton (Hewer) polish where doubling's rounding left a visible residual
     // (long periods, where Phi and Gamma are large and far from normal).
     for _ in 0..NEWTON_MAX_STEPS {
-        if !(residual > POLISH_ABOVE) {
+        if residual.is_nan() || residual <= POLISH_ABOVE {
             break;
         }
         let acl = model.phi - model.gamma * k;
-        let Some(x) = stein(&acl, &(rhs - p)) else {
+        let Ok(x) = stein_blockwise(&acl, &(rhs - p)) else {
             break;
         };
         let candidate = p + x;
         let (c_rhs, c_k) = riccati_step(model, cost, &candidate);
         let c_res = (c_rhs - candidate).norm() / candidate.norm();
-        if !(c_res < residual) {
+        if c_res.is_nan() || c_res >= residual {
             break;
         }
         (p, rhs, k, residual) = (candidate, c_rhs, c_k, c_res);
@@ -202,14 +292,19 @@ fn check_p(p: &AugA) -> Result<(), String> {
     let norm = p.norm();
     let asym = (p - p.transpose()).norm();
     if asym > 1e-10 * norm {
-        return Err(format!("P is not symmetric (relative asymmetry {:e})", asym / norm));
+        return Err(format!(
+            "P is not symmetric (relative asymmetry {:e})",
+            asym / norm
+        ));
     }
     if p.cholesky().is_none() {
         // Semidefinite but singular P is legitimate (Q singular); fall back to
         // the eigenvalues, with a tolerance relative to the scale of P.
         let min = p.symmetric_eigenvalues().min();
         if min < -1e-10 * norm {
-            return Err(format!("P is not positive semidefinite (eigenvalue {min:e})"));
+            return Err(format!(
+                "P is not positive semidefinite (eigenvalue {min:e})"
+            ));
         }
     }
     Ok(())
@@ -334,7 +429,11 @@ mod tests {
     /// `b^2 p^2 + (r - a^2 r - q b^2) p - q r = 0`.
     #[test]
     fn scalar_sda_matches_quadratic_root() {
-        for &(a, b, q, r) in &[(1.2, 0.5, 1.0, 2.0), (0.9, 1e-3, 10.0, 0.1), (3.0, 1.0, 0.5, 1.0)] {
+        for &(a, b, q, r) in &[
+            (1.2, 0.5, 1.0, 2.0),
+            (0.9, 1e-3, 10.0, 0.1),
+            (3.0, 1.0, 0.5, 1.0),
+        ] {
             let g = SMatrix::<f64, 1, 1>::new(b * b / r);
             let (x, _) = sda::<1>(
                 &SMatrix::<f64, 1, 1>::new(a),
@@ -344,7 +443,11 @@ mod tests {
             .unwrap();
             let (qa, qb, qc) = (b * b, r - a * a * r - q * b * b, -q * r);
             let want = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
-            assert!((x[(0, 0)] - want).abs() <= 1e-10 * want.abs(), "{} vs {want}", x[(0, 0)]);
+            assert!(
+                (x[(0, 0)] - want).abs() <= 1e-10 * want.abs(),
+                "{} vs {want}",
+                x[(0, 0)]
+            );
         }
     }
 
@@ -370,28 +473,15 @@ mod tests {
         let m = zoh(&a, &b, 0.02).unwrap();
         let mut bad = m.clone();
         bad.phi[(0, 0)] = f64::NAN;
-        assert!(solve_dare(&bad, &cost).unwrap_err().to_string().contains("not finite"));
+        assert!(solve_dare(&bad, &cost)
+            .unwrap_err()
+            .to_string()
+            .contains("not finite"));
         let mut c = cost.clone();
         c.r[(1, 1)] = -1.0;
-        assert!(solve_dare(&m, &c).unwrap_err().to_string().contains("R is not positive definite"));
-    }
-}
-#[cfg(test)]
-mod dbg {
-    use super::*;
-    use crate::control::discretize::zoh;
-    use crate::model::linear::augmented_model;
-    use crate::model::Params;
-    #[test]
-    fn dbg_resid() {
-        let params = Params::hummingbird();
-        let (a, b) = augmented_model(&params.vehicle);
-        let cost = LqrCost::from_weights(&params.lqr);
-        for i in 0..13 {
-            let t = 1e-3 * 1000f64.powf(i as f64 / 12.0);
-            let m = zoh(&a, &b, t).unwrap();
-            let s = solve_dare(&m, &cost).unwrap();
-            eprintln!("T {t:.4} res {:.2e} rho {:.6}", s.residual, s.closed_loop_radius);
-        }
+        assert!(solve_dare(&m, &c)
+            .unwrap_err()
+            .to_string()
+            .contains("R is not positive definite"));
     }
 }
