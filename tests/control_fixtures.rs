@@ -220,43 +220,50 @@ fn discretisation_dare_and_analysis_match_scipy() {
 /// Cost of the per-step operations of the co-regulated controllers (ZOH,
 /// DARE, one Riccati recursion step). Run with
 /// `cargo test --release --test control_fixtures -- --ignored --nocapture`.
-/// Timing is printed, never asserted; the assertions check that every timed
-/// call produced a valid result.
+/// Timing is printed (best of 20 batches of 100 calls, to see through other
+/// load on the machine), never asserted; the assertions check that every
+/// timed call produced a valid result.
 #[test]
 #[ignore]
 fn timing_zoh_dare_riccati_step() {
     use std::hint::black_box;
     use std::time::Instant;
+    fn best_us<F: FnMut()>(mut f: F) -> f64 {
+        let mut best = f64::INFINITY;
+        for _ in 0..20 {
+            let start = Instant::now();
+            for _ in 0..100 {
+                f();
+            }
+            best = best.min(start.elapsed().as_secs_f64() * 1e6 / 100.0);
+        }
+        best
+    }
     let params = Params::hummingbird();
     let (a, b) = augmented_model(&params.vehicle);
     let cost = LqrCost::from_weights(&params.lqr);
-    let reps = 2000;
     for &t in &[1e-3, 0.03, 1.0] {
-        let start = Instant::now();
-        let mut models = Vec::with_capacity(reps);
-        for _ in 0..reps {
-            models.push(zoh(black_box(&a), black_box(&b), black_box(t)).unwrap());
-        }
-        let zoh_us = start.elapsed().as_secs_f64() * 1e6 / reps as f64;
-        let start = Instant::now();
         let mut worst = 0.0_f64;
-        for m in &models {
-            let s = solve_dare(black_box(m), black_box(&cost)).unwrap();
+        let zoh_us = best_us(|| {
+            black_box(zoh(black_box(&a), black_box(&b), black_box(t)).unwrap());
+        });
+        let m = zoh(&a, &b, t).unwrap();
+        let dare_us = best_us(|| {
+            let s = solve_dare(black_box(&m), black_box(&cost)).unwrap();
             worst = worst.max(s.residual);
-        }
-        let dare_us = start.elapsed().as_secs_f64() * 1e6 / reps as f64;
-        let m = &models[0];
-        let p0 = solve_dare(m, &cost).unwrap().p;
-        let start = Instant::now();
+        });
+        let both_us = best_us(|| {
+            let m = zoh(black_box(&a), black_box(&b), black_box(t)).unwrap();
+            black_box(solve_dare(&m, black_box(&cost)).unwrap());
+        });
+        let p0 = solve_dare(&m, &cost).unwrap().p;
         let mut p = p0;
-        for _ in 0..reps {
-            p = riccati_step(black_box(m), black_box(&cost), black_box(&p)).0;
-        }
-        let step_us = start.elapsed().as_secs_f64() * 1e6 / reps as f64;
+        let step_us = best_us(|| {
+            p = riccati_step(black_box(&m), black_box(&cost), black_box(&p)).0;
+        });
         eprintln!(
-            "T {t:>6} s: zoh {zoh_us:7.2} us, solve_dare {dare_us:7.2} us, \
-             zoh+dare {:7.2} us, riccati_step {step_us:6.2} us",
-            zoh_us + dare_us
+            "T {t:>6} s: zoh {zoh_us:6.2} us, solve_dare {dare_us:6.2} us, \
+             zoh+solve_dare {both_us:6.2} us, riccati_step {step_us:5.2} us"
         );
         assert!(worst < 1e-12);
         assert!((p - p0).norm() < 1e-9 * p0.norm());

@@ -2,7 +2,7 @@
 //! `Gamma = int_0^T e^{A s} B ds`, both read off `expm([[A, B], [0, 0]] T)`.
 // OWNER: control-linalg helper.
 
-use super::linalg::expm;
+use super::linalg::expm_blockwise;
 use super::{ControlError, DiscreteModel, PERIOD_MAX, PERIOD_MIN};
 use crate::model::linear::{AugA, AugB};
 use nalgebra::SMatrix;
@@ -32,14 +32,15 @@ fn check_period(period: f64) -> Result<(), ControlError> {
 /// Errors if the period is outside [`super::PERIOD_MIN`, `super::PERIOD_MAX`].
 ///
 /// `expm([[A, B], [0, 0]] T) = [[Phi, Gamma], [0, I]]` (Van Loan 1978), with
-/// the 19 x 19 exponential from [`expm`]. A non-finite `A` or `B` gives a
+/// the 19 x 19 exponential from [`expm_blockwise`] (the x, y, z and yaw
+/// channels are exponentiated separately; exact). A non-finite `A` or `B` gives a
 /// `Phi`/`Gamma` of NaN, which `solve_dare` rejects with a named error.
 pub fn zoh(a: &AugA, b: &AugB, period: f64) -> Result<DiscreteModel, ControlError> {
     check_period(period)?;
     let mut m = SMatrix::<f64, 19, 19>::zeros();
     m.fixed_view_mut::<15, 15>(0, 0).copy_from(&(a * period));
     m.fixed_view_mut::<15, 4>(0, 15).copy_from(&(b * period));
-    let e = expm(&m);
+    let e = expm_blockwise(&m);
     Ok(DiscreteModel {
         period,
         phi: e.fixed_view::<15, 15>(0, 0).into_owned(),
@@ -60,7 +61,7 @@ pub fn reference_input_zoh(a: &AugA, period: f64) -> Result<RefB, ControlError> 
     m.fixed_view_mut::<15, 15>(0, 0).copy_from(&(a * period));
     m.fixed_view_mut::<15, 3>(0, 15)
         .copy_from(&(reference_input() * period));
-    let e = expm(&m);
+    let e = expm_blockwise(&m);
     Ok(e.fixed_view::<15, 3>(0, 15).into_owned())
 }
 

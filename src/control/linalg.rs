@@ -205,6 +205,80 @@ pub fn coupled_blocks<const N: usize>(mats: &[&SMatrix<f64, N, N>]) -> Vec<Vec<u
     groups
 }
 
+/// `with_block_size!(n, f(args), otherwise)` calls `f::<n>(args)` for a
+/// runtime size `n` in 1..=19 (19 = the ZOH block matrix), so that each block
+/// of a split problem runs on stack matrices of its own size; `otherwise` for
+/// any other `n`.
+macro_rules! with_block_size {
+    ($n:expr, $f:ident ( $($arg:expr),* ), $otherwise:expr) => {
+        match $n {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            9 => $f::<9>($($arg),*),
+            10 => $f::<10>($($arg),*),
+            11 => $f::<11>($($arg),*),
+            12 => $f::<12>($($arg),*),
+            13 => $f::<13>($($arg),*),
+            14 => $f::<14>($($arg),*),
+            15 => $f::<15>($($arg),*),
+            16 => $f::<16>($($arg),*),
+            17 => $f::<17>($($arg),*),
+            18 => $f::<18>($($arg),*),
+            19 => $f::<19>($($arg),*),
+            _ => $otherwise,
+        }
+    };
+}
+pub(crate) use with_block_size;
+
+/// `e^M` of a `B x B` block read through `get`, written through `put`
+/// (block-local indices; closures so that the full size stays free).
+fn expm_block<const B: usize>(
+    get: &dyn Fn(usize, usize) -> f64,
+    put: &mut dyn FnMut(usize, usize, f64),
+) where
+    Const<B>: DimMin<Const<B>, Output = Const<B>>,
+{
+    let e = expm(&SMatrix::<f64, B, B>::from_fn(get));
+    for j in 0..B {
+        for i in 0..B {
+            put(i, j, e[(i, j)]);
+        }
+    }
+}
+
+/// [`expm`] block by block: `e^M` of a matrix that is block diagonal after a
+/// symmetric permutation ([`coupled_blocks`]) is block diagonal with the
+/// exponentials of the blocks. Exact, and for the ZOH matrix of the hover
+/// model (four channels of 6, 6, 4 and 3 states and inputs) several times
+/// cheaper than the full 19 x 19 exponential. Falls back to the full [`expm`]
+/// for a single block or blocks larger than 19. A non-finite element makes
+/// its own block NaN (see [`expm`]); the other blocks stay exact.
+pub fn expm_blockwise<const N: usize>(m: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let blocks = coupled_blocks(&[m]);
+    if blocks.len() == 1 || blocks.iter().any(|b| b.len() > 19) {
+        return expm(m);
+    }
+    let mut out = SMatrix::<f64, N, N>::zeros();
+    for idx in &blocks {
+        let n = idx.len();
+        // n <= 19 was checked above, so the fallback arm is never taken
+        let get = |i: usize, j: usize| m[(idx[i], idx[j])];
+        let mut put = |i: usize, j: usize, v: f64| out[(idx[i], idx[j])] = v;
+        with_block_size!(n, expm_block(&get, &mut put), ());
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -288,6 +362,26 @@ mod tests {
         assert!(expm(&m).iter().all(|x| x.is_nan()));
         m[(0, 1)] = f64::INFINITY;
         assert!(expm(&m).iter().all(|x| x.is_nan()));
+    }
+
+    /// Block-diagonal after permutation: blockwise and full agree.
+    #[test]
+    fn blockwise_expm_equals_full() {
+        let mut m = SMatrix::<f64, 6, 6>::zeros();
+        // block {0, 3, 5}: a rotation plus decay; block {1, 4}: Jordan; {2}: scalar
+        m[(0, 3)] = -2.0;
+        m[(3, 0)] = 2.0;
+        m[(5, 5)] = -0.5;
+        m[(5, 0)] = 1.0;
+        m[(1, 1)] = 0.3;
+        m[(4, 4)] = 0.3;
+        m[(1, 4)] = 7.0;
+        m[(2, 2)] = -4.0;
+        let full = expm(&m);
+        let blocks = expm_blockwise(&m);
+        assert!((full - blocks).norm() < 1e-13 * full.norm());
+        assert_eq!(blocks[(0, 1)], 0.0);
+        assert!((blocks[(2, 2)] - (-4.0_f64).exp()).abs() < 1e-16);
     }
 
     #[test]

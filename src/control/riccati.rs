@@ -2,17 +2,28 @@
 //! one forward Riccati recursion step (the FPRB controller of thesis 4.1).
 // OWNER: control-linalg helper.
 //
-// Algorithm: the structured doubling algorithm (SDA-1 of Chu, Fan & Lin 2005,
-// "A structure-preserving doubling algorithm for continuous-time algebraic
-// Riccati equations", and Lin & Xu 2006 for the DARE form). It needs no
+// Algorithm: the structure-preserving doubling algorithm (SDA) for the DARE
+// (Chu, Fan, Lin & Wang 2004, "Structure-preserving algorithms for periodic
+// discrete-time algebraic Riccati equations", Int. J. Control 77; convergence
+// theory in Lin & Xu 2006, SIAM J. Matrix Anal. Appl. 28). It needs no
 // eigen- or Schur decomposition, converges quadratically (the error falls like
 // rho^(2^k) with rho the closed-loop spectral radius), and each step costs a
 // handful of fixed-size products and one LU solve. It is followed by an
 // explicit residual check and the stabilising / PSD checks, so the answer is
 // verified rather than trusted.
+//
+// Speed: the doubling runs block by block over the groups of states that
+// Phi, G = Gamma R^-1 Gamma' and Q couple (linalg::coupled_blocks). For the
+// hover model with the diagonal Table 3.1 weights these are the x, y, z and
+// yaw channels (5 + 5 + 3 + 2 states); the split is exact (structural zeros
+// stay exactly zero through expm and the solves) and makes a solve about ten
+// times cheaper than doubling on the full 15 x 15 problem. Where doubling's
+// rounding leaves a relative residual above 1e-13 (long periods, where Phi
+// and Gamma are large and far from normal), Newton (Hewer) steps with a
+// blockwise Stein solve bring it to ~1e-16.
 
 use super::analysis::spectral_radius;
-use super::linalg::coupled_blocks;
+use super::linalg::{coupled_blocks, with_block_size};
 use super::{ControlError, DiscreteModel, Gain, InputWeight, LqrCost};
 use crate::model::linear::{AugA, AugB};
 use nalgebra::{Const, DimMin, SMatrix};
@@ -39,8 +50,9 @@ const SDA_TOL: f64 = 1e-14;
 /// Largest accepted relative Riccati residual after convergence.
 pub const RESIDUAL_MAX: f64 = 1e-8;
 
-/// Structured doubling for `X = A' X A - A' X G (I + X G)^-1 ... ` in the
-/// form `X = Q + A' X (I + G X)^-1 A` with `G = B R^-1 B'`:
+/// Structure-preserving doubling for the DARE written as
+/// `X = Q + A' X (I + G X)^-1 A` with `G = B R^-1 B'` (equal to the usual
+/// form by the matrix inversion lemma):
 /// `W = I + G_k H_k`, `A_{k+1} = A_k W^-1 A_k`,
 /// `G_{k+1} = G_k + A_k W^-1 G_k A_k'`, `H_{k+1} = H_k + A_k' H_k W^-1 A_k`;
 /// `H_k` converges to the stabilising solution. Returns `(X, iterations)`.
@@ -113,31 +125,6 @@ fn stein<const N: usize>(
     None
 }
 
-/// Calls `$f::<n>(args)` for a runtime block size `n` in 1..=15, so that
-/// every block is solved on stack matrices of its own size.
-macro_rules! with_block_size {
-    ($n:expr, $f:ident ( $($arg:expr),* )) => {
-        match $n {
-            1 => $f::<1>($($arg),*),
-            2 => $f::<2>($($arg),*),
-            3 => $f::<3>($($arg),*),
-            4 => $f::<4>($($arg),*),
-            5 => $f::<5>($($arg),*),
-            6 => $f::<6>($($arg),*),
-            7 => $f::<7>($($arg),*),
-            8 => $f::<8>($($arg),*),
-            9 => $f::<9>($($arg),*),
-            10 => $f::<10>($($arg),*),
-            11 => $f::<11>($($arg),*),
-            12 => $f::<12>($($arg),*),
-            13 => $f::<13>($($arg),*),
-            14 => $f::<14>($($arg),*),
-            15 => $f::<15>($($arg),*),
-            n => Err(format!("block of {n} states (at most 15)")),
-        }
-    };
-}
-
 fn extract<const N: usize>(m: &AugA, idx: &[usize]) -> SMatrix<f64, N, N> {
     SMatrix::<f64, N, N>::from_fn(|i, j| m[(idx[i], idx[j])])
 }
@@ -185,7 +172,11 @@ fn stein_block<const N: usize>(
 fn sda_blockwise(phi: &AugA, g: &AugA, q: &AugA) -> Result<AugA, String> {
     let mut p = AugA::zeros();
     for idx in coupled_blocks(&[phi, g, q]) {
-        with_block_size!(idx.len(), sda_block(phi, g, q, &idx, &mut p))?;
+        with_block_size!(
+            idx.len(),
+            sda_block(phi, g, q, &idx, &mut p),
+            Err(format!("block of {} states", idx.len()))
+        )?;
     }
     Ok(p)
 }
@@ -194,7 +185,11 @@ fn sda_blockwise(phi: &AugA, g: &AugA, q: &AugA) -> Result<AugA, String> {
 fn stein_blockwise(a: &AugA, e: &AugA) -> Result<AugA, String> {
     let mut x = AugA::zeros();
     for idx in coupled_blocks(&[a, e]) {
-        with_block_size!(idx.len(), stein_block(a, e, &idx, &mut x))?;
+        with_block_size!(
+            idx.len(),
+            stein_block(a, e, &idx, &mut x),
+            Err(format!("block of {} states", idx.len()))
+        )?;
     }
     Ok(x)
 }
@@ -206,10 +201,16 @@ fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
 /// Solve the DARE for the model; errors (with the period) when no stabilising
 /// solution exists or the solver fails to converge.
 ///
-/// Checks, each a named error: finite model and cost; `R` symmetric positive
-/// definite; doubling converged; `P` finite, symmetric and positive
-/// semidefinite; relative residual below [`RESIDUAL_MAX`]; closed-loop
-/// spectral radius `< 1`.
+/// Doubling block by block over the decoupled channels, then Newton steps if
+/// the residual is above `1e-13` (see the module notes). Needs `(Phi, Gamma)`
+/// stabilisable and `(Q, Phi)` detectable, as every DLQR design does; both
+/// hold for the hover model with the Table 3.1 weights at every period in
+/// [`super::PERIOD_MIN`, `super::PERIOD_MAX`] (tested).
+///
+/// Checks, each a named error: finite model and cost; `Q`, `R` symmetric and
+/// `R` positive definite; doubling converged; `P` finite, symmetric and
+/// positive semidefinite; relative residual below [`RESIDUAL_MAX`];
+/// closed-loop spectral radius `< 1`.
 pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution, ControlError> {
     let fail = |reason: String| ControlError::NoStabilisingSolution {
         period: model.period,
@@ -390,8 +391,9 @@ mod tests {
     }
 
     /// Thesis 3.6.3.1 / Fig. 3.4: the gain norm falls as the period grows.
-    /// Measured on our model: strictly decreasing over 1 ms .. 1 s
-    /// (about 2.4e4 at 1 ms down to about 30 at 1 s; values printed).
+    /// Measured on our model: strictly decreasing over 1 ms .. 1 s, from
+    /// about 39.8 at 1 ms to 1.32 at 1 s (values printed; SciPy agrees, see
+    /// the fixture's `gain_norm`).
     #[test]
     fn gain_norm_falls_with_period() {
         let (a, b, cost) = setup();
@@ -448,6 +450,30 @@ mod tests {
                 "{} vs {want}",
                 x[(0, 0)]
             );
+        }
+    }
+
+    /// The block-by-block solve equals one doubling on the full 15 x 15
+    /// problem, and a Q that couples every channel (one 15-state block) still
+    /// solves accurately.
+    #[test]
+    fn blockwise_equals_full_and_coupled_q_solves() {
+        let (a, b, cost) = setup();
+        for &t in &[1e-3, 0.05, 1.0] {
+            let m = zoh(&a, &b, t).unwrap();
+            let g = m.gamma * cost.r.cholesky().unwrap().solve(&m.gamma.transpose());
+            let g = (g + g.transpose()) * 0.5;
+            let (full, _) = sda::<15>(&m.phi, &g, &cost.q).unwrap();
+            let blocks = sda_blockwise(&m.phi, &g, &cost.q).unwrap();
+            let rel = (full - blocks).norm() / full.norm();
+            assert!(rel < 1e-10, "T {t}: {rel:e}");
+            let mut coupled = cost.clone();
+            for i in 0..14 {
+                coupled.q[(i, i + 1)] = 1.0;
+                coupled.q[(i + 1, i)] = 1.0;
+            }
+            let s = solve_dare(&m, &coupled).unwrap();
+            assert!(s.residual < 1e-12 && s.closed_loop_radius < 1.0, "T {t}");
         }
     }
 
