@@ -27,11 +27,12 @@
 
 use coreg::control::analysis::{closed_loop_h2, gain_norm, spectral_radius};
 use coreg::control::discretize::{reference_input, reference_input_zoh, zoh};
+use coreg::control::linalg::expm;
 use coreg::control::riccati::{gain_from_p, riccati_step, solve_dare};
 use coreg::control::LqrCost;
 use coreg::model::linear::{augmented_model, AugA};
 use coreg::model::Params;
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, SMatrix};
 use serde::Deserialize;
 
 #[derive(Deserialize)]
@@ -41,6 +42,14 @@ struct Fixture {
     q: Vec<Vec<f64>>,
     r: Vec<Vec<f64>>,
     cases: Vec<Case>,
+    expm_cases: Vec<ExpmCase>,
+}
+
+#[derive(Deserialize)]
+struct ExpmCase {
+    norm1: f64,
+    m: Vec<Vec<f64>>,
+    e: Vec<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -128,6 +137,26 @@ fn model_matches_fixture_exactly() {
     assert!(fx.cases.len() >= 12);
 }
 
+/// Dense, non-normal 6 x 6 matrix at 1-norms 0.01 .. 60 (every Padé degree
+/// and up to four squarings) against `scipy.linalg.expm`: `1e-12` relative
+/// (Frobenius); both are backward stable to a small multiple of `eps` times
+/// the norm, so differences grow with the norm but stay far below this.
+#[test]
+fn expm_matches_scipy_on_dense_matrices() {
+    let fx = load();
+    assert!(fx.expm_cases.len() >= 5);
+    for c in &fx.expm_cases {
+        let m = SMatrix::<f64, 6, 6>::from_fn(|i, j| c.m[i][j]);
+        let got = to_dm(&expm(&m));
+        let e = compare(&got, &dm(&c.e), 1e-12);
+        eprintln!(
+            "||M||_1 {:>5}: expm relative error {:.1e}",
+            c.norm1, e.whole
+        );
+        assert!(e.whole < 1e-12, "||M||_1 {}: {:e}", c.norm1, e.whole);
+    }
+}
+
 #[test]
 fn discretisation_dare_and_analysis_match_scipy() {
     let fx = load();
@@ -146,6 +175,30 @@ fn discretisation_dare_and_analysis_match_scipy() {
         let phi_e = compare(&to_dm(&m.phi), &dm(&c.phi), 1e-13);
         let gam_e = compare(&to_dm(&m.gamma), &dm(&c.gamma), 1e-13);
         check("Phi", t, &phi_e, 1e-12, 1e-10, 1e-14);
+        // zoh exponentiates channel by channel; the full 19 x 19 exponential
+        // must give the same Phi and Gamma.
+        let mut blk = SMatrix::<f64, 19, 19>::zeros();
+        blk.fixed_view_mut::<15, 15>(0, 0).copy_from(&(a * t));
+        blk.fixed_view_mut::<15, 4>(0, 15).copy_from(&(b * t));
+        let full = expm(&blk);
+        let full_phi = to_dm(&full.fixed_view::<15, 15>(0, 0).into_owned());
+        let full_gam = to_dm(&full.fixed_view::<15, 4>(0, 15).into_owned());
+        check(
+            "full expm Phi",
+            t,
+            &compare(&full_phi, &dm(&c.phi), 1e-13),
+            1e-12,
+            1e-10,
+            1e-14,
+        );
+        check(
+            "full expm Gamma",
+            t,
+            &compare(&full_gam, &dm(&c.gamma), 1e-13),
+            1e-12,
+            1e-10,
+            1e-14,
+        );
         check("Gamma", t, &gam_e, 1e-12, 1e-10, 1e-14);
 
         let brd = reference_input_zoh(&a, t).unwrap();

@@ -16,6 +16,10 @@ in [1 ms, 1 s] (plus the 20 ms and 30 ms used in the thesis experiments) writes:
   gain_norm   largest singular value of K
   residual    SciPy's own relative DARE residual ||rhs(P) - P||_F / ||P||_F
 
+and, to test the matrix exponential on dense non-normal matrices on every
+Pade branch, expm of one fixed pseudo-random 6x6 matrix (numpy default_rng,
+seed 2017, scaled to 1-norms from 0.01 to 60).
+
 into tests/fixtures/control/dlqr_reference.json (floats via repr: full double
 precision).
 
@@ -127,6 +131,13 @@ def main():
         )
         print(f"T {t:.5f}  radius {radius:.6f}  h2 {h2:.6e}  ||K|| {cases[-1]['gain_norm']:.6e}"
               f"  residual {cases[-1]['residual']:.2e}")
+    rng = np.random.default_rng(2017)
+    m0 = rng.standard_normal((6, 6))
+    m0 /= np.linalg.norm(m0, 1)
+    expm_cases = []
+    for scale in [0.01, 0.2, 0.9, 2.0, 5.0, 60.0]:
+        m = m0 * scale
+        expm_cases.append({"norm1": float(scale), "m": mat(m), "e": mat(sla.expm(m))})
     out = {
         "generator": "tools/gen_control_fixtures.py",
         "numpy": np.__version__,
@@ -137,6 +148,7 @@ def main():
         "q": mat(q),
         "r": mat(r),
         "cases": cases,
+        "expm_cases": expm_cases,
     }
     path = os.path.join("tests", "fixtures", "control", "dlqr_reference.json")
     os.makedirs(os.path.dirname(path), exist_ok=True)

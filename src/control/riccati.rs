@@ -407,6 +407,34 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// Any period in the accepted range (log-uniform): stabilising,
+        /// accurate, finite H2.
+        #[test]
+        fn dare_at_any_period(log_t in -3.0_f64..=0.0) {
+            let (a, b, cost) = setup();
+            let t = 10f64.powf(log_t).clamp(PERIOD_MIN, PERIOD_MAX);
+            let m = zoh(&a, &b, t).unwrap();
+            let s = solve_dare(&m, &cost).unwrap();
+            proptest::prop_assert!(s.residual < 1e-12, "T {}: {:e}", t, s.residual);
+            proptest::prop_assert!(s.closed_loop_radius < 1.0);
+            let h2 = crate::control::analysis::closed_loop_h2(&m, &s.k);
+            proptest::prop_assert!(h2.is_finite() && h2 > 0.0);
+        }
+    }
+
+    /// Garbage in, NaN out, no panic.
+    #[test]
+    fn nan_p_gives_nan_gain_without_panic() {
+        let (a, b, cost) = setup();
+        let m = zoh(&a, &b, 0.02).unwrap();
+        let p = AugA::from_element(f64::NAN);
+        assert!(gain_from_p(&m, &cost, &p).iter().all(|x| x.is_nan()));
+        let (next, k) = riccati_step(&m, &cost, &p);
+        assert!(k.iter().all(|x| x.is_nan()) && next.iter().all(|x| x.is_nan()));
+    }
+
     /// Iterating the forward recursion from P = Q converges to the DARE
     /// solution (fixed point of `riccati_step`), and its K agrees.
     #[test]
