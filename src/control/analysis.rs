@@ -14,7 +14,10 @@ const SCHUR_MAX_ITER: usize = 2000;
 
 /// Largest eigenvalue modulus of a square matrix.
 ///
-/// From the real Schur form (nalgebra's Francis double-shift QR). Should that
+/// Block by block over the groups of states the matrix couples
+/// ([`coupled_blocks`]: for a closed loop of the hover model, the four
+/// channels), each from its real Schur form (nalgebra's Francis double-shift
+/// QR). Should that
 /// not converge, the fallback is Gelfand's formula `rho = lim ||M^(2^j)||^(1/2^j)`
 /// over 60 normalised squarings, an upper bound that converges to `rho`.
 /// NaN for a non-finite matrix.

@@ -35,7 +35,8 @@ pub struct DareSolution {
     pub p: AugA,
     /// `K = (R + Gamma^T P Gamma)^-1 Gamma^T P Phi`.
     pub k: Gain,
-    /// Relative Riccati residual `||rhs(P) - P||_F / ||P||_F`.
+    /// Relative Riccati residual `||rhs(P) - P||_F / ||P||_F`, with `rhs` the
+    /// Joseph-form right-hand side of [`riccati_step`].
     pub residual: f64,
     /// Spectral radius of `Phi - Gamma K` (< 1 for a stabilising solution).
     pub closed_loop_radius: f64,
@@ -241,7 +242,8 @@ pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution,
     let mut p = sda_blockwise(&model.phi, &g, &cost.q).map_err(fail)?;
     check_p(&p).map_err(fail)?;
     let (mut rhs, mut k) = riccati_step(model, cost, &p);
-    let mut residual = (rhs - p).norm() / p.norm();
+    let mut residual = relative_residual(&rhs, &p);
+    let mut polished = false;
     // Newton (Hewer) polish where doubling's rounding left a visible residual
     // (long periods, where Phi and Gamma are large and far from normal).
     for _ in 0..NEWTON_MAX_STEPS {
@@ -254,16 +256,19 @@ pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution,
         };
         let candidate = p + x;
         let (c_rhs, c_k) = riccati_step(model, cost, &candidate);
-        let c_res = (c_rhs - candidate).norm() / candidate.norm();
+        let c_res = relative_residual(&c_rhs, &candidate);
         if c_res.is_nan() || c_res >= residual {
             break;
         }
         (p, rhs, k, residual) = (candidate, c_rhs, c_k, c_res);
+        polished = true;
     }
     if !all_finite(&k) {
         return Err(fail("R + Gamma' P Gamma is singular".into()));
     }
-    check_p(&p).map_err(fail)?;
+    if polished {
+        check_p(&p).map_err(fail)?;
+    }
     if residual.is_nan() || residual > RESIDUAL_MAX {
         return Err(fail(format!(
             "relative Riccati residual {residual:e} exceeds {RESIDUAL_MAX:e}"
@@ -282,6 +287,18 @@ pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution,
         residual,
         closed_loop_radius: radius,
     })
+}
+
+/// `||rhs - P||_F / ||P||_F`, or the absolute residual for `P = 0` (a
+/// legitimate solution for `Q = 0` and a stable `Phi`).
+fn relative_residual(rhs: &AugA, p: &AugA) -> f64 {
+    let d = (rhs - p).norm();
+    let n = p.norm();
+    if n > 0.0 {
+        d / n
+    } else {
+        d
+    }
 }
 
 /// `P` finite, symmetric (to `1e-10` relative: doubling symmetrises every
