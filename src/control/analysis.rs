@@ -3,9 +3,10 @@
 // OWNER: control-linalg helper.
 
 use super::discretize::reference_input;
+use super::linalg::coupled_blocks;
 use super::{DiscreteModel, Gain};
 use crate::model::linear::AugA;
-use nalgebra::Schur;
+use nalgebra::{DMatrix, Schur};
 
 /// Largest number of Francis QR sweeps in the Schur decomposition before the
 /// power-of-norms fallback is used.
@@ -13,7 +14,10 @@ const SCHUR_MAX_ITER: usize = 2000;
 
 /// Largest eigenvalue modulus of a square matrix.
 ///
-/// From the real Schur form (nalgebra's Francis double-shift QR). Should that
+/// Block by block over the groups of states the matrix couples
+/// ([`coupled_blocks`]: for a closed loop of the hover model, the four
+/// channels), each from its real Schur form (nalgebra's Francis double-shift
+/// QR). Should that
 /// not converge, the fallback is Gelfand's formula `rho = lim ||M^(2^j)||^(1/2^j)`
 /// over 60 normalised squarings, an upper bound that converges to `rho`.
 /// NaN for a non-finite matrix.
@@ -21,14 +25,26 @@ pub fn spectral_radius(m: &AugA) -> f64 {
     if !m.iter().all(|x| x.is_finite()) {
         return f64::NAN;
     }
-    if let Some(schur) = Schur::try_new(*m, f64::EPSILON, SCHUR_MAX_ITER) {
-        return schur
-            .complex_eigenvalues()
-            .iter()
-            .map(|z| z.norm())
-            .fold(0.0, f64::max);
+    // The eigenvalues of a block-diagonal matrix (after a symmetric
+    // permutation) are those of its blocks: cheaper, and exact.
+    let mut radius = 0.0_f64;
+    for idx in coupled_blocks(&[m]) {
+        let n = idx.len();
+        if n == 1 {
+            radius = radius.max(m[(idx[0], idx[0])].abs());
+            continue;
+        }
+        let block = DMatrix::from_fn(n, n, |i, j| m[(idx[i], idx[j])]);
+        match Schur::try_new(block, f64::EPSILON, SCHUR_MAX_ITER) {
+            Some(schur) => {
+                for z in schur.complex_eigenvalues().iter() {
+                    radius = radius.max(z.norm());
+                }
+            }
+            None => return gelfand_radius(m),
+        }
     }
-    gelfand_radius(m)
+    radius
 }
 
 /// `||M^(2^j)||_F^(1/2^j)` for large `j`, with the scale carried in logs so

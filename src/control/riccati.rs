@@ -2,16 +2,28 @@
 //! one forward Riccati recursion step (the FPRB controller of thesis 4.1).
 // OWNER: control-linalg helper.
 //
-// Algorithm: the structured doubling algorithm (SDA-1 of Chu, Fan & Lin 2005,
-// "A structure-preserving doubling algorithm for continuous-time algebraic
-// Riccati equations", and Lin & Xu 2006 for the DARE form). It needs no
+// Algorithm: the structure-preserving doubling algorithm (SDA) for the DARE
+// (Chu, Fan, Lin & Wang 2004, "Structure-preserving algorithms for periodic
+// discrete-time algebraic Riccati equations", Int. J. Control 77; convergence
+// theory in Lin & Xu 2006, SIAM J. Matrix Anal. Appl. 28). It needs no
 // eigen- or Schur decomposition, converges quadratically (the error falls like
 // rho^(2^k) with rho the closed-loop spectral radius), and each step costs a
 // handful of fixed-size products and one LU solve. It is followed by an
 // explicit residual check and the stabilising / PSD checks, so the answer is
 // verified rather than trusted.
+//
+// Speed: the doubling runs block by block over the groups of states that
+// Phi, G = Gamma R^-1 Gamma' and Q couple (linalg::coupled_blocks). For the
+// hover model with the diagonal Table 3.1 weights these are the x, y, z and
+// yaw channels (5 + 5 + 3 + 2 states); the split is exact (structural zeros
+// stay exactly zero through expm and the solves) and makes a solve about ten
+// times cheaper than doubling on the full 15 x 15 problem. Where doubling's
+// rounding leaves a relative residual above 1e-13 (long periods, where Phi
+// and Gamma are large and far from normal), Newton (Hewer) steps with a
+// blockwise Stein solve bring it to ~1e-16.
 
 use super::analysis::spectral_radius;
+use super::linalg::{coupled_blocks, with_block_size};
 use super::{ControlError, DiscreteModel, Gain, InputWeight, LqrCost};
 use crate::model::linear::{AugA, AugB};
 use nalgebra::{Const, DimMin, SMatrix};
@@ -23,7 +35,8 @@ pub struct DareSolution {
     pub p: AugA,
     /// `K = (R + Gamma^T P Gamma)^-1 Gamma^T P Phi`.
     pub k: Gain,
-    /// Relative Riccati residual `||rhs(P) - P||_F / ||P||_F`.
+    /// Relative Riccati residual `||rhs(P) - P||_F / ||P||_F`, with `rhs` the
+    /// Joseph-form right-hand side of [`riccati_step`].
     pub residual: f64,
     /// Spectral radius of `Phi - Gamma K` (< 1 for a stabilising solution).
     pub closed_loop_radius: f64,
@@ -38,8 +51,9 @@ const SDA_TOL: f64 = 1e-14;
 /// Largest accepted relative Riccati residual after convergence.
 pub const RESIDUAL_MAX: f64 = 1e-8;
 
-/// Structured doubling for `X = A' X A - A' X G (I + X G)^-1 ... ` in the
-/// form `X = Q + A' X (I + G X)^-1 A` with `G = B R^-1 B'`:
+/// Structure-preserving doubling for the DARE written as
+/// `X = Q + A' X (I + G X)^-1 A` with `G = B R^-1 B'` (equal to the usual
+/// form by the matrix inversion lemma):
 /// `W = I + G_k H_k`, `A_{k+1} = A_k W^-1 A_k`,
 /// `G_{k+1} = G_k + A_k W^-1 G_k A_k'`, `H_{k+1} = H_k + A_k' H_k W^-1 A_k`;
 /// `H_k` converges to the stabilising solution. Returns `(X, iterations)`.
@@ -92,7 +106,10 @@ const NEWTON_MAX_STEPS: usize = 3;
 /// Solve the Stein equation `X = A^T X A + E` by Smith's doubling,
 /// `X_{j+1} = X_j + A_j^T X_j A_j`, `A_{j+1} = A_j^2` (needs `rho(A) < 1`;
 /// converges like `rho^(2^j)`). `None` if it does not converge.
-fn stein(a: &AugA, e: &AugA) -> Option<AugA> {
+fn stein<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    e: &SMatrix<f64, N, N>,
+) -> Option<SMatrix<f64, N, N>> {
     let mut x = *e;
     let mut a = *a;
     for _ in 0..SDA_MAX_ITER {
@@ -109,6 +126,75 @@ fn stein(a: &AugA, e: &AugA) -> Option<AugA> {
     None
 }
 
+fn extract<const N: usize>(m: &AugA, idx: &[usize]) -> SMatrix<f64, N, N> {
+    SMatrix::<f64, N, N>::from_fn(|i, j| m[(idx[i], idx[j])])
+}
+
+fn insert<const N: usize>(out: &mut AugA, idx: &[usize], block: &SMatrix<f64, N, N>) {
+    for j in 0..N {
+        for i in 0..N {
+            out[(idx[i], idx[j])] = block[(i, j)];
+        }
+    }
+}
+
+/// Doubling on the `idx` block of `(Phi, G, Q)`; writes the block of `P`.
+fn sda_block<const N: usize>(
+    phi: &AugA,
+    g: &AugA,
+    q: &AugA,
+    idx: &[usize],
+    out: &mut AugA,
+) -> Result<(), String>
+where
+    Const<N>: DimMin<Const<N>, Output = Const<N>>,
+{
+    let (x, _) = sda::<N>(&extract(phi, idx), &extract(g, idx), &extract(q, idx))
+        .map_err(|e| format!("{e} (states {idx:?})"))?;
+    insert(out, idx, &x);
+    Ok(())
+}
+
+/// Stein solve on the `idx` block of `(A, E)`; writes the block of `X`.
+fn stein_block<const N: usize>(
+    a: &AugA,
+    e: &AugA,
+    idx: &[usize],
+    out: &mut AugA,
+) -> Result<(), String> {
+    let x = stein::<N>(&extract(a, idx), &extract(e, idx))
+        .ok_or_else(|| format!("Stein equation did not converge (states {idx:?})"))?;
+    insert(out, idx, &x);
+    Ok(())
+}
+
+/// The stabilising DARE solution by doubling, block by block over the groups
+/// of states that `Phi`, `G` and `Q` couple ([`coupled_blocks`]).
+fn sda_blockwise(phi: &AugA, g: &AugA, q: &AugA) -> Result<AugA, String> {
+    let mut p = AugA::zeros();
+    for idx in coupled_blocks(&[phi, g, q]) {
+        with_block_size!(
+            idx.len(),
+            sda_block(phi, g, q, &idx, &mut p),
+            Err(format!("block of {} states", idx.len()))
+        )?;
+    }
+    Ok(p)
+}
+
+/// `X = A^T X A + E`, block by block.
+fn stein_blockwise(a: &AugA, e: &AugA) -> Result<AugA, String> {
+    let mut x = AugA::zeros();
+    for idx in coupled_blocks(&[a, e]) {
+        with_block_size!(
+            idx.len(),
+            stein_block(a, e, &idx, &mut x),
+            Err(format!("block of {} states", idx.len()))
+        )?;
+    }
+    Ok(x)
+}
+
 fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
     m.iter().all(|x| x.is_finite())
 }
@@ -116,10 +202,16 @@ fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
 /// Solve the DARE for the model; errors (with the period) when no stabilising
 /// solution exists or the solver fails to converge.
 ///
-/// Checks, each a named error: finite model and cost; `R` symmetric positive
-/// definite; doubling converged; `P` finite, symmetric and positive
-/// semidefinite; relative residual below [`RESIDUAL_MAX`]; closed-loop
-/// spectral radius `< 1`.
+/// Doubling block by block over the decoupled channels, then Newton steps if
+/// the residual is above `1e-13` (see the module notes). Needs `(Phi, Gamma)`
+/// stabilisable and `(Q, Phi)` detectable, as every DLQR design does; both
+/// hold for the hover model with the Table 3.1 weights at every period in
+/// [`super::PERIOD_MIN`, `super::PERIOD_MAX`] (tested).
+///
+/// Checks, each a named error: finite model and cost; `Q`, `R` symmetric and
+/// `R` positive definite; doubling converged; `P` finite, symmetric and
+/// positive semidefinite; relative residual below [`RESIDUAL_MAX`];
+/// closed-loop spectral radius `< 1`.
 pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution, ControlError> {
     let fail = |reason: String| ControlError::NoStabilisingSolution {
         period: model.period,
@@ -147,32 +239,36 @@ pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution,
     let g = model.gamma * rinv_gt;
     let g = (g + g.transpose()) * 0.5;
 
-    let (mut p, _iterations) = sda::<15>(&model.phi, &g, &cost.q).map_err(fail)?;
+    let mut p = sda_blockwise(&model.phi, &g, &cost.q).map_err(fail)?;
     check_p(&p).map_err(fail)?;
     let (mut rhs, mut k) = riccati_step(model, cost, &p);
-    let mut residual = (rhs - p).norm() / p.norm();
+    let mut residual = relative_residual(&rhs, &p);
+    let mut polished = false;
     // Newton (Hewer) polish where doubling's rounding left a visible residual
     // (long periods, where Phi and Gamma are large and far from normal).
     for _ in 0..NEWTON_MAX_STEPS {
-        if !(residual > POLISH_ABOVE) {
+        if residual.is_nan() || residual <= POLISH_ABOVE {
             break;
         }
         let acl = model.phi - model.gamma * k;
-        let Some(x) = stein(&acl, &(rhs - p)) else {
+        let Ok(x) = stein_blockwise(&acl, &(rhs - p)) else {
             break;
         };
         let candidate = p + x;
         let (c_rhs, c_k) = riccati_step(model, cost, &candidate);
-        let c_res = (c_rhs - candidate).norm() / candidate.norm();
-        if !(c_res < residual) {
+        let c_res = relative_residual(&c_rhs, &candidate);
+        if c_res.is_nan() || c_res >= residual {
             break;
         }
         (p, rhs, k, residual) = (candidate, c_rhs, c_k, c_res);
+        polished = true;
     }
     if !all_finite(&k) {
         return Err(fail("R + Gamma' P Gamma is singular".into()));
     }
-    check_p(&p).map_err(fail)?;
+    if polished {
+        check_p(&p).map_err(fail)?;
+    }
     if residual.is_nan() || residual > RESIDUAL_MAX {
         return Err(fail(format!(
             "relative Riccati residual {residual:e} exceeds {RESIDUAL_MAX:e}"
@@ -191,6 +287,18 @@ pub fn solve_dare(model: &DiscreteModel, cost: &LqrCost) -> Result<DareSolution,
         residual,
         closed_loop_radius: radius,
     })
+}
+
+/// `||rhs - P||_F / ||P||_F`, or the absolute residual for `P = 0` (a
+/// legitimate solution for `Q = 0` and a stable `Phi`).
+fn relative_residual(rhs: &AugA, p: &AugA) -> f64 {
+    let d = (rhs - p).norm();
+    let n = p.norm();
+    if n > 0.0 {
+        d / n
+    } else {
+        d
+    }
 }
 
 /// `P` finite, symmetric (to `1e-10` relative: doubling symmetrises every
@@ -300,8 +408,9 @@ mod tests {
     }
 
     /// Thesis 3.6.3.1 / Fig. 3.4: the gain norm falls as the period grows.
-    /// Measured on our model: strictly decreasing over 1 ms .. 1 s
-    /// (about 2.4e4 at 1 ms down to about 30 at 1 s; values printed).
+    /// Measured on our model: strictly decreasing over 1 ms .. 1 s, from
+    /// about 39.8 at 1 ms to 1.32 at 1 s (values printed; SciPy agrees, see
+    /// the fixture's `gain_norm`).
     #[test]
     fn gain_norm_falls_with_period() {
         let (a, b, cost) = setup();
@@ -313,6 +422,34 @@ mod tests {
             assert!(n < prev, "T {t}: ||K|| {n} not below {prev}");
             prev = n;
         }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// Any period in the accepted range (log-uniform): stabilising,
+        /// accurate, finite H2.
+        #[test]
+        fn dare_at_any_period(log_t in -3.0_f64..=0.0) {
+            let (a, b, cost) = setup();
+            let t = 10f64.powf(log_t).clamp(PERIOD_MIN, PERIOD_MAX);
+            let m = zoh(&a, &b, t).unwrap();
+            let s = solve_dare(&m, &cost).unwrap();
+            proptest::prop_assert!(s.residual < 1e-12, "T {}: {:e}", t, s.residual);
+            proptest::prop_assert!(s.closed_loop_radius < 1.0);
+            let h2 = crate::control::analysis::closed_loop_h2(&m, &s.k);
+            proptest::prop_assert!(h2.is_finite() && h2 > 0.0);
+        }
+    }
+
+    /// Garbage in, NaN out, no panic.
+    #[test]
+    fn nan_p_gives_nan_gain_without_panic() {
+        let (a, b, cost) = setup();
+        let m = zoh(&a, &b, 0.02).unwrap();
+        let p = AugA::from_element(f64::NAN);
+        assert!(gain_from_p(&m, &cost, &p).iter().all(|x| x.is_nan()));
+        let (next, k) = riccati_step(&m, &cost, &p);
+        assert!(k.iter().all(|x| x.is_nan()) && next.iter().all(|x| x.is_nan()));
     }
 
     /// Iterating the forward recursion from P = Q converges to the DARE
@@ -361,6 +498,30 @@ mod tests {
         }
     }
 
+    /// The block-by-block solve equals one doubling on the full 15 x 15
+    /// problem, and a Q that couples every channel (one 15-state block) still
+    /// solves accurately.
+    #[test]
+    fn blockwise_equals_full_and_coupled_q_solves() {
+        let (a, b, cost) = setup();
+        for &t in &[1e-3, 0.05, 1.0] {
+            let m = zoh(&a, &b, t).unwrap();
+            let g = m.gamma * cost.r.cholesky().unwrap().solve(&m.gamma.transpose());
+            let g = (g + g.transpose()) * 0.5;
+            let (full, _) = sda::<15>(&m.phi, &g, &cost.q).unwrap();
+            let blocks = sda_blockwise(&m.phi, &g, &cost.q).unwrap();
+            let rel = (full - blocks).norm() / full.norm();
+            assert!(rel < 1e-10, "T {t}: {rel:e}");
+            let mut coupled = cost.clone();
+            for i in 0..14 {
+                coupled.q[(i, i + 1)] = 1.0;
+                coupled.q[(i + 1, i)] = 1.0;
+            }
+            let s = solve_dare(&m, &coupled).unwrap();
+            assert!(s.residual < 1e-12 && s.closed_loop_radius < 1.0, "T {t}");
+        }
+    }
+
     /// An uncontrollable unstable mode: no stabilising solution; the error
     /// names the period.
     #[test]
@@ -393,27 +554,5 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("R is not positive definite"));
-    }
-}
-#[cfg(test)]
-mod dbg {
-    use super::*;
-    use crate::control::discretize::zoh;
-    use crate::model::linear::augmented_model;
-    use crate::model::Params;
-    #[test]
-    fn dbg_resid() {
-        let params = Params::hummingbird();
-        let (a, b) = augmented_model(&params.vehicle);
-        let cost = LqrCost::from_weights(&params.lqr);
-        for i in 0..13 {
-            let t = 1e-3 * 1000f64.powf(i as f64 / 12.0);
-            let m = zoh(&a, &b, t).unwrap();
-            let s = solve_dare(&m, &cost).unwrap();
-            eprintln!(
-                "T {t:.4} res {:.2e} rho {:.6}",
-                s.residual, s.closed_loop_radius
-            );
-        }
     }
 }
