@@ -294,40 +294,28 @@ pub fn sample_cross_track(s: &Sample) -> f64 {
     cross_track_distance(&p, &s.reference.leg_start, &s.reference.position)
 }
 
-/// Time-weighted average `(1 / t_tot) ∫ (t - t0) f(t) dt` by the trapezoidal
-/// rule on the sample times (module docs). NaN without samples or with a
-/// non-positive / non-finite `t_tot`; 0 for a single sample (no time covered).
-fn time_average(samples: &[Sample], t0: f64, t_tot: f64, f: impl Fn(&Sample) -> f64) -> f64 {
-    if samples.is_empty() || !(t_tot.is_finite() && t_tot > 0.0) {
-        return f64::NAN;
-    }
-    let mut sum = 0.0;
-    let mut prev: Option<(f64, f64)> = None;
-    for s in samples {
-        let tau = s.t - t0;
-        let g = tau * f(s);
-        if let Some((tp, gp)) = prev {
-            sum += 0.5 * (tau - tp) * (gp + g);
-        }
-        prev = Some((tau, g));
-    }
-    sum / t_tot
-}
+/// Per-sample quantities, in this order, that the metrics average.
+const N_AVG: usize = 16;
+const I_POS: usize = 0;
+const I_CE: usize = 1;
+const I_CROSS: usize = 2;
+const I_POWER: usize = 3;
+const I_STATE: usize = 4;
 
-/// Largest value of `f` over the samples, NaN if any is NaN or there are none.
-fn maximum(samples: &[Sample], f: impl Fn(&Sample) -> f64) -> f64 {
-    if samples.is_empty() {
-        return f64::NAN;
+/// All per-sample quantities at once (one pass: the state error, the cross
+/// track and the rotor power are each computed once per sample).
+fn per_sample(s: &Sample, vehicle: &VehicleParams) -> [f64; N_AVG] {
+    let mut v = [0.0; N_AVG];
+    let p = Vec3::new(s.state[idx::X], s.state[idx::Y], s.state[idx::Z]);
+    v[I_POS] = (p - s.reference.position).norm_squared();
+    v[I_CE] = s.input.norm_squared();
+    v[I_CROSS] = sample_cross_track(s);
+    v[I_POWER] = propulsion_power(vehicle, &s.thrusts);
+    let e = state_error(&s.state, &s.reference);
+    for j in 0..12 {
+        v[I_STATE + j] = e[j] * e[j];
     }
-    let mut m = f64::NEG_INFINITY;
-    for s in samples {
-        let v = f(s);
-        if v.is_nan() {
-            return f64::NAN;
-        }
-        m = m.max(v);
-    }
-    m
+    v
 }
 
 fn over(
@@ -338,20 +326,40 @@ fn over(
     vehicle: &VehicleParams,
     cfg: &MetricConfig,
 ) -> Metrics {
-    let pos_err2 = |s: &Sample| {
-        let p = Vec3::new(s.state[idx::X], s.state[idx::Y], s.state[idx::Z]);
-        (p - s.reference.position).norm_squared()
-    };
-    let power = |s: &Sample| propulsion_power(vehicle, &s.thrusts);
+    // Trapezoidal time averages (module docs) and maxima, fused in one pass.
+    let mut sum = [0.0; N_AVG];
+    let mut max_cross = f64::NEG_INFINITY;
+    let mut max_power = f64::NEG_INFINITY;
+    let mut nan_cross = false;
+    let mut nan_power = false;
+    let mut prev: Option<(f64, [f64; N_AVG])> = None;
+    for s in samples {
+        let tau = s.t - t0;
+        let v = per_sample(s, vehicle);
+        nan_cross |= v[I_CROSS].is_nan();
+        nan_power |= v[I_POWER].is_nan();
+        max_cross = max_cross.max(v[I_CROSS]);
+        max_power = max_power.max(v[I_POWER]);
+        let mut g = [0.0; N_AVG];
+        for k in 0..N_AVG {
+            g[k] = tau * v[k];
+        }
+        if let Some((tp, gp)) = prev {
+            for k in 0..N_AVG {
+                sum[k] += 0.5 * (tau - tp) * (gp[k] + g[k]);
+            }
+        }
+        prev = Some((tau, g));
+    }
+    let averages_ok = !samples.is_empty() && t_tot.is_finite() && t_tot > 0.0;
+    let avg = |k: usize| if averages_ok { sum[k] / t_tot } else { f64::NAN };
+    let max_of = |m: f64, nan: bool| if samples.is_empty() || nan { f64::NAN } else { m };
 
     let pse = if cfg.state_max_ok() {
         let mut acc = 0.0;
         for j in 0..12 {
             let xmax = cfg.state_max[j];
-            let a = time_average(samples, t0, t_tot, |s| {
-                let e = state_error(&s.state, &s.reference)[j];
-                e * e
-            }) / (xmax * xmax);
+            let a = avg(I_STATE + j) / (xmax * xmax);
             acc += a * a;
         }
         acc.sqrt()
@@ -366,14 +374,14 @@ fn over(
     };
 
     Metrics {
-        cse: time_average(samples, t0, t_tot, pos_err2),
-        mse: maximum(samples, sample_cross_track),
-        ce: time_average(samples, t0, t_tot, |s| s.input.norm_squared()),
-        te: time_average(samples, t0, t_tot, sample_cross_track),
+        cse: avg(I_POS),
+        mse: max_of(max_cross, nan_cross),
+        ce: avg(I_CE),
+        te: avg(I_CROSS),
         pse,
         cr,
-        pwr: time_average(samples, t0, t_tot, power),
-        mxp: maximum(samples, power),
+        pwr: avg(I_POWER),
+        mxp: max_of(max_power, nan_power),
     }
 }
 
