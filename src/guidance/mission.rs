@@ -79,12 +79,18 @@ impl Mission {
             reason: reason.to_string(),
         };
         if raw.waypoint.is_empty() {
-            return Err(bad("waypoint".into(), "a mission needs at least one [[waypoint]]"));
+            return Err(bad(
+                "waypoint".into(),
+                "a mission needs at least one [[waypoint]]",
+            ));
         }
         if raw.waypoint.len() > MAX_WAYPOINTS {
             return Err(bad(
                 "waypoint".into(),
-                &format!("{} waypoints exceed the limit of {MAX_WAYPOINTS}", raw.waypoint.len()),
+                &format!(
+                    "{} waypoints exceed the limit of {MAX_WAYPOINTS}",
+                    raw.waypoint.len()
+                ),
             ));
         }
         let start = raw.start.unwrap_or([0.0; 3]);
@@ -209,16 +215,22 @@ mod tests {
     #[test]
     fn errors_name_the_field() {
         let e = parse("name = \"a\"\n[[waypoint]]\nposition = [1,2,3]\n").unwrap_err();
-        assert!(e.contains("m.toml") && e.contains("waypoint[0].leg_time"), "{e}");
-        let e = parse("name = \"a\"\nleg_time = 1\n[[waypoint]]\nposition = [1,nan,3]\n").unwrap_err();
+        assert!(
+            e.contains("m.toml") && e.contains("waypoint[0].leg_time"),
+            "{e}"
+        );
+        let e =
+            parse("name = \"a\"\nleg_time = 1\n[[waypoint]]\nposition = [1,nan,3]\n").unwrap_err();
         assert!(e.contains("waypoint[0].position"), "{e}");
-        let e = parse("name = \"a\"\nleg_time = -1\n[[waypoint]]\nposition = [1,2,3]\n").unwrap_err();
+        let e =
+            parse("name = \"a\"\nleg_time = -1\n[[waypoint]]\nposition = [1,2,3]\n").unwrap_err();
         assert!(e.contains("leg_time"), "{e}");
         let e = parse("name = \"a\"\nleg_time = 1\n").unwrap_err();
         assert!(e.contains("at least one"), "{e}");
         let e = parse("name = \"a\"\nleg_time = 1\n[[waypoint]]\nposition = [1,2]\n").unwrap_err();
         assert!(e.contains("m.toml"), "{e}");
-        let e = parse("name = \"a\"\nleg_time = 1\nspeed = 3\n[[waypoint]]\nposition = [1,2,3]\n").unwrap_err();
+        let e = parse("name = \"a\"\nleg_time = 1\nspeed = 3\n[[waypoint]]\nposition = [1,2,3]\n")
+            .unwrap_err();
         assert!(e.contains("speed"), "{e}");
     }
 }

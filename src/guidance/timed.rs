@@ -46,7 +46,11 @@ impl TimedWaypoints {
 impl ReferenceSource for TimedWaypoints {
     fn at(&mut self, t: f64, _state: &PhysState) -> Reference {
         let i = self.active_index(t);
-        let leg_start = if i == 0 { self.start } else { self.waypoints[i - 1] };
+        let leg_start = if i == 0 {
+            self.start
+        } else {
+            self.waypoints[i - 1]
+        };
         Reference {
             position: self.waypoints[i],
             velocity: Vec3::zeros(),
