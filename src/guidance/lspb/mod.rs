@@ -478,8 +478,7 @@ fn scaled(pts: &[Vec3], lim: &Limits, s: f64, pseudo: bool) -> Result<LspbTrajec
             Vec::new(),
         ));
     }
-    let (ppts, plegs) = plan::pseudo_points(pts, &legs, &sol).ok_or(Violation::NoRoom)?;
-    let psol = plan::solve_feasible(&ppts, &plegs, lim)?;
+    let (ppts, plegs, psol) = plan::pseudo_plan(pts, &legs, &sol, lim)?;
     Ok(build(pts, ppts, true, lim, plegs, psol, s, Vec::new()))
 }
 
@@ -543,17 +542,35 @@ fn plan_legs(
             legs[i]
         )));
     }
-    let (legs, mut log) = plan::repair(pts, legs, lim).map_err(LspbError::Infeasible)?;
+    let (mut legs, mut log) = plan::repair(pts, legs, lim).map_err(LspbError::Infeasible)?;
     let sol = plan::solve_feasible(pts, &legs, lim).map_err(infeasible(lim))?;
     if !pseudo {
         return Ok(build(pts, pts.to_vec(), false, lim, legs, sol, 0.0, log));
     }
-    let (ppts, plegs) =
-        plan::pseudo_points(pts, &legs, &sol).ok_or_else(|| infeasible(lim)(Violation::NoRoom))?;
-    let (plegs, plog) = plan::repair(&ppts, &plegs, lim).map_err(LspbError::Infeasible)?;
-    log.extend(plog);
-    let psol = plan::solve_feasible(&ppts, &plegs, lim).map_err(infeasible(lim))?;
-    Ok(build(pts, ppts, true, lim, plegs, psol, 0.0, log))
+    // The pseudo plan may need more room than the repaired legs leave: then
+    // every leg time grows by 5 % until it fits (each step is logged).
+    for _ in 0..200 {
+        let sol = plan::solve_feasible(pts, &legs, lim).map_err(infeasible(lim))?;
+        match plan::pseudo_plan(pts, &legs, &sol, lim) {
+            Ok((ppts, plegs, psol)) => {
+                return Ok(build(pts, ppts, true, lim, plegs, psol, 0.0, log));
+            }
+            Err(_) => {
+                for (j, t) in legs.iter_mut().enumerate() {
+                    log.push(Adjustment {
+                        leg: j,
+                        rule: RepairRule::PseudoRoom,
+                        from: *t,
+                        to: *t * 1.05,
+                    });
+                    *t *= 1.05;
+                }
+            }
+        }
+    }
+    Err(LspbError::Infeasible(
+        "no room for pseudo waypoints even with the leg times grown 1.05^200-fold".into(),
+    ))
 }
 
 /// Turn a solution into time-ordered closed-form segments (eqs. 5.13, 5.14).

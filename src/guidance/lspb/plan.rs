@@ -36,7 +36,8 @@ pub(crate) enum Violation {
     /// The linear speed of `leg` exceeds the speed limit.
     Speed { leg: usize, speed: f64 },
     /// The original blends leave no room for the pseudo waypoints (a pseudo
-    /// leg of zero length or time).
+    /// leg of zero length or time), or a waypoint could not be put on a
+    /// linear segment of the pseudo plan.
     NoRoom,
 }
 
@@ -53,7 +54,7 @@ impl Violation {
                 format!("leg {leg} needs {speed:.4} m/s, above the {v_max} m/s limit")
             }
             Violation::NoRoom => {
-                "the blends leave no room for pseudo waypoints between them".to_string()
+                "the blends leave no room to put every waypoint on a linear segment with pseudo waypoints".to_string()
             }
         }
     }
@@ -207,6 +208,8 @@ pub enum RepairRule {
     /// The linear speed was above `v_max`: the leg time grew by the speed ratio
     /// (not in the thesis, needed so the speed limit of 5.3 holds).
     Speed,
+    /// Pseudo waypoints did not fit: every leg time grew by 5 %.
+    PseudoRoom,
 }
 
 /// The thesis's repair of user leg times (5.3.1 and the end of 5.3.2): while
@@ -299,25 +302,35 @@ pub(crate) fn speed_leg_times(points: &[Vec3], lim: &Limits) -> Vec<f64> {
 /// keeps the original timing. The through leg at `p` gets the original blend
 /// time `t_blend,j` (so it is flown at the mean speed and `p` is passed near
 /// the original waypoint time), and the rest of original leg `j` gets what
-/// is left of that leg's time. The mission time is unchanged. `None` when a
+/// is left of that leg's time. The mission time is unchanged. Where the two
+/// new blends at the pair (from `v_{j-1}` to the through velocity `w |v|_mean`
+/// and on to `v_j`, eq. 5.3) would each need more than the through leg's
+/// time (possible with unequal per-axis bounds or unequal speeds), the
+/// through time is raised to 1.1 times the longer of them, taken in equal
+/// parts from the neighbouring legs, and `l` grows with it; this keeps `p` on
+/// the through leg's linear segment. With equal speeds each new blend turns
+/// by about half the original angle, so with equal axis bounds it usually
+/// does not fire. `None` when a
 /// pseudo leg has no length or no time (the original blends leave no room).
 pub(crate) fn pseudo_points(
     points: &[Vec3],
     legs: &[f64],
     sol: &Solution,
-) -> Option<(Vec<Vec3>, Vec<f64>)> {
+    lim: &Limits,
+    floor: &[f64],
+) -> Option<PseudoLayout> {
     let n = points.len() - 1;
     let mut pts = Vec::with_capacity(2 * n);
     let mut times = Vec::with_capacity(2 * n);
+    let mut through = Vec::new();
     // Time still owed to the original leg being built.
     let mut leg_left = legs[0];
     pts.push(points[0]);
     for j in 1..n {
         let (vp, vn) = (sol.v[j - 1], sol.v[j]);
         let mean_speed = 0.5 * (vp.norm() + vn.norm());
-        let l = 0.5 * sol.tb[j] * mean_speed;
         let scale = points[j].norm().max(1.0);
-        if l <= 1e-12 * scale {
+        if 0.5 * sol.tb[j] * mean_speed <= 1e-12 * scale {
             times.push(leg_left);
             pts.push(points[j]);
             leg_left = legs[j];
@@ -329,18 +342,71 @@ pub(crate) fn pseudo_points(
         } else {
             vp / vp.norm()
         };
-        times.push(leg_left - 0.5 * sol.tb[j]);
+        // Through-leg time: the original blend time, or more if the two new
+        // blends (into and out of the through velocity) would need more, so
+        // that each fits in its half of the through leg with 10 % to spare.
+        let u = w * mean_speed;
+        let need = axis_ratio(&(u - vp), &lim.a_max).max(axis_ratio(&(vn - u), &lim.a_max));
+        let t_w = sol.tb[j].max(1.1 * need).max(floor[j]);
+        let l = 0.5 * t_w * mean_speed;
+        times.push(leg_left - 0.5 * t_w);
         pts.push(points[j] - w * l);
-        times.push(sol.tb[j]);
+        through.push((j, times.len()));
+        times.push(t_w);
         pts.push(points[j] + w * l);
-        leg_left = legs[j] - 0.5 * sol.tb[j];
+        leg_left = legs[j] - 0.5 * t_w;
     }
     times.push(leg_left);
     pts.push(points[n]);
     let ok = pts.windows(2).zip(&times).all(|(p, &t)| {
         (p[1] - p[0]).norm() > 1e-9 * (1.0 + p[0].norm()) && t > 0.0 && t.is_finite()
     });
-    ok.then_some((pts, times))
+    ok.then_some(PseudoLayout {
+        points: pts,
+        legs: times,
+        through,
+    })
+}
+
+/// Pseudo points, their leg times, and which leg runs through which waypoint.
+pub(crate) struct PseudoLayout {
+    pub points: Vec<Vec3>,
+    pub legs: Vec<f64>,
+    /// `(waypoint index, through-leg index)` for every split waypoint.
+    pub through: Vec<(usize, usize)>,
+}
+
+/// Plan through the pseudo points of a feasible original plan ([`pseudo_points`])
+/// and make sure each split waypoint lies on its through leg's linear segment:
+/// the blends at both ends of a through leg must each take at most half of it
+/// (`max(t_blend,k, t_blend,k+1) <= t_leg,k`). The blends of the new plan differ
+/// from the predicted ones (the neighbouring legs' velocities change), so a
+/// through leg that breaks this gets 1.1 times the longer blend as its time and
+/// the layout is redone, at most 8 times. Fails if the pseudo plan breaks a
+/// limit or a waypoint still is not on a linear segment.
+pub(crate) fn pseudo_plan(
+    points: &[Vec3],
+    legs: &[f64],
+    sol: &Solution,
+    lim: &Limits,
+) -> Result<(Vec<Vec3>, Vec<f64>, Solution), Violation> {
+    let mut floor = vec![0.0; points.len()];
+    for _ in 0..8 {
+        let lay = pseudo_points(points, legs, sol, lim, &floor).ok_or(Violation::NoRoom)?;
+        let psol = solve_feasible(&lay.points, &lay.legs, lim)?;
+        let mut off = None;
+        for &(j, k) in &lay.through {
+            let need = psol.tb[k].max(psol.tb[k + 1]);
+            if need > lay.legs[k] * (1.0 + FEAS_REL) {
+                floor[j] = 1.1 * need;
+                off = Some(j);
+            }
+        }
+        if off.is_none() {
+            return Ok((lay.points, lay.legs, psol));
+        }
+    }
+    Err(Violation::NoRoom)
 }
 
 #[cfg(test)]
