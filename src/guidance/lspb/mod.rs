@@ -301,12 +301,14 @@ impl LspbTrajectory {
         }
     }
 
-    /// Position, velocity and acceleration at time `t`, s. Before 0 and after
-    /// [`Self::duration`] the vehicle is at rest at the first or last point.
+    /// Position, velocity and acceleration at time `t`, s. Segments are taken
+    /// as `[t0, t1)`, so at a boundary the acceleration is that of the later
+    /// segment (at `t = 0` the start blend's). Before 0 and from
+    /// [`Self::duration`] on, the vehicle is at rest at the first or last point.
     pub fn sample(&self, t: f64) -> (Vec3, Vec3, Vec3) {
         let first = self.path[0];
         let last = *self.path.last().unwrap_or(&first);
-        if t.is_nan() || t <= 0.0 {
+        if t.is_nan() || t < 0.0 {
             return (first, Vec3::zeros(), Vec3::zeros());
         }
         if t >= self.duration {

@@ -53,6 +53,7 @@ fn one_leg_is_the_trapezoid_by_hand() {
     assert!(close(p, x(3.75), 1e-12) && close(v, x(1.0), 1e-12) && close(a, x(-2.0), 1e-12));
     assert_eq!(traj.sample(3.0), (x(4.0), Vec3::zeros(), Vec3::zeros()));
     assert_eq!(traj.sample(-1.0), (x(0.0), Vec3::zeros(), Vec3::zeros()));
+    assert_eq!(traj.sample(0.0), (x(0.0), Vec3::zeros(), x(2.0)));
     assert!(traj.is_blend(0.2) && !traj.is_blend(1.5) && traj.is_blend(2.9));
     assert!(!traj.is_blend(3.5));
     assert_eq!(traj.time_split(), (2.0, 1.0));
