@@ -96,7 +96,7 @@ impl Limits {
 /// `g sqrt((F_max/g)^2 - 1)` = 29.0 m/s^2, the horizontal acceleration at full
 /// thrust holding altitude, is reachable on one axis only: two horizontal
 /// axes at that bound together would need 41 m/s^2.) Attitude dynamics are
-/// ignored, as the thesis does after [56].
+/// ignored, as the thesis does after its ref. 56.
 pub fn cube_acceleration_bound(p: &VehicleParams) -> Result<f64, LspbError> {
     let g = p.gravity;
     let f_max = 4.0 * p.rotor_thrust_max / p.mass;
@@ -144,21 +144,33 @@ pub enum MissionTiming {
     /// better.
     Minimum,
     /// Explicit leg times, s (one per leg), lengthened where infeasible by the
-    /// thesis's rules ([`plan::repair`]); every change is reported.
+    /// thesis's rules (complex-root fallback, overlap correction, plus a speed
+    /// rule; see [`RepairRule`]); every change is reported in
+    /// [`LspbTrajectory::adjustments`]. With pseudo waypoints, if the repaired
+    /// legs leave no room for them, all leg times grow by 5 % steps
+    /// ([`RepairRule::PseudoRoom`]).
     Legs(Vec<f64>),
 }
 
 /// Why no trajectory could be planned.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LspbError {
+    /// Fewer than two distinct points after merging repeats.
     #[error("a trajectory needs at least two distinct points (got {distinct})")]
     TooFewPoints { distinct: usize },
+    /// A coordinate is NaN or infinite (`index` counts the start as 0).
     #[error("point {index} is not finite: {point:?}")]
     NonFinite { index: usize, point: [f64; 3] },
+    /// A speed or acceleration bound is not positive and finite, or the
+    /// vehicle cannot hover.
     #[error("bad limits: {0}")]
     BadLimits(String),
+    /// A mission or leg time is not positive and finite, or the number of
+    /// leg times does not match the legs.
     #[error("bad timing: {0}")]
     BadTiming(String),
+    /// The requested mission time cannot touch every leg within the limits;
+    /// `minimum` is the shortest time that can ([`MissionTiming::Minimum`]).
     #[error(
         "mission time {requested:.4} s is below the minimum feasible {minimum:.4} s{}",
         if *pseudo { " (with pseudo waypoints)" } else { "" }
@@ -168,6 +180,7 @@ pub enum LspbError {
         minimum: f64,
         pseudo: bool,
     },
+    /// No plan satisfies the limits (the reason names the leg and the limit).
     #[error("no feasible trajectory: {0}")]
     Infeasible(String),
 }
@@ -253,7 +266,7 @@ impl LspbTrajectory {
     ///
     /// With pseudo waypoints the leg times are first used to plan through the
     /// original points, whose blends place the pseudo points and give their
-    /// leg times ([`plan::pseudo_points`]); both plans must be feasible.
+    /// leg times (see `plan::pseudo_points`); both plans must be feasible.
     pub fn plan(
         points: &[Vec3],
         limits: &Limits,

@@ -86,7 +86,7 @@ fn end_leg_blend(t_leg: f64, d: f64) -> Option<f64> {
 /// trapezoidal profile `d = v (T - t_b)`, `v = a t_b`, so
 /// `t_b = T/2 - sqrt(T^2/4 - D)`.
 ///
-/// Timing convention (as in the LSPB of [44]): interior blend `j` is centred
+/// Timing convention (as in the LSPB of the thesis ref. 44): interior blend `j` is centred
 /// on the time at which the straight-line path reaches waypoint `j` (the sum
 /// of the earlier leg times); the start and stop blends lie inside the first
 /// and last legs. The mission therefore lasts exactly the sum of the leg times.
@@ -198,7 +198,7 @@ pub struct Adjustment {
     pub to: f64,
 }
 
-/// The rules of [`repair`].
+/// The rules of the leg-time repair (`plan::repair`, used by [`super::MissionTiming::Legs`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub enum RepairRule {
     /// Eq. 5.6/5.10 was complex: the leg got the time for a real root (5.3.1).

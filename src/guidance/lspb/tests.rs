@@ -257,3 +257,59 @@ fn repeated_points_are_merged() {
     .unwrap();
     assert_eq!(traj.path_points().len(), 2);
 }
+
+#[test]
+fn overlap_correction_is_the_thesis_rule() {
+    // 0 -> (3,0,0) -> (3,0.3,0) -> (6,0.3,0), legs 2, 0.1, 2 s at 2 m/s^2:
+    // end legs t_b = 2 - sqrt(4 - 3) = 1 s, v = 2 m/s; middle v = 3 m/s along y;
+    // corner blends |dv_y| / a = 1.5 s, so t_linear,1 = 0.1 - 0.75 - 0.75 = -1.4 s
+    // and the correction sets t_leg* = t_leg - t_linear = 1.5 s. Then the middle
+    // speed is 0.2 m/s, the corner blends 1 s, and every linear time 0.5 s.
+    let pts = [
+        x(0.0),
+        x(3.0),
+        Vec3::new(3.0, 0.3, 0.0),
+        Vec3::new(6.0, 0.3, 0.0),
+    ];
+    let traj = LspbTrajectory::plan(
+        &pts,
+        &lim2(),
+        &MissionTiming::Legs(vec![2.0, 0.1, 2.0]),
+        false,
+    )
+    .unwrap();
+    let adj = traj.adjustments();
+    assert_eq!(adj.len(), 1, "{adj:?}");
+    assert_eq!(
+        (adj[0].leg, adj[0].rule, adj[0].from),
+        (1, RepairRule::Overlap, 0.1)
+    );
+    assert!((adj[0].to - 1.5).abs() < 1e-6);
+    for &t in traj.linear_times() {
+        assert!((t - 0.5).abs() < 1e-6, "{:?}", traj.linear_times());
+    }
+}
+
+#[test]
+fn speed_timing_lengthens_legs_too_short_to_touch() {
+    // 0.3 m legs around a right angle cannot be touched at 3 m/s with 2 m/s^2.
+    let pts = [
+        x(0.0),
+        x(0.3),
+        Vec3::new(0.3, 0.3, 0.0),
+        Vec3::new(0.0, 0.3, 0.0),
+    ];
+    let traj = LspbTrajectory::plan(&pts, &lim2(), &MissionTiming::Speed, false).unwrap();
+    assert!(traj.scale() > 1.0);
+    let tmin = minimum_time(&pts, &lim2(), false).unwrap();
+    assert!((traj.duration() - tmin).abs() < 1e-9 * tmin);
+    // On a long straight-ish path full speed is feasible and kept.
+    let long = LspbTrajectory::plan(
+        &[x(0.0), x(9.0), Vec3::new(18.0, 1.0, 0.0)],
+        &lim2(),
+        &MissionTiming::Speed,
+        false,
+    )
+    .unwrap();
+    assert_eq!(long.scale(), 1.0);
+}
