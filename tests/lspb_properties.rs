@@ -118,6 +118,29 @@ proptest! {
     }
 
     #[test]
+    fn velocity_and_acceleration_are_the_derivatives(
+        p in points(), lim in limits(), stretch in 0.0..2.0f64, pseudo in any::<bool>(),
+        u in prop::collection::vec(0.0..1.0f64, 20)
+    ) {
+        // Central differences of the sampled position and velocity, away from
+        // segment boundaries, against the sampled velocity and acceleration.
+        let traj = plan(&p, &lim, stretch, pseudo);
+        let h = 1e-5;
+        for s in traj.segments().iter().filter(|s| s.t1 - s.t0 > 4.0 * h) {
+            for &f in &u {
+                let t = s.t0 + 2.0 * h + f * (s.t1 - s.t0 - 4.0 * h);
+                let (_, v0, a0) = traj.sample(t);
+                let (pm, vm, _) = traj.sample(t - h);
+                let (pp, vp, _) = traj.sample(t + h);
+                let dv = (pp - pm) / (2.0 * h) - v0;
+                let da = (vp - vm) / (2.0 * h) - a0;
+                prop_assert!(dv.norm() <= 1e-6 * (1.0 + v0.norm()), "dp/dt off by {} at t = {}", dv.norm(), t);
+                prop_assert!(da.norm() <= 1e-5 * (1.0 + a0.norm()), "dv/dt off by {} at t = {}", da.norm(), t);
+            }
+        }
+    }
+
+    #[test]
     fn every_leg_is_touched_without_pseudo_waypoints(
         p in points(), lim in limits(), stretch in 0.0..2.0f64
     ) {
