@@ -85,9 +85,102 @@ pub fn encode_char_array<const N: usize>(text: &str) -> ::mavlink::types::CharAr
     ::mavlink::types::CharArray::new(data)
 }
 
+/// Longest STATUSTEXT sent, in chunks of 50 bytes: reasons longer than
+/// this are truncated rather than flooding the link.
+pub const STATUSTEXT_MAX_CHUNKS: usize = 8;
+
+/// STATUSTEXT message(s) for `text` (a refusal reason from the protocol
+/// modules, a failsafe announcement). Text up to 50 bytes is one message
+/// with `id` 0; longer text is split at character boundaries into chunks
+/// that share the non-zero `id` (callers keep a counter) with `chunk_seq`
+/// 0, 1, ...; the last chunk contains a NUL, as the spec requires, so an
+/// empty final chunk is added when the text fills its last chunk exactly.
+pub fn statustext(severity: dialect::MavSeverity, text: &str, id: u16) -> Vec<dialect::MavMessage> {
+    const N: usize = 50;
+    let mut chunks: Vec<&str> = Vec::new();
+    let mut rest = text;
+    while !rest.is_empty() && chunks.len() < STATUSTEXT_MAX_CHUNKS {
+        let mut end = rest.len().min(N);
+        while !rest.is_char_boundary(end) {
+            end -= 1;
+        }
+        chunks.push(&rest[..end]);
+        rest = &rest[end..];
+    }
+    if chunks.is_empty() {
+        chunks.push("");
+    }
+    let multi = chunks.len() > 1;
+    if multi && chunks.last().is_some_and(|c| c.len() == N) {
+        if chunks.len() < STATUSTEXT_MAX_CHUNKS {
+            chunks.push("");
+        } else if let Some(last) = chunks.last_mut() {
+            // Truncated text: drop one character so the NUL fits.
+            let mut end = last.len() - 1;
+            while !last.is_char_boundary(end) {
+                end -= 1;
+            }
+            *last = &last[..end];
+        }
+    }
+    let id = if multi { id.max(1) } else { 0 };
+    chunks
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            dialect::MavMessage::STATUSTEXT(dialect::STATUSTEXT_DATA {
+                severity,
+                text: encode_char_array(c),
+                id,
+                chunk_seq: i as u8,
+            })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn texts(v: &[dialect::MavMessage]) -> Vec<(String, u16, u8)> {
+        v.iter()
+            .map(|m| match m {
+                dialect::MavMessage::STATUSTEXT(d) => {
+                    (decode_char_array(&*d.text), d.id, d.chunk_seq)
+                }
+                m => panic!("{m:?}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn statustext_chunks_long_reasons() {
+        let sev = dialect::MavSeverity::MAV_SEVERITY_WARNING;
+        assert_eq!(
+            texts(&statustext(sev, "short", 7)),
+            vec![("short".to_string(), 0, 0)]
+        );
+        let long = "x".repeat(120);
+        let t = texts(&statustext(sev, &long, 7));
+        assert_eq!(t.len(), 3);
+        assert_eq!((t[0].0.len(), t[1].0.len(), t[2].0.len()), (50, 50, 20));
+        assert!(t.iter().all(|c| c.1 == 7));
+        assert_eq!(t.iter().map(|c| c.2).collect::<Vec<_>>(), vec![0, 1, 2]);
+        // Exactly 100 bytes: an empty terminating chunk carries the NUL.
+        let t = texts(&statustext(sev, &"y".repeat(100), 0));
+        assert_eq!(t.len(), 3);
+        assert_eq!(t[2].0, "");
+        assert!(t.iter().all(|c| c.1 == 1), "multi-chunk ids are non-zero");
+        // Multi-byte characters are not split; huge text is capped.
+        let t = texts(&statustext(sev, &"é".repeat(30), 3));
+        assert_eq!(t[0].0.chars().count(), 25);
+        let t = texts(&statustext(sev, &"z".repeat(10_000), 3));
+        assert_eq!(t.len(), STATUSTEXT_MAX_CHUNKS);
+        assert!(
+            t[STATUSTEXT_MAX_CHUNKS - 1].0.len() < 50,
+            "the last chunk has its NUL"
+        );
+    }
 
     #[test]
     fn char_array_decoding_is_robust() {
