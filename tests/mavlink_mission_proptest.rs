@@ -363,6 +363,11 @@ fn check(ops: Vec<Vec<(Op, f64)>>) -> Result<usize, TestCaseError> {
                     "invalid item committed: {:?}",
                     it
                 );
+                prop_assert!(
+                    it.action().is_some(),
+                    "a committed item has a typed action: {:?}",
+                    it
+                );
                 let copies = rec.items.get(&it.seq).cloned().unwrap_or_default();
                 prop_assert!(
                     copies.contains(it),
