@@ -352,8 +352,20 @@ fn over(
         prev = Some((tau, g));
     }
     let averages_ok = !samples.is_empty() && t_tot.is_finite() && t_tot > 0.0;
-    let avg = |k: usize| if averages_ok { sum[k] / t_tot } else { f64::NAN };
-    let max_of = |m: f64, nan: bool| if samples.is_empty() || nan { f64::NAN } else { m };
+    let avg = |k: usize| {
+        if averages_ok {
+            sum[k] / t_tot
+        } else {
+            f64::NAN
+        }
+    };
+    let max_of = |m: f64, nan: bool| {
+        if samples.is_empty() || nan {
+            f64::NAN
+        } else {
+            m
+        }
+    };
 
     let pse = if cfg.state_max_ok() {
         let mut acc = 0.0;

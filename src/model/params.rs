@@ -32,6 +32,9 @@ pub struct VehicleParams {
     pub rotor_thrust_min: f64,
     /// Tilt beyond which the flight counts as lost control, rad.
     pub max_tilt: f64,
+    /// Largest tilt the trajectory generator plans for, rad (bounds the LSPB
+    /// blend acceleration; below `max_tilt`).
+    pub planning_tilt: f64,
 }
 
 /// LQR weights: `Q = q_scale * diag(q)` (15 entries), `R = diag(r)` (4 entries).
@@ -150,6 +153,14 @@ impl Params {
         c.positive("vehicle.max_tilt", v.max_tilt)?;
         if v.max_tilt > std::f64::consts::PI {
             return Err(c.invalid("vehicle.max_tilt", v.max_tilt, "must be at most pi rad"));
+        }
+        c.positive("vehicle.planning_tilt", v.planning_tilt)?;
+        if v.planning_tilt >= std::f64::consts::FRAC_PI_2 || v.planning_tilt > v.max_tilt {
+            return Err(c.invalid(
+                "vehicle.planning_tilt",
+                v.planning_tilt,
+                "must be below pi/2 rad and not above vehicle.max_tilt",
+            ));
         }
         let l = &self.lqr;
         c.positive("lqr.q_scale", l.q_scale)?;

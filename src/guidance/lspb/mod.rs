@@ -83,13 +83,13 @@ impl Limits {
 /// axis at its bound at once. So we take the largest `a` such that EVERY
 /// acceleration in the cube `[-a, a]^3` can be produced by a point mass with
 /// total thrust vector `F = m (acc + g e3)`, within the collective limits
-/// `4 T_min <= |F| <= 4 T_max` and tilt `atan(|F_xy| / F_z) <= max_tilt`:
+/// `4 T_min <= |F| <= 4 T_max` and tilt `atan(|F_xy| / F_z) <= planning_tilt`:
 ///
 /// - thrust ceiling at the corner `(a, a, a)`: `2 a^2 + (g + a)^2 <= F_max^2`
 ///   with `F_max = 4 T_max / m`, so `a <= (sqrt(3 F_max^2 - 2 g^2) - g) / 3`;
 /// - thrust floor at `(0, 0, -a)`: `g - a >= F_min = 4 T_min / m`;
-/// - tilt at the corner `(a, a, -a)`: `sqrt(2) a <= tan(max_tilt) (g - a)`,
-///   so `a <= g tan(max_tilt) / (sqrt(2) + tan(max_tilt))`.
+/// - tilt at the corner `(a, a, -a)`: `sqrt(2) a <= tan(planning_tilt) (g - a)`,
+///   so `a <= g tan(planning_tilt) / (sqrt(2) + tan(planning_tilt))`.
 ///
 /// For `params/hummingbird.toml` these are 13.78, 8.00 and 7.85 m/s^2: the
 /// tilt limit binds and `a` = 7.85 m/s^2 (0.80 g) on every axis. (The simpler
@@ -111,8 +111,8 @@ pub fn cube_acceleration_bound(p: &VehicleParams) -> Result<f64, LspbError> {
     }
     let ceiling = ((3.0 * f_max * f_max - 2.0 * g * g).sqrt() - g) / 3.0;
     let floor = g - f_min;
-    let tilt = if p.max_tilt > 0.0 && p.max_tilt < std::f64::consts::FRAC_PI_2 {
-        let t = p.max_tilt.tan();
+    let tilt = if p.planning_tilt > 0.0 && p.planning_tilt < std::f64::consts::FRAC_PI_2 {
+        let t = p.planning_tilt.tan();
         g * t / (std::f64::consts::SQRT_2 + t)
     } else {
         f64::INFINITY

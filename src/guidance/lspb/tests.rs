@@ -195,8 +195,8 @@ fn hummingbird_acceleration_bound() {
                 let tilt = (f.xy().norm() / f.z).atan();
                 assert!(f.norm() <= 4.0 * p.rotor_thrust_max + 1e-9);
                 assert!(f.z >= 4.0 * p.rotor_thrust_min - 1e-9);
-                assert!(tilt <= p.max_tilt + 1e-9);
-                active |= (tilt - p.max_tilt).abs() < 1e-9;
+                assert!(tilt <= p.planning_tilt + 1e-9);
+                active |= (tilt - p.planning_tilt).abs() < 1e-9;
             }
         }
     }
