@@ -4,6 +4,7 @@
 mod bench;
 mod experiment;
 mod fly;
+mod trajgen;
 mod tune;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +27,8 @@ enum Command {
     Fly(fly::FlyArgs),
     /// Reproduce a thesis table or figure (writes JSON, CSV, PNG under --out).
     Experiment(experiment::ExperimentArgs),
+    /// Generate a thesis Chapter 5 LSPB trajectory and print its Table 5.1 metrics.
+    Trajgen(trajgen::TrajgenArgs),
     /// Search the co-regulation gains k_cp, k_c (writes nothing; prints the [cyber] lines).
     Tune(tune::TuneArgs),
     /// Speed figures of this machine, as JSON.
@@ -38,6 +41,7 @@ pub fn main() -> ExitCode {
         Command::Fly(args) => fly::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Tune(args) => tune::run(args),
+        Command::Trajgen(args) => trajgen::run(args),
         Command::Bench(args) => bench::run(args),
     };
     match result {

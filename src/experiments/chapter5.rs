@@ -33,12 +33,8 @@ pub const CH5_MISSIONS: [&str; 4] = [
 pub enum Chapter5Error {
     #[error(transparent)]
     Mission(#[from] MissionError),
-    #[error("{mission}: {source}")]
-    Lspb {
-        mission: String,
-        #[source]
-        source: LspbError,
-    },
+    #[error("{mission}: {error}")]
+    Lspb { mission: String, error: LspbError },
     #[error("{path}: cannot write: {source}")]
     Io {
         path: PathBuf,
@@ -267,9 +263,9 @@ pub fn trajgen(
     opts: &TrajgenOptions,
     csv: Option<&Path>,
 ) -> Result<TrajgenOutput, Chapter5Error> {
-    let lspb = |source| Chapter5Error::Lspb {
+    let lspb = |error| Chapter5Error::Lspb {
         mission: mission.name.clone(),
-        source,
+        error,
     };
     let limits = Limits::from_vehicle(vehicle).map_err(lspb)?;
     let timing = match opts.time {
@@ -454,9 +450,9 @@ fn build_table(
     missions_dir: &Path,
     pseudo: bool,
 ) -> Result<Table, Chapter5Error> {
-    let limits = Limits::from_vehicle(vehicle).map_err(|source| Chapter5Error::Lspb {
+    let limits = Limits::from_vehicle(vehicle).map_err(|error| Chapter5Error::Lspb {
         mission: "vehicle limits".into(),
-        source,
+        error,
     })?;
     let thesis = if pseudo {
         &THESIS_TABLE_5_2
@@ -480,7 +476,7 @@ fn build_table(
             };
             let ours = match trajgen(&mission, vehicle, &opts, None) {
                 Ok(out) => Ok(out.metrics),
-                Err(Chapter5Error::Lspb { source, .. }) => Err(source.to_string()),
+                Err(Chapter5Error::Lspb { error, .. }) => Err(error.to_string()),
                 Err(e) => return Err(e),
             };
             columns.push(TableColumn {
@@ -767,7 +763,7 @@ mod tests {
         };
         match trajgen(&mission, &p, &opts, None) {
             Err(Chapter5Error::Lspb {
-                source: LspbError::BelowMinimum { minimum, .. },
+                error: LspbError::BelowMinimum { minimum, .. },
                 ..
             }) => assert!((minimum - tmin).abs() < 1e-9),
             other => panic!("expected BelowMinimum, got {:?}", other.map(|o| o.metrics)),

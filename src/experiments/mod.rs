@@ -6,6 +6,7 @@ pub mod bench;
 pub mod chapter3;
 pub mod chapter4;
 pub mod chapter5;
+pub mod chapter5_runs;
 pub mod figures;
 pub mod flight;
 pub mod output;
@@ -16,7 +17,7 @@ pub mod tune;
 use runner::{Context, Report};
 
 /// Names accepted by `coreg experiment`.
-pub const EXPERIMENTS: [&str; 9] = [
+pub const EXPERIMENTS: [&str; 15] = [
     "roll",
     "fig-3.3",
     "sweep",
@@ -26,6 +27,12 @@ pub const EXPERIMENTS: [&str; 9] = [
     "fig-4.2",
     "fig-4.3",
     "stability",
+    "table-5.1",
+    "table-5.2",
+    "fig-5.2",
+    "fig-5.3",
+    "fig-5.4",
+    "fig-5.5",
 ];
 
 /// Run one experiment by name.
@@ -40,6 +47,9 @@ pub fn run(name: &str, ctx: &Context) -> anyhow::Result<Report> {
         "fig-4.2" => chapter4::fig_4_2(ctx, ctx.gains),
         "fig-4.3" => chapter4::fig_4_3(ctx, ctx.gains),
         "stability" => chapter4::stability(ctx),
+        "table-5.1" => chapter5_runs::table(ctx, false),
+        "table-5.2" => chapter5_runs::table(ctx, true),
+        "fig-5.2" | "fig-5.3" | "fig-5.4" | "fig-5.5" => chapter5_runs::figure(ctx, name),
         other => anyhow::bail!(
             "unknown experiment {other:?}; known: {}",
             EXPERIMENTS.join(", ")
