@@ -1,3 +1,60 @@
-//! The autopilot state machine (modes, arming, mission execution, failsafes).
-//! Pure and clock-free; driven in sim time by the flight thread. Arrives with
-//! the daemon issue.
+//! The autopilot state machine (modes, arming, mission execution, failsafes)
+//! of the MAVLink daemon (issue 5 item 8). Pure and clock-free: time is the
+//! sim time the caller passes in; no I/O, threads or network.
+//!
+//! # Frame
+//! Local ENU metres, z up, origin at the boot home on the ground. Heights
+//! (take-off altitude, `RTL_RETURN_ALT`, geofence ceiling) are relative to
+//! [`Autopilot::home`]. The MAVLink layer converts lat/lon/alt and NED.
+//!
+//! # Use
+//! - [`Autopilot::handle`] for every command ([`Command`]); it returns
+//!   `Ok(Accepted)` or a [`Refusal`] (kind for COMMAND_ACK, reason for STATUSTEXT).
+//! - [`Autopilot::replace_mission`] / [`Autopilot::clear_mission`] when an
+//!   upload completes or a clear arrives.
+//! - [`Autopilot::update`] once per control instant: the [`Reference`] the
+//!   controller tracks, whether the motors fly ([`MotorCommand`]), the
+//!   control-rate reference, and the [`Event`]s since the last call.
+//! - [`Autopilot::mission_status`] for MISSION_CURRENT.
+//!
+//! # Behaviour (PX4-like)
+//! - Boot disarmed, HOLD, on the ground. Arming only on the ground and at
+//!   rest; auto-disarm `COM_DISARM_LAND` after touchdown, `COM_DISARM_PRFLT`
+//!   after arming without a take-off; disarming in the air needs `force`.
+//! - Every motion goes through a moving reference point (see [`carrot`]):
+//!   speed-, acceleration- and lead-limited, never a multi-metre step, since
+//!   the thesis LQR tips over for position steps beyond about 2 m.
+//! - TAKEOFF climbs vertically at `MPC_Z_VEL_MAX_UP` to the altitude, then HOLD.
+//! - MISSION (DESIGN.md section 3 `reach` mode): each waypoint is flown along
+//!   the straight leg at the cruise speed and reached inside its acceptance
+//!   radius (horizontal) and `NAV_MC_ALT_RAD` (vertical) once its hold time has
+//!   elapsed; NAV items emit `ItemReached(seq)`, DO items apply and advance at
+//!   once; after the last item `MissionFinished`, state Complete, HOLD.
+//!   Started while armed on the ground, it takes off to `MIS_TAKEOFF_ALT` first.
+//!   A completed mission restarts from its first item.
+//! - RTL climbs to `RTL_RETURN_ALT` above home (or stays higher), flies home at
+//!   cruise speed, lands. LAND descends at `MPC_LAND_SPEED`; touchdown is the
+//!   vehicle stopped (|vz| < 0.1 m/s, horizontal < 0.3 m/s) for 0.5 s while the
+//!   reference is more than 0.3 m below it (commanded down, held up by the ground).
+//! - OFFBOARD follows the last position setpoint through the moving reference
+//!   (with the setpoint's velocity as feed-forward once close); entering it
+//!   needs a setpoint younger than `COM_OF_LOSS_T`; when they stop: HOLD.
+//! - Failsafes: data-link loss (no ground-station heartbeat for
+//!   `COM_DL_LOSS_T`, armed once any heartbeat was seen) -> `NAV_DLL_ACT`;
+//!   geofence cylinder (`GF_MAX_HOR_DIST` around home, `GF_MAX_VER_DIST` above
+//!   it) -> `GF_ACTION`, once per breach; crash (tilt beyond `FD_FAIL_TILT`, or
+//!   a vertical deceleration only a ground impact produces) -> disarm. Failsafes
+//!   act only while armed in the air.
+//! - A disarm switches the mode to HOLD (so that a re-arm starts clean).
+//! - The reference carries no yaw (the controller holds psi = 0); waypoint
+//!   yaw is accepted and ignored.
+
+pub mod carrot;
+mod machine;
+pub mod params;
+pub mod types;
+
+pub use crate::guidance::Reference;
+pub use machine::Autopilot;
+pub use params::{AutopilotParams, FenceAction, LinkLossAction};
+pub use types::*;

@@ -1,0 +1,290 @@
+//! The autopilot's vocabulary: modes, landed states, mission items, commands,
+//! results, events and outputs. All positions are local ENU metres with the
+//! origin at the boot home on the ground (z up); the MAVLink layer converts
+//! lat/lon/alt and NED to these before calling in.
+
+use crate::guidance::Reference;
+use crate::model::Vec3;
+use serde::Serialize;
+
+/// Flight mode (PX4 names; the MAVLink layer maps them to PX4 custom modes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum FlightMode {
+    /// PX4 AUTO_LOITER: hold a point (on the ground: stay there).
+    Hold,
+    /// PX4 AUTO_MISSION: fly the uploaded mission.
+    Mission,
+    /// PX4 AUTO_TAKEOFF: climb vertically, then Hold.
+    Takeoff,
+    /// PX4 AUTO_LAND: descend where the vehicle is, touch down, disarm.
+    Land,
+    /// PX4 AUTO_RTL: climb, fly home, land.
+    Rtl,
+    /// PX4 OFFBOARD: follow the ground's position setpoints.
+    Offboard,
+}
+
+impl FlightMode {
+    /// Short upper-case name, as PX4 prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FlightMode::Hold => "HOLD",
+            FlightMode::Mission => "MISSION",
+            FlightMode::Takeoff => "TAKEOFF",
+            FlightMode::Land => "LAND",
+            FlightMode::Rtl => "RTL",
+            FlightMode::Offboard => "OFFBOARD",
+        }
+    }
+}
+
+/// Landed state with MAVLink `EXTENDED_SYS_STATE.landed_state` semantics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum LandedState {
+    /// MAV_LANDED_STATE_ON_GROUND (1).
+    OnGround,
+    /// MAV_LANDED_STATE_TAKEOFF (3).
+    Takeoff,
+    /// MAV_LANDED_STATE_IN_AIR (2).
+    InAir,
+    /// MAV_LANDED_STATE_LANDING (4).
+    Landing,
+}
+
+/// What the motors should do over the next hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum MotorCommand {
+    /// Zero thrust: disarmed, or armed and idle on the ground. The flight
+    /// thread replaces the controller's input (and resets its integrators).
+    Off,
+    /// The controller tracks the reference.
+    Flying,
+}
+
+/// One mission item, already converted to the local frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum NavItem {
+    /// MAV_CMD_NAV_WAYPOINT: fly to `position`; reached inside
+    /// `acceptance_radius` (horizontal; NaN or <= 0: `NAV_ACC_RAD`) and
+    /// `NAV_MC_ALT_RAD` (vertical), then wait `hold_s`. `yaw` (rad, ENU) is
+    /// kept for the record: the reference has no yaw, the controller holds psi = 0.
+    Waypoint {
+        position: Vec3,
+        hold_s: f64,
+        acceptance_radius: f64,
+        yaw: Option<f64>,
+    },
+    /// MAV_CMD_NAV_TAKEOFF: climb vertically to `altitude` m above home
+    /// (NaN: `MIS_TAKEOFF_ALT`).
+    Takeoff { altitude: f64 },
+    /// MAV_CMD_NAV_LAND: fly to `position`'s x, y at the current height (None:
+    /// land where the vehicle is), descend, touch down. Only x, y are used.
+    Land { position: Option<Vec3> },
+    /// MAV_CMD_NAV_RETURN_TO_LAUNCH: the RTL behaviour, reached on touchdown.
+    ReturnToLaunch,
+    /// MAV_CMD_NAV_DELAY: hold for `seconds`.
+    Delay { seconds: f64 },
+    /// MAV_CMD_DO_CHANGE_SPEED: cruise speed from here on, m/s (NaN or <= 0:
+    /// back to `MPC_XY_CRUISE`).
+    ChangeSpeed { speed: f64 },
+    /// The project's MAV_CMD_USER_1 (31010): control-rate reference from here on.
+    SetRateReference { hz: f64, fixed_rate: bool },
+    /// MAV_CMD_DO_SET_MISSION_CURRENT as an item: continue at item `seq`.
+    SetCurrent { seq: u16 },
+}
+
+impl NavItem {
+    /// NAV items are flown and reported with ItemReached; DO items take
+    /// effect and advance at once.
+    pub fn is_nav(&self) -> bool {
+        matches!(
+            self,
+            NavItem::Waypoint { .. }
+                | NavItem::Takeoff { .. }
+                | NavItem::Land { .. }
+                | NavItem::ReturnToLaunch
+                | NavItem::Delay { .. }
+        )
+    }
+}
+
+/// A mission item and its MAVLink sequence number.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MissionItem {
+    pub seq: u16,
+    pub item: NavItem,
+}
+
+/// A command from the ground (already decoded by the MAVLink layer).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Command {
+    /// MAV_CMD_COMPONENT_ARM_DISARM, param1 = 1.
+    Arm,
+    /// MAV_CMD_COMPONENT_ARM_DISARM, param1 = 0; `force` for param2 = 21196.
+    Disarm { force: bool },
+    /// MAV_CMD_NAV_TAKEOFF: `altitude` m above home, None for `MIS_TAKEOFF_ALT`.
+    Takeoff { altitude: Option<f64> },
+    /// MAV_CMD_NAV_LAND at the current position.
+    Land,
+    /// MAV_CMD_NAV_RETURN_TO_LAUNCH.
+    ReturnToLaunch,
+    /// MAV_CMD_DO_SET_MODE with a PX4 custom mode.
+    SetMode(FlightMode),
+    /// MAV_CMD_MISSION_START, optionally from item `first_item` (a seq).
+    MissionStart { first_item: Option<u16> },
+    /// MISSION_SET_CURRENT / MAV_CMD_DO_SET_MISSION_CURRENT.
+    SetCurrentItem(u16),
+    /// MAV_CMD_DO_SET_HOME with a local position.
+    SetHome(Vec3),
+    /// MAV_CMD_DO_CHANGE_SPEED, m/s (ground speed).
+    ChangeSpeed(f64),
+    /// MAV_CMD_DO_REPOSITION to a local target: Hold there.
+    Reposition(Vec3),
+    /// MAV_CMD_USER_1 (31010): control-rate reference, Hz, and whether to run
+    /// the fixed-rate DLQR at it instead of co-regulation.
+    SetRateReference { hz: f64, fixed_rate: bool },
+    /// SET_POSITION_TARGET_LOCAL_NED, converted to ENU.
+    OffboardSetpoint {
+        position: Vec3,
+        velocity: Option<Vec3>,
+    },
+    /// A HEARTBEAT from a ground station on link `0`.
+    GroundStationHeartbeat(u8),
+}
+
+/// A command was taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Accepted {
+    /// False when the vehicle already was in the commanded state (a
+    /// duplicate): still ACCEPTED on the wire, so that retransmissions re-ACK.
+    pub changed: bool,
+}
+
+/// Why a command was refused, in MAV_RESULT terms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum RefusalKind {
+    /// MAV_RESULT_DENIED (2): not allowed in this state or with these values.
+    Denied,
+    /// MAV_RESULT_TEMPORARILY_REJECTED (1): may succeed later.
+    TemporarilyRejected,
+    /// MAV_RESULT_UNSUPPORTED (3).
+    Unsupported,
+    /// MAV_RESULT_FAILED (4).
+    Failed,
+}
+
+/// A refused command: the kind for COMMAND_ACK, the reason for STATUSTEXT.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Refusal {
+    pub kind: RefusalKind,
+    pub reason: String,
+}
+
+/// STATUSTEXT severity (MAV_SEVERITY numbering in the comments).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+pub enum Severity {
+    /// MAV_SEVERITY_EMERGENCY (0).
+    Emergency,
+    /// MAV_SEVERITY_CRITICAL (2).
+    Critical,
+    /// MAV_SEVERITY_WARNING (4).
+    Warning,
+    /// MAV_SEVERITY_NOTICE (5).
+    Notice,
+    /// MAV_SEVERITY_INFO (6).
+    Info,
+}
+
+/// Which failsafe fired.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Failsafe {
+    DataLinkLost,
+    Geofence,
+    Crash,
+    OffboardLost,
+}
+
+/// Something the daemon should announce (STATUSTEXT, Rerun text log) or act
+/// on (MISSION_ITEM_REACHED, MISSION_CURRENT).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum EventKind {
+    ModeChanged {
+        from: FlightMode,
+        to: FlightMode,
+    },
+    Armed,
+    Disarmed,
+    LandedStateChanged(LandedState),
+    /// MISSION_ITEM_REACHED(seq).
+    ItemReached(u16),
+    /// The item being executed changed (send MISSION_CURRENT now).
+    CurrentItemChanged(u16),
+    MissionFinished,
+    Failsafe(Failsafe),
+    /// A failsafe condition cleared (link back, back inside the fence).
+    Recovered(Failsafe),
+    /// A command was refused (the same text as the Refusal's reason).
+    Refused,
+    /// Anything else worth a line of text.
+    Info,
+}
+
+/// An event with its text and severity.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Event {
+    /// Sim time, s.
+    pub t: f64,
+    pub kind: EventKind,
+    pub severity: Severity,
+    pub text: String,
+}
+
+/// What the flight thread applies until the next control instant.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AutopilotOutput {
+    /// What the controller tracks (its `rate_ref` is also set).
+    pub reference: Reference,
+    pub motors: MotorCommand,
+    /// Control-rate reference, Hz, and fixed-rate (true) or co-regulated.
+    pub rate_ref: (f64, bool),
+    /// Events since the last update, oldest first.
+    pub events: Vec<Event>,
+}
+
+/// MISSION_CURRENT.mission_state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum MissionState {
+    /// 1: no mission uploaded.
+    NoMission,
+    /// 2: uploaded, no item reached yet and not executing.
+    NotStarted,
+    /// 3: executing (MISSION mode, armed).
+    Active,
+    /// 4: left MISSION mode part-way.
+    Paused,
+    /// 5: every item done.
+    Complete,
+}
+
+/// MISSION_CURRENT.mission_mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum MissionMode {
+    /// 0.
+    Unknown,
+    /// 1: in MISSION mode.
+    InMission,
+    /// 2: mission suspended (another mode).
+    Suspended,
+}
+
+/// What MISSION_CURRENT reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct MissionStatus {
+    /// Seq of the item being executed (0 without a mission; the last item's
+    /// seq once complete).
+    pub current_seq: u16,
+    /// Number of items (the MAVLink layer sends UINT16_MAX for NoMission).
+    pub total: u16,
+    pub state: MissionState,
+    pub mode: MissionMode,
+}

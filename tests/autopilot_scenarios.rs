@@ -1,0 +1,356 @@
+//! The autopilot in closed loop with the real plant (nonlinear model, ground
+//! plane, rotor saturation) and the thesis DLQR at 50 Hz: take-off, a mission
+//! with an implicit take-off, landing and auto-disarm, RTL, data-link loss and
+//! the geofence. The flight thread's motor gating is reproduced by `Gated`.
+
+use coreg::autopilot::*;
+use coreg::control::physical::FixedRateDlqr;
+use coreg::guidance::ReferenceSource;
+use coreg::model::rotors::Actuation;
+use coreg::model::{tilt, Input, Params, PhysState, Vec3};
+use coreg::sim::{
+    Command as CtlCommand, ControlCounters, Controller, EngineConfig, Ground, Simulation,
+};
+
+/// The DLQR, or zero thrust while the motors are off (integrators reset).
+struct Gated {
+    inner: FixedRateDlqr,
+    motors: MotorCommand,
+    hover: f64,
+}
+
+impl Controller for Gated {
+    fn command(&mut self, t: f64, x: &PhysState, r: &Reference) -> CtlCommand {
+        match self.motors {
+            MotorCommand::Flying => self.inner.command(t, x, r),
+            MotorCommand::Off => {
+                self.inner.law.integrator = Vec3::zeros();
+                CtlCommand {
+                    input: Input::new(0.0, 0.0, 0.0, -self.hover),
+                    period: self.inner.period,
+                    rate_input: 0.0,
+                    rate_ref: 1.0 / self.inner.period,
+                }
+            }
+        }
+    }
+    fn applied(&mut self, a: &Actuation, x: &PhysState, r: &Reference, period: f64) {
+        if self.motors == MotorCommand::Flying {
+            self.inner.applied(a, x, r, period);
+        }
+    }
+    fn counters(&self) -> ControlCounters {
+        self.inner.counters()
+    }
+    fn label(&self) -> String {
+        format!("gated {}", self.inner.label())
+    }
+}
+
+/// Hands the simulation the autopilot's reference of this control instant.
+struct Held(Reference);
+
+impl ReferenceSource for Held {
+    fn at(&mut self, _t: f64, _x: &PhysState) -> Reference {
+        self.0
+    }
+}
+
+struct Rig {
+    sim: Simulation,
+    ctl: Gated,
+    ap: Autopilot,
+    events: Vec<Event>,
+    last_ref: Option<Vec3>,
+    /// Largest jump of the reference position between control instants, m.
+    max_ref_jump: f64,
+    /// Largest tilt seen, rad.
+    max_tilt: f64,
+}
+
+impl Rig {
+    fn new(params: AutopilotParams) -> Self {
+        let p = Params::hummingbird();
+        let config = EngineConfig {
+            t_stop: f64::INFINITY,
+            sample_dt: 0.01,
+            ground: Ground::Plane {
+                z: 0.0,
+                crash_speed: 3.0,
+            },
+            ..Default::default()
+        };
+        Rig {
+            sim: Simulation::new(&p.vehicle, config, PhysState::zeros(), false),
+            ctl: Gated {
+                inner: FixedRateDlqr::design(&p, 0.02).expect("DLQR at 50 Hz"),
+                motors: MotorCommand::Off,
+                hover: p.vehicle.mass * p.vehicle.gravity,
+            },
+            ap: Autopilot::new(params, Vec3::zeros()).expect("valid params"),
+            events: Vec::new(),
+            last_ref: None,
+            max_ref_jump: 0.0,
+            max_tilt: 0.0,
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.sim.time()
+    }
+    fn pos(&self) -> Vec3 {
+        coreg::model::position(self.sim.state())
+    }
+
+    fn cmd(&mut self, c: Command) -> Result<Accepted, Refusal> {
+        let x = *self.sim.state();
+        self.ap.handle(self.sim.time(), &x, c)
+    }
+
+    /// One control instant: autopilot, then the hold it commands.
+    fn step(&mut self) {
+        let x = *self.sim.state();
+        let out = self.ap.update(self.sim.time(), &x);
+        self.events.extend(out.events);
+        if out.motors == MotorCommand::Flying {
+            if let Some(r0) = self.last_ref {
+                self.max_ref_jump = self.max_ref_jump.max((out.reference.position - r0).norm());
+            }
+            self.last_ref = Some(out.reference.position);
+        } else {
+            self.last_ref = None;
+        }
+        self.ctl.motors = out.motors;
+        let r = self
+            .sim
+            .step(&mut self.ctl, &mut Held(out.reference), None, None);
+        assert!(
+            r.is_some(),
+            "flight ended at t = {:.2} s: {:?}; events {:#?}",
+            self.sim.time(),
+            self.sim.outcome(),
+            self.events
+        );
+        self.max_tilt = self.max_tilt.max(tilt(self.sim.state()));
+    }
+
+    /// Step until `done` holds (true) or `t_max` seconds pass (false).
+    fn run_until(&mut self, t_max: f64, mut done: impl FnMut(&Rig) -> bool) -> bool {
+        let end = self.t() + t_max;
+        while self.t() < end {
+            self.step();
+            if done(self) {
+                return true;
+            }
+        }
+        false
+    }
+
+    fn run_for(&mut self, seconds: f64) {
+        let end = self.t() + seconds;
+        while self.t() < end - 1e-9 {
+            self.step();
+        }
+    }
+
+    fn saw(&self, f: impl Fn(&EventKind) -> bool) -> Option<&Event> {
+        self.events.iter().find(|e| f(&e.kind))
+    }
+}
+
+fn wp(seq: u16, x: f64, y: f64, z: f64) -> MissionItem {
+    MissionItem {
+        seq,
+        item: NavItem::Waypoint {
+            position: Vec3::new(x, y, z),
+            hold_s: 0.0,
+            acceptance_radius: f64::NAN,
+            yaw: None,
+        },
+    }
+}
+
+#[test]
+fn takeoff_climbs_smoothly_and_holds_altitude() {
+    let mut rig = Rig::new(AutopilotParams::default());
+    rig.run_for(0.5);
+    assert_eq!(rig.ap.mode(), FlightMode::Hold);
+    assert!(!rig.ap.armed());
+    assert_eq!(rig.ap.landed_state(), LandedState::OnGround);
+    assert_eq!(rig.cmd(Command::Arm), Ok(Accepted { changed: true }));
+    assert_eq!(
+        rig.cmd(Command::Takeoff { altitude: None }),
+        Ok(Accepted { changed: true })
+    );
+    rig.step();
+    assert_eq!(rig.ap.mode(), FlightMode::Takeoff);
+    assert_eq!(rig.ap.landed_state(), LandedState::Takeoff);
+    let t0 = rig.t();
+    assert!(rig.run_until(15.0, |r| r.ap.mode() == FlightMode::Hold));
+    let climb = rig.t() - t0;
+    assert_eq!(rig.ap.landed_state(), LandedState::InAir);
+    rig.run_for(5.0);
+    let p = rig.pos();
+    eprintln!(
+        "take-off: HOLD after {climb:.2} s; 5 s later at {p:?}; max ref jump {:.4} m, max tilt {:.2} deg",
+        rig.max_ref_jump,
+        rig.max_tilt.to_degrees()
+    );
+    assert!((p.z - 2.5).abs() < 0.2, "altitude {}", p.z);
+    assert!(p.xy().norm() < 0.2, "drifted to {p:?}");
+    // A climb at 1 m/s with 1 m/s^2 ramps: 2.5 m takes at least 2.5 s.
+    assert!(climb > 2.5 && climb < 6.0, "climb took {climb} s");
+    // The reference moves at most 1 m/s * 20 ms per control instant.
+    assert!(
+        rig.max_ref_jump < 0.021,
+        "reference jumped {} m",
+        rig.max_ref_jump
+    );
+    assert!(rig.saw(|k| *k == EventKind::Armed).is_some());
+    assert!(rig
+        .saw(|k| matches!(
+            k,
+            EventKind::ModeChanged {
+                to: FlightMode::Hold,
+                from: FlightMode::Takeoff
+            }
+        ))
+        .is_some());
+}
+
+#[test]
+fn mission_with_implicit_takeoff_reaches_every_item_then_lands_and_disarms() {
+    let mut rig = Rig::new(AutopilotParams::default());
+    let items = vec![
+        wp(0, 5.0, 0.0, 3.0),
+        wp(1, 5.0, 7.0, 3.0),
+        wp(2, -3.0, 7.0, 3.0),
+        wp(3, 0.0, 0.0, 3.0),
+    ];
+    let targets: Vec<Vec3> = items
+        .iter()
+        .map(|m| match m.item {
+            NavItem::Waypoint { position, .. } => position,
+            _ => unreachable!(),
+        })
+        .collect();
+    rig.ap.replace_mission(items).unwrap();
+    assert_eq!(rig.ap.mission_status().state, MissionState::NotStarted);
+    assert_eq!(rig.ap.mission_status().total, 4);
+    rig.cmd(Command::Arm).unwrap();
+    rig.cmd(Command::MissionStart { first_item: None }).unwrap();
+    rig.step();
+    assert_eq!(rig.ap.mission_status().state, MissionState::Active);
+    assert_eq!(rig.ap.landed_state(), LandedState::Takeoff);
+
+    // Fly, noting where the vehicle is at each ItemReached.
+    let mut reached_at = Vec::new();
+    let t0 = rig.t();
+    while rig.t() - t0 < 60.0 && rig.saw(|k| *k == EventKind::MissionFinished).is_none() {
+        let n = rig.events.len();
+        rig.step();
+        if std::env::var("AP_TRACE").is_ok() {
+            let x = rig.sim.state();
+            eprintln!(
+                "{:.2} tilt {:.1} pos {:.2} {:.2} {:.2} v {:.2} {:.2} {:.2}",
+                rig.t(),
+                tilt(x).to_degrees(),
+                x[0],
+                x[1],
+                x[2],
+                x[6],
+                x[7],
+                x[8]
+            );
+        }
+        for e in &rig.events[n..] {
+            if let EventKind::ItemReached(seq) = e.kind {
+                reached_at.push((seq, rig.pos()));
+            }
+        }
+    }
+    let mission_time = rig.t() - t0;
+    let seqs: Vec<u16> = reached_at.iter().map(|r| r.0).collect();
+    assert_eq!(seqs, vec![0, 1, 2, 3], "events {:#?}", rig.events);
+    for (seq, p) in &reached_at {
+        let d = (p - targets[*seq as usize]).xy().norm();
+        assert!(d < 1.0, "item {seq} reached {d:.2} m away");
+    }
+    let status = rig.ap.mission_status();
+    assert_eq!(status.state, MissionState::Complete);
+    assert_eq!(status.current_seq, 3);
+    assert_eq!(rig.ap.mode(), FlightMode::Hold);
+    eprintln!(
+        "mission: finished after {mission_time:.1} s, max tilt {:.1} deg, max ref jump {:.4} m",
+        rig.max_tilt.to_degrees(),
+        rig.max_ref_jump
+    );
+    // Legs of 5-8 m at 2 m/s: gentle attitudes, no reference steps.
+    assert!(rig.max_tilt.to_degrees() < 20.0);
+    assert!(rig.max_ref_jump < 0.05);
+    // The mission start reported the implicit take-off.
+    assert!(rig
+        .saw(|k| matches!(k, EventKind::LandedStateChanged(LandedState::InAir)))
+        .is_some());
+
+    rig.cmd(Command::Land).unwrap();
+    assert!(rig.run_until(20.0, |r| r.ap.landed_state() == LandedState::OnGround));
+    let touchdown = rig.t();
+    let p = rig.pos();
+    assert!(p.z.abs() < 0.05, "touchdown at z = {}", p.z);
+    assert!(rig.ap.armed());
+    assert!(rig.run_until(5.0, |r| !r.ap.armed()));
+    let disarm_delay = rig.t() - touchdown;
+    eprintln!("landing: touchdown at {p:?}, disarmed {disarm_delay:.2} s later");
+    assert!(
+        (disarm_delay - 2.0).abs() < 0.05,
+        "disarmed after {disarm_delay} s"
+    );
+    assert_eq!(rig.ap.mode(), FlightMode::Hold);
+    // The mission stays complete until a new upload.
+    assert_eq!(rig.ap.mission_status().state, MissionState::Complete);
+    rig.ap.replace_mission(vec![wp(0, 1.0, 0.0, 2.0)]).unwrap();
+    assert_eq!(rig.ap.mission_status().state, MissionState::NotStarted);
+    assert_eq!(rig.ap.mission_status().current_seq, 0);
+}
+
+fn take_off(rig: &mut Rig) {
+    rig.cmd(Command::Arm).unwrap();
+    rig.cmd(Command::Takeoff { altitude: None }).unwrap();
+    assert!(rig.run_until(15.0, |r| r.ap.mode() == FlightMode::Hold));
+}
+
+#[test]
+fn rtl_from_8_m_away_climbs_returns_and_lands_at_home() {
+    let mut rig = Rig::new(AutopilotParams::default());
+    take_off(&mut rig);
+    rig.cmd(Command::Reposition(Vec3::new(8.0, 0.0, 2.5)))
+        .unwrap();
+    assert!(rig.run_until(20.0, |r| (r.pos() - Vec3::new(8.0, 0.0, 2.5)).norm() < 0.2));
+    rig.cmd(Command::ReturnToLaunch).unwrap();
+    let mut z_max: f64 = 0.0;
+    let landed = rig.run_until(40.0, |r| {
+        z_max = z_max.max(r.pos().z);
+        r.ap.landed_state() == LandedState::OnGround
+    });
+    assert!(landed, "events {:#?}", rig.events);
+    let p = rig.pos();
+    eprintln!("RTL: peak altitude {z_max:.2} m, landed at {p:?}");
+    // Climbed to RTL_RETURN_ALT = 5 m (within NAV_MC_ALT_RAD) before returning.
+    assert!(z_max > 4.5 && z_max < 5.5, "peak altitude {z_max}");
+    assert!(
+        p.xy().norm() < 0.3,
+        "landed {:.2} m from home",
+        p.xy().norm()
+    );
+    assert!(rig.run_until(3.0, |r| !r.ap.armed()));
+    assert!(rig
+        .saw(|k| matches!(
+            k,
+            EventKind::ModeChanged {
+                to: FlightMode::Rtl,
+                ..
+            }
+        ))
+        .is_some());
+}
