@@ -354,3 +354,240 @@ fn rtl_from_8_m_away_climbs_returns_and_lands_at_home() {
         ))
         .is_some());
 }
+
+/// Heartbeats every second until `until`, flying in between.
+fn heartbeats_until(rig: &mut Rig, link: u8, until: f64) -> f64 {
+    let mut last = rig.t();
+    while rig.t() < until {
+        rig.cmd(Command::GroundStationHeartbeat(link)).unwrap();
+        last = rig.t();
+        rig.run_for(1.0);
+    }
+    last
+}
+
+fn first_failsafe(rig: &Rig, which: Failsafe) -> Option<f64> {
+    rig.saw(|k| *k == EventKind::Failsafe(which)).map(|e| e.t)
+}
+
+#[test]
+fn no_link_failsafe_without_a_ground_station_heartbeat() {
+    let mut rig = Rig::new(AutopilotParams::default());
+    take_off(&mut rig);
+    rig.run_for(15.0);
+    assert_eq!(first_failsafe(&rig, Failsafe::DataLinkLost), None);
+    assert_eq!(rig.ap.mode(), FlightMode::Hold);
+    assert!(!rig.ap.data_link_lost());
+}
+
+#[test]
+fn link_loss_after_a_heartbeat_returns_home_after_com_dl_loss_t() {
+    let mut rig = Rig::new(AutopilotParams::default());
+    let last = heartbeats_until(&mut rig, 1, 2.0);
+    take_off(&mut rig);
+    assert!(rig.run_until(15.0, |r| r.ap.data_link_lost()));
+    let t = first_failsafe(&rig, Failsafe::DataLinkLost).unwrap();
+    eprintln!("link loss: last heartbeat {last:.2} s, failsafe at {t:.2} s");
+    // COM_DL_LOSS_T = 10 s, detected at the first control instant after it.
+    assert!(
+        t - last > 10.0 && t - last <= 10.02 + 1e-9,
+        "after {} s",
+        t - last
+    );
+    assert_eq!(rig.ap.mode(), FlightMode::Rtl);
+    // The link comes back: announced, RTL continues (PX4 does not resume).
+    rig.cmd(Command::GroundStationHeartbeat(1)).unwrap();
+    rig.step();
+    assert!(rig
+        .saw(|k| *k == EventKind::Recovered(Failsafe::DataLinkLost))
+        .is_some());
+    assert_eq!(rig.ap.mode(), FlightMode::Rtl);
+    // With the link back, RTL from above home lands at home.
+    assert!(rig.run_until(30.0, |r| r.ap.landed_state() == LandedState::OnGround));
+    assert!(rig.pos().xy().norm() < 0.3);
+}
+
+#[test]
+fn link_loss_action_land_lands_in_place() {
+    let params = AutopilotParams {
+        nav_dll_act: LinkLossAction::Land,
+        com_dl_loss_t: 3.0,
+        ..Default::default()
+    };
+    let mut rig = Rig::new(params);
+    take_off(&mut rig);
+    rig.cmd(Command::GroundStationHeartbeat(0)).unwrap();
+    assert!(rig.run_until(5.0, |r| r.ap.data_link_lost()));
+    assert_eq!(rig.ap.mode(), FlightMode::Land);
+    assert!(rig.run_until(15.0, |r| r.ap.landed_state() == LandedState::OnGround));
+}
+
+#[test]
+fn horizontal_fence_breach_holds_near_the_fence() {
+    let params = AutopilotParams {
+        gf_max_hor_dist: 4.0,
+        ..Default::default()
+    };
+    let mut rig = Rig::new(params);
+    take_off(&mut rig);
+    // A reposition outside the fence is refused up front.
+    let r = rig.cmd(Command::Reposition(Vec3::new(7.0, 0.0, 2.5)));
+    assert_eq!(r.unwrap_err().kind, RefusalKind::Denied);
+    // A mission leg through the fence trips it.
+    rig.ap
+        .replace_mission(vec![wp(0, 7.0, 0.0, 2.5), wp(1, 0.0, 0.0, 2.5)])
+        .unwrap();
+    rig.cmd(Command::MissionStart { first_item: None }).unwrap();
+    assert!(rig.run_until(15.0, |r| first_failsafe(r, Failsafe::Geofence).is_some()));
+    assert_eq!(rig.ap.mode(), FlightMode::Hold);
+    assert_eq!(rig.ap.mission_status().state, MissionState::Paused);
+    let breach = rig.pos();
+    rig.run_for(5.0);
+    let p = rig.pos();
+    eprintln!("fence: breached at {breach:?}, held at {p:?}");
+    assert!((breach.x - 4.0).abs() < 0.1);
+    // Braking from at most 2 m/s at 1 m/s^2 takes 2 m; the vehicle stops inside that.
+    assert!(p.x < 6.0 && p.x > 4.0, "held at {p:?}");
+    assert!(rig
+        .saw(|k| matches!(k, EventKind::ItemReached(_)))
+        .is_none());
+}
+
+#[test]
+fn ceiling_breach_with_action_land_lands() {
+    let params = AutopilotParams {
+        gf_max_ver_dist: 2.0,
+        gf_action: FenceAction::Land,
+        ..Default::default()
+    };
+    let mut rig = Rig::new(params);
+    rig.cmd(Command::Arm).unwrap();
+    rig.cmd(Command::Takeoff {
+        altitude: Some(4.0),
+    })
+    .unwrap();
+    assert!(rig.run_until(10.0, |r| r.ap.mode() == FlightMode::Land));
+    assert!(first_failsafe(&rig, Failsafe::Geofence).is_some());
+    let mut z_max: f64 = 0.0;
+    assert!(rig.run_until(20.0, |r| {
+        z_max = z_max.max(r.pos().z);
+        r.ap.landed_state() == LandedState::OnGround
+    }));
+    eprintln!("ceiling: peak {z_max:.2} m for a 2 m ceiling");
+    // Detected at 2 m climbing at 1 m/s, then braking at 1 m/s^2: ~0.5 m more.
+    assert!(z_max < 2.7, "climbed to {z_max}");
+}
+
+#[test]
+fn offboard_follows_setpoints_and_holds_when_they_stop() {
+    let mut rig = Rig::new(AutopilotParams::default());
+    rig.cmd(Command::Arm).unwrap();
+    let sp = |p: Vec3| Command::OffboardSetpoint {
+        position: p,
+        velocity: None,
+    };
+    // Offboard needs a setpoint first (PX4), then lifts off toward it.
+    let r = rig.cmd(Command::SetMode(FlightMode::Offboard));
+    assert_eq!(r.unwrap_err().kind, RefusalKind::TemporarilyRejected);
+    let target = Vec3::new(0.0, 0.0, 2.0);
+    rig.cmd(sp(target)).unwrap();
+    rig.cmd(Command::SetMode(FlightMode::Offboard)).unwrap();
+    let mut stream = |rig: &mut Rig, p: Vec3, seconds: f64| {
+        let end = rig.t() + seconds;
+        while rig.t() < end {
+            rig.cmd(sp(p)).unwrap();
+            rig.run_for(0.1);
+        }
+    };
+    stream(&mut rig, target, 6.0);
+    assert_eq!(rig.ap.landed_state(), LandedState::InAir);
+    assert!((rig.pos() - target).norm() < 0.2, "at {:?}", rig.pos());
+    let target = Vec3::new(3.0, 1.0, 2.0);
+    stream(&mut rig, target, 6.0);
+    assert!((rig.pos() - target).norm() < 0.2, "at {:?}", rig.pos());
+    assert_eq!(rig.ap.mode(), FlightMode::Offboard);
+    // Setpoints stop: Hold after COM_OF_LOSS_T = 1 s.
+    let stopped = rig.t();
+    assert!(rig.run_until(2.0, |r| r.ap.mode() == FlightMode::Hold));
+    let t = first_failsafe(&rig, Failsafe::OffboardLost).unwrap();
+    assert!(
+        t - stopped > 0.9 && t - stopped < 1.1,
+        "after {} s",
+        t - stopped
+    );
+    rig.run_for(3.0);
+    assert!((rig.pos() - target).norm() < 0.2);
+    eprintln!("offboard: max tilt {:.1} deg", rig.max_tilt.to_degrees());
+}
+
+#[test]
+fn mission_items_apply_speed_rate_and_land_in_order() {
+    let mut rig = Rig::new(AutopilotParams::default());
+    let items = vec![
+        MissionItem {
+            seq: 0,
+            item: NavItem::Takeoff { altitude: 2.0 },
+        },
+        MissionItem {
+            seq: 1,
+            item: NavItem::ChangeSpeed { speed: 1.0 },
+        },
+        MissionItem {
+            seq: 2,
+            item: NavItem::SetRateReference {
+                hz: 100.0,
+                fixed_rate: true,
+            },
+        },
+        MissionItem {
+            seq: 3,
+            item: NavItem::Waypoint {
+                position: Vec3::new(4.0, 0.0, 2.0),
+                hold_s: 1.0,
+                acceptance_radius: 0.3,
+                yaw: None,
+            },
+        },
+        MissionItem {
+            seq: 4,
+            item: NavItem::Delay { seconds: 1.0 },
+        },
+        MissionItem {
+            seq: 5,
+            item: NavItem::Land { position: None },
+        },
+    ];
+    rig.ap.replace_mission(items).unwrap();
+    rig.cmd(Command::Arm).unwrap();
+    rig.cmd(Command::SetMode(FlightMode::Mission)).unwrap();
+    let mut vmax: f64 = 0.0;
+    let mut rate_seen = None;
+    let ok = rig.run_until(40.0, |r| {
+        let x = r.sim.state();
+        vmax = vmax.max(x.fixed_rows::<2>(6).norm());
+        if r.ap.rate_reference() == (100.0, true) && rate_seen.is_none() {
+            rate_seen = Some(r.ap.mission_status().current_seq);
+        }
+        r.saw(|k| *k == EventKind::MissionFinished).is_some()
+    });
+    assert!(ok, "events {:#?}", rig.events);
+    let reached: Vec<u16> = rig
+        .events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::ItemReached(s) => Some(s),
+            _ => None,
+        })
+        .collect();
+    // NAV items only; DO items advance without MISSION_ITEM_REACHED.
+    assert_eq!(reached, vec![0, 3, 4, 5]);
+    assert_eq!(rate_seen, Some(3));
+    eprintln!("mission items: peak horizontal speed {vmax:.2} m/s at a 1 m/s speed item");
+    // The reference moves at 1 m/s; the LQR overshoots a velocity ramp by
+    // about a quarter. At the default 2 m/s cruise it would far exceed 1.5.
+    assert!(vmax < 1.5, "flew at {vmax} m/s");
+    assert_eq!(rig.ap.landed_state(), LandedState::OnGround);
+    assert!((rig.pos().x - 4.0).abs() < 0.3);
+    assert_eq!(rig.ap.mission_status().state, MissionState::Complete);
+    assert!(rig.run_until(3.0, |r| !r.ap.armed()));
+}
