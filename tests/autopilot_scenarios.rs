@@ -492,7 +492,7 @@ fn offboard_follows_setpoints_and_holds_when_they_stop() {
     let target = Vec3::new(0.0, 0.0, 2.0);
     rig.cmd(sp(target)).unwrap();
     rig.cmd(Command::SetMode(FlightMode::Offboard)).unwrap();
-    let mut stream = |rig: &mut Rig, p: Vec3, seconds: f64| {
+    let stream = |rig: &mut Rig, p: Vec3, seconds: f64| {
         let end = rig.t() + seconds;
         while rig.t() < end {
             rig.cmd(sp(p)).unwrap();

@@ -497,8 +497,10 @@ impl Autopilot {
     /// STATUSTEXT). Commands already in effect are accepted again with
     /// `changed: false` (MAVSDK retransmits; each copy needs its ACK).
     pub fn handle(&mut self, t: f64, x: &PhysState, cmd: Command) -> Result<Accepted, Refusal> {
+        let t = if t.is_finite() { t.max(self.t) } else { self.t };
         self.t = t;
-        if self.landed == LandedState::OnGround && !self.armed {
+        let finite_pos = finite3(&position(x));
+        if self.landed == LandedState::OnGround && !self.armed && finite_pos {
             self.carrot = Carrot::at(position(x));
         }
         let done = Ok(Accepted { changed: true });
@@ -511,6 +513,12 @@ impl Autopilot {
                 }
                 if self.in_air() {
                     return self.refused(refuse(Denied, "Arming denied: vehicle not landed"));
+                }
+                if !x.iter().all(|v| v.is_finite()) {
+                    return self.refused(refuse(
+                        TemporarilyRejected,
+                        "Arming denied: vehicle state not finite",
+                    ));
                 }
                 let v = Vec3::new(x[idx::VX], x[idx::VY], x[idx::VZ]).norm();
                 if !v.is_finite() || v > 0.5 {
@@ -796,6 +804,13 @@ impl Autopilot {
         let state_ok = x.iter().all(|v| v.is_finite());
 
         if state_ok {
+            // The vehicle was displaced far from its reference (a state reset,
+            // a disturbance): restart the reference where the vehicle is
+            // rather than hand the LQR a large step.
+            let gap = (self.carrot.pos - pos).norm();
+            if !(gap.is_finite() && gap <= 2.0 * self.p.carrot_lead) {
+                self.carrot = Carrot::at(pos);
+            }
             self.failsafes(t, dt, x, &pos, &vel);
             self.detect_rest(t, &vel);
             self.step_tasks(t, dt, &pos);
@@ -974,7 +989,15 @@ impl Autopilot {
     }
 
     fn detect_touchdown(&mut self, t: f64, pos: &Vec3, vel: &Vec3) {
-        let blocked = self.carrot.pos.z < pos.z - TOUCHDOWN_BLOCKED;
+        // Only while commanded down: a descending landing, or Offboard.
+        let descending = matches!(
+            self.task,
+            Task::Land {
+                descending: true,
+                ..
+            } | Task::Offboard
+        );
+        let blocked = descending && self.carrot.pos.z < pos.z - TOUCHDOWN_BLOCKED;
         let still = vel.z.abs() < TOUCHDOWN_VZ && vel.xy().norm() < TOUCHDOWN_VXY;
         if !(self.armed && self.in_air() && blocked && still) {
             self.touchdown_since = None;
@@ -1250,9 +1273,17 @@ impl Autopilot {
                     self.advance_item();
                 }
                 NavItem::SetCurrent { seq } => {
-                    let to = self.index_of(seq).unwrap_or(self.mission.len());
-                    self.cur = to.wrapping_sub(1);
-                    self.advance_item();
+                    self.cur = self.index_of(seq).unwrap_or(self.mission.len());
+                    self.begun = None;
+                    self.in_radius_since = None;
+                    if let Some(m) = self.mission.get(self.cur) {
+                        let seq = m.seq;
+                        self.emit(
+                            EventKind::CurrentItemChanged(seq),
+                            Severity::Info,
+                            format!("Mission: jump to item {seq}"),
+                        );
+                    }
                 }
                 _ => break,
             }

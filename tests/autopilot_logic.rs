@@ -1,0 +1,499 @@
+//! The autopilot's decisions on synthetic states (no plant): every refusal
+//! path, idempotent duplicates, mission-status derivation, crash detection,
+//! timers, and hostile input.
+
+use coreg::autopilot::*;
+use coreg::model::{idx, PhysState, Vec3};
+
+fn ap() -> Autopilot {
+    Autopilot::new(AutopilotParams::default(), Vec3::zeros()).unwrap()
+}
+
+fn at(z: f64) -> PhysState {
+    let mut x = PhysState::zeros();
+    x[idx::Z] = z;
+    x
+}
+
+fn wp(seq: u16, x: f64) -> MissionItem {
+    MissionItem {
+        seq,
+        item: NavItem::Waypoint {
+            position: Vec3::new(x, 0.0, 2.0),
+            hold_s: 0.0,
+            acceptance_radius: 0.0,
+            yaw: None,
+        },
+    }
+}
+
+fn denied(r: Result<Accepted, Refusal>, kind: RefusalKind, text: &str) {
+    let e = r.expect_err("refused");
+    assert_eq!(e.kind, kind, "{}", e.reason);
+    assert!(
+        e.reason.contains(text),
+        "reason {:?} lacks {text:?}",
+        e.reason
+    );
+}
+
+/// Armed and airborne at 2.5 m (take-off commanded, state in the air).
+fn flying() -> Autopilot {
+    let mut a = ap();
+    a.handle(0.0, &at(0.0), Command::Arm).unwrap();
+    a.handle(0.0, &at(0.0), Command::Takeoff { altitude: None })
+        .unwrap();
+    for k in 0..10 {
+        a.update(0.02 * k as f64, &at(2.5));
+    }
+    assert_ne!(a.landed_state(), LandedState::OnGround);
+    a
+}
+
+#[test]
+fn boots_disarmed_in_hold_on_the_ground_with_motors_off() {
+    let mut a = ap();
+    assert_eq!(a.mode(), FlightMode::Hold);
+    assert!(!a.armed());
+    assert_eq!(a.landed_state(), LandedState::OnGround);
+    assert_eq!(a.home(), Vec3::zeros());
+    let out = a.update(0.0, &at(0.0));
+    assert_eq!(out.motors, MotorCommand::Off);
+    assert_eq!(out.rate_ref, (30.0, false));
+    assert_eq!(out.reference.rate_ref, Some(30.0));
+    assert_eq!(a.mission_status().state, MissionState::NoMission);
+    // Armed on the ground: still idle until a take-off.
+    a.handle(0.1, &at(0.0), Command::Arm).unwrap();
+    assert_eq!(a.update(0.1, &at(0.0)).motors, MotorCommand::Off);
+    a.handle(
+        0.2,
+        &at(0.0),
+        Command::Takeoff {
+            altitude: Some(3.0),
+        },
+    )
+    .unwrap();
+    let out = a.update(0.2, &at(0.0));
+    assert_eq!(out.motors, MotorCommand::Flying);
+    assert_eq!(a.landed_state(), LandedState::Takeoff);
+}
+
+#[test]
+fn every_refusal_says_why() {
+    let g = at(0.0);
+    let mut a = ap();
+    denied(
+        a.handle(0.0, &g, Command::Takeoff { altitude: None }),
+        RefusalKind::Denied,
+        "not armed",
+    );
+    denied(
+        a.handle(0.0, &g, Command::MissionStart { first_item: None }),
+        RefusalKind::Denied,
+        "no mission",
+    );
+    denied(
+        a.handle(0.0, &g, Command::SetMode(FlightMode::Mission)),
+        RefusalKind::Denied,
+        "no mission",
+    );
+    for hz in [0.5, 2000.0, f64::NAN, f64::INFINITY, -30.0] {
+        denied(
+            a.handle(
+                0.0,
+                &g,
+                Command::SetRateReference {
+                    hz,
+                    fixed_rate: false,
+                },
+            ),
+            RefusalKind::Denied,
+            "outside [1, 1000] Hz",
+        );
+    }
+    denied(
+        a.handle(0.0, &g, Command::SetMode(FlightMode::Offboard)),
+        RefusalKind::TemporarilyRejected,
+        "no setpoint",
+    );
+    a.handle(
+        0.0,
+        &g,
+        Command::OffboardSetpoint {
+            position: Vec3::new(0.0, 0.0, 1.0),
+            velocity: None,
+        },
+    )
+    .unwrap();
+    denied(
+        a.handle(2.0, &g, Command::SetMode(FlightMode::Offboard)),
+        RefusalKind::TemporarilyRejected,
+        "no setpoint",
+    );
+    for v in [0.0, -1.0, f64::NAN, 100.0] {
+        denied(
+            a.handle(0.0, &g, Command::ChangeSpeed(v)),
+            RefusalKind::Denied,
+            "Change speed denied",
+        );
+    }
+    denied(
+        a.handle(0.0, &g, Command::Reposition(Vec3::new(1.0, 0.0, 2.0))),
+        RefusalKind::TemporarilyRejected,
+        "not flying",
+    );
+    denied(
+        a.handle(0.0, &g, Command::Reposition(Vec3::new(f64::NAN, 0.0, 2.0))),
+        RefusalKind::Denied,
+        "not finite",
+    );
+    denied(
+        a.handle(
+            0.0,
+            &g,
+            Command::SetHome(Vec3::new(0.0, f64::INFINITY, 0.0)),
+        ),
+        RefusalKind::Denied,
+        "not finite",
+    );
+    denied(
+        a.handle(
+            0.0,
+            &g,
+            Command::OffboardSetpoint {
+                position: Vec3::zeros(),
+                velocity: Some(Vec3::new(f64::NAN, 0.0, 0.0)),
+            },
+        ),
+        RefusalKind::Denied,
+        "not finite",
+    );
+    denied(
+        a.handle(0.0, &g, Command::SetCurrentItem(3)),
+        RefusalKind::Denied,
+        "no mission item 3",
+    );
+    a.replace_mission(vec![wp(0, 1.0)]).unwrap();
+    denied(
+        a.handle(
+            0.0,
+            &g,
+            Command::MissionStart {
+                first_item: Some(7),
+            },
+        ),
+        RefusalKind::Denied,
+        "no mission item 7",
+    );
+    // Arming while the vehicle still moves.
+    let mut moving = at(0.0);
+    moving[idx::VX] = 1.0;
+    denied(
+        a.handle(0.0, &moving, Command::Arm),
+        RefusalKind::TemporarilyRejected,
+        "moving",
+    );
+    // Every refusal is also an event for STATUSTEXT, with the same text.
+    let events = a.update(0.0, &g).events;
+    let refused = events
+        .iter()
+        .filter(|e| e.kind == EventKind::Refused)
+        .count();
+    assert_eq!(refused, 21);
+    assert!(events.iter().all(|e| !e.text.is_empty()));
+    // Nothing changed state.
+    assert!(!a.armed());
+    assert_eq!(a.mode(), FlightMode::Hold);
+    assert_eq!(a.rate_reference(), (30.0, false));
+}
+
+#[test]
+fn in_the_air_arming_and_unforced_disarming_are_denied() {
+    let mut a = flying();
+    let air = at(2.5);
+    denied(
+        a.handle(1.0, &air, Command::Disarm { force: false }),
+        RefusalKind::Denied,
+        "in air",
+    );
+    assert!(a.armed());
+    assert_eq!(
+        a.handle(1.0, &air, Command::Disarm { force: true }),
+        Ok(Accepted { changed: true })
+    );
+    assert!(!a.armed());
+    assert_eq!(a.update(1.0, &air).motors, MotorCommand::Off);
+    denied(
+        a.handle(1.02, &air, Command::Arm),
+        RefusalKind::Denied,
+        "not landed",
+    );
+}
+
+#[test]
+fn rate_reference_in_range_is_applied() {
+    let mut a = ap();
+    let g = at(0.0);
+    let cmd = Command::SetRateReference {
+        hz: 1000.0,
+        fixed_rate: true,
+    };
+    assert_eq!(a.handle(0.0, &g, cmd), Ok(Accepted { changed: true }));
+    assert_eq!(a.handle(0.0, &g, cmd), Ok(Accepted { changed: false }));
+    let out = a.update(0.0, &g);
+    assert_eq!(out.rate_ref, (1000.0, true));
+    assert_eq!(out.reference.rate_ref, Some(1000.0));
+    // Limits come from the [cyber] section of the params file.
+    let cyber = coreg::model::Params::hummingbird().cyber.unwrap();
+    let p = AutopilotParams::with_cyber(&cyber);
+    assert_eq!(
+        (p.cps_rate_min, p.cps_rate_max, p.cps_rate_ref),
+        (1.0, 1000.0, 30.0)
+    );
+}
+
+#[test]
+fn duplicate_commands_are_idempotent() {
+    let g = at(0.0);
+    let same = Ok(Accepted { changed: false });
+    let mut a = ap();
+    assert_eq!(a.handle(0.0, &g, Command::Disarm { force: false }), same);
+    a.handle(0.0, &g, Command::Arm).unwrap();
+    assert_eq!(a.handle(0.0, &g, Command::Arm), same);
+    a.handle(0.0, &g, Command::Takeoff { altitude: None })
+        .unwrap();
+    // A retransmitted take-off while taking off: accepted again, no change.
+    assert_eq!(a.handle(0.1, &g, Command::Takeoff { altitude: None }), same);
+    let mut events = a.update(0.2, &at(1.0)).events;
+    a.handle(0.3, &at(1.0), Command::SetMode(FlightMode::Hold))
+        .unwrap();
+    assert_eq!(
+        a.handle(0.3, &at(1.0), Command::SetMode(FlightMode::Hold)),
+        same
+    );
+    a.handle(0.4, &at(1.0), Command::ReturnToLaunch).unwrap();
+    assert_eq!(a.handle(0.4, &at(1.0), Command::ReturnToLaunch), same);
+    assert_eq!(
+        a.handle(0.4, &at(1.0), Command::SetMode(FlightMode::Rtl)),
+        same
+    );
+    a.handle(0.5, &at(1.0), Command::Land).unwrap();
+    assert_eq!(a.handle(0.5, &at(1.0), Command::Land), same);
+    a.replace_mission(vec![wp(0, 1.0), wp(1, 2.0)]).unwrap();
+    a.handle(0.6, &at(1.0), Command::MissionStart { first_item: None })
+        .unwrap();
+    assert_eq!(
+        a.handle(0.6, &at(1.0), Command::SetMode(FlightMode::Mission)),
+        same
+    );
+    events.extend(a.update(0.6, &at(1.0)).events);
+    let count = |k: EventKind| events.iter().filter(|e| e.kind == k).count();
+    assert_eq!(count(EventKind::Armed), 1);
+    let modes: Vec<FlightMode> = events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::ModeChanged { to, .. } => Some(to),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(
+        modes,
+        vec![
+            FlightMode::Takeoff,
+            FlightMode::Hold,
+            FlightMode::Rtl,
+            FlightMode::Land,
+            FlightMode::Mission
+        ]
+    );
+}
+
+#[test]
+fn mission_status_follows_px4s_derivation() {
+    let mut a = ap();
+    let g = at(0.0);
+    let s = a.mission_status();
+    assert_eq!(
+        (s.state, s.mode, s.total),
+        (MissionState::NoMission, MissionMode::Unknown, 0)
+    );
+    a.replace_mission(vec![wp(10, 1.0), wp(11, 2.0), wp(12, 3.0)])
+        .unwrap();
+    let s = a.mission_status();
+    assert_eq!(
+        (s.state, s.mode, s.total, s.current_seq),
+        (MissionState::NotStarted, MissionMode::Suspended, 3, 10)
+    );
+    // MISSION mode while disarmed is allowed (arming then starts it).
+    a.handle(0.0, &g, Command::SetMode(FlightMode::Mission))
+        .unwrap();
+    assert_eq!(a.mission_status().mode, MissionMode::InMission);
+    assert_eq!(a.mission_status().state, MissionState::NotStarted);
+    a.handle(0.0, &g, Command::Arm).unwrap();
+    a.update(0.0, &g);
+    assert_eq!(a.mission_status().state, MissionState::Active);
+    assert_eq!(a.landed_state(), LandedState::Takeoff);
+    a.update(0.02, &at(0.5));
+    a.handle(0.04, &at(1.0), Command::SetMode(FlightMode::Hold))
+        .unwrap();
+    let s = a.mission_status();
+    assert_eq!(
+        (s.state, s.mode),
+        (MissionState::Paused, MissionMode::Suspended)
+    );
+    a.handle(0.04, &at(1.0), Command::SetCurrentItem(12))
+        .unwrap();
+    assert_eq!(a.mission_status().current_seq, 12);
+    a.clear_mission();
+    assert_eq!(a.mission_status().state, MissionState::NoMission);
+}
+
+#[test]
+fn bad_missions_are_refused_and_the_active_one_kept() {
+    let mut a = ap();
+    a.replace_mission(vec![wp(0, 1.0), wp(1, 2.0)]).unwrap();
+    let bad: Vec<(Vec<MissionItem>, &str)> = vec![
+        (
+            vec![MissionItem {
+                seq: 0,
+                item: NavItem::Waypoint {
+                    position: Vec3::new(f64::NAN, 0.0, 1.0),
+                    hold_s: 0.0,
+                    acceptance_radius: 0.0,
+                    yaw: None,
+                },
+            }],
+            "mission item 0 (seq 0): waypoint position",
+        ),
+        (
+            vec![
+                wp(0, 1.0),
+                MissionItem {
+                    seq: 1,
+                    item: NavItem::SetRateReference {
+                        hz: 5000.0,
+                        fixed_rate: false,
+                    },
+                },
+            ],
+            "mission item 1 (seq 1): rate reference 5000 Hz outside",
+        ),
+        (vec![wp(0, 1.0), wp(0, 2.0)], "seq 0 appears twice"),
+        (
+            vec![MissionItem {
+                seq: 0,
+                item: NavItem::SetCurrent { seq: 9 },
+            }],
+            "jumps to seq 9",
+        ),
+        (
+            vec![MissionItem {
+                seq: 0,
+                item: NavItem::Delay { seconds: -1.0 },
+            }],
+            "delay -1 s",
+        ),
+        (
+            vec![MissionItem {
+                seq: 0,
+                item: NavItem::Takeoff { altitude: -2.0 },
+            }],
+            "take-off altitude",
+        ),
+    ];
+    for (items, text) in bad {
+        let e = a.replace_mission(items).unwrap_err();
+        assert!(e.contains(text), "{e:?} lacks {text:?}");
+        assert_eq!(a.mission().len(), 2);
+        assert_eq!(a.mission_status().state, MissionState::NotStarted);
+    }
+}
+
+#[test]
+fn crash_by_tilt_or_ground_impact_disarms() {
+    let mut a = flying();
+    let mut x = at(2.0);
+    x[idx::PHI] = 70f64.to_radians();
+    let out = a.update(1.0, &x);
+    assert_eq!(out.motors, MotorCommand::Off);
+    assert!(!a.armed());
+    assert!(out
+        .events
+        .iter()
+        .any(|e| e.kind == EventKind::Failsafe(Failsafe::Crash) && e.text.contains("tilt 70")));
+
+    let mut a = flying();
+    let mut falling = at(0.5);
+    falling[idx::VZ] = -4.0;
+    a.update(1.0, &falling);
+    assert!(a.armed());
+    let out = a.update(1.02, &at(0.0));
+    assert!(!a.armed());
+    assert!(out.events.iter().any(
+        |e| e.kind == EventKind::Failsafe(Failsafe::Crash) && e.text.contains("impact at 4.0")
+    ));
+    // A crashed, disarmed vehicle at rest counts as landed again and may re-arm.
+    a.update(1.1, &at(0.0));
+    a.update(1.7, &at(0.0));
+    assert_eq!(a.landed_state(), LandedState::OnGround);
+    a.handle(1.8, &at(0.0), Command::Arm).unwrap();
+}
+
+#[test]
+fn armed_without_take_off_disarms_after_com_disarm_prflt() {
+    let mut a = ap();
+    let g = at(0.0);
+    a.handle(0.0, &g, Command::Arm).unwrap();
+    let mut t = 0.0;
+    while t < 9.9 {
+        a.update(t, &g);
+        t += 0.1;
+    }
+    assert!(a.armed());
+    let out = a.update(10.0, &g);
+    assert!(!a.armed());
+    assert!(out
+        .events
+        .iter()
+        .any(|e| e.kind == EventKind::Disarmed && e.text.contains("no take-off")));
+}
+
+#[test]
+fn hostile_input_never_panics() {
+    let mut a = flying();
+    let mut nan = at(2.0);
+    nan[idx::X] = f64::NAN;
+    for t in [f64::NAN, -5.0, 1.0, f64::INFINITY, 0.5, 2.0] {
+        let out = a.update(t, &nan);
+        assert!(out.reference.position.iter().all(|v| v.is_finite()));
+        let out = a.update(t, &at(2.0));
+        assert!(out.reference.position.iter().all(|v| v.is_finite()));
+    }
+    // Commands with a non-finite state or time are judged, never poison the reference.
+    let mut a2 = ap();
+    assert!(a2.handle(f64::NAN, &nan, Command::Arm).is_err());
+    let out = a2.update(0.0, &at(0.0));
+    assert!(out.reference.position.iter().all(|v| v.is_finite()));
+    // A jump cycle does not hang the control step.
+    a.replace_mission(vec![MissionItem {
+        seq: 0,
+        item: NavItem::SetCurrent { seq: 0 },
+    }])
+    .unwrap();
+    a.handle(3.0, &at(2.0), Command::MissionStart { first_item: None })
+        .unwrap();
+    for k in 0..5 {
+        a.update(3.0 + 0.02 * k as f64, &at(2.0));
+    }
+    assert_eq!(a.mode(), FlightMode::Mission);
+    assert!(Autopilot::new(
+        AutopilotParams {
+            nav_acc_rad: -1.0,
+            ..Default::default()
+        },
+        Vec3::zeros()
+    )
+    .unwrap_err()
+    .contains("NAV_ACC_RAD"));
+    assert!(Autopilot::new(AutopilotParams::default(), Vec3::new(f64::NAN, 0.0, 0.0)).is_err());
+}
