@@ -4,6 +4,8 @@
 //! the geofence. The flight thread's motor gating is reproduced by `Gated`.
 
 use coreg::autopilot::*;
+use coreg::control::coregulated::CoRegulated;
+use coreg::control::gains::GainSourceKind;
 use coreg::control::physical::FixedRateDlqr;
 use coreg::guidance::ReferenceSource;
 use coreg::model::rotors::Actuation;
@@ -12,9 +14,31 @@ use coreg::sim::{
     Command as CtlCommand, ControlCounters, Controller, EngineConfig, Ground, Simulation,
 };
 
-/// The DLQR, or zero thrust while the motors are off (integrators reset).
+/// The controller under test.
+enum Inner {
+    Dlqr(Box<FixedRateDlqr>),
+    Coreg(CoRegulated),
+}
+
+impl Inner {
+    fn get(&mut self) -> &mut dyn Controller {
+        match self {
+            Inner::Dlqr(c) => c.as_mut(),
+            Inner::Coreg(c) => c,
+        }
+    }
+    fn reset_integrators(&mut self) {
+        match self {
+            Inner::Dlqr(c) => c.law.integrator = Vec3::zeros(),
+            Inner::Coreg(c) => c.law.integrator = Vec3::zeros(),
+        }
+    }
+}
+
+/// The controller, or zero thrust while the motors are off (integrators
+/// reset), as the flight thread will gate it.
 struct Gated {
-    inner: FixedRateDlqr,
+    inner: Inner,
     motors: MotorCommand,
     hover: f64,
 }
@@ -22,28 +46,28 @@ struct Gated {
 impl Controller for Gated {
     fn command(&mut self, t: f64, x: &PhysState, r: &Reference) -> CtlCommand {
         match self.motors {
-            MotorCommand::Flying => self.inner.command(t, x, r),
+            MotorCommand::Flying => self.inner.get().command(t, x, r),
             MotorCommand::Off => {
-                self.inner.law.integrator = Vec3::zeros();
+                self.inner.reset_integrators();
                 CtlCommand {
                     input: Input::new(0.0, 0.0, 0.0, -self.hover),
-                    period: self.inner.period,
+                    period: 0.02,
                     rate_input: 0.0,
-                    rate_ref: 1.0 / self.inner.period,
+                    rate_ref: 50.0,
                 }
             }
         }
     }
     fn applied(&mut self, a: &Actuation, x: &PhysState, r: &Reference, period: f64) {
         if self.motors == MotorCommand::Flying {
-            self.inner.applied(a, x, r, period);
+            self.inner.get().applied(a, x, r, period);
         }
     }
     fn counters(&self) -> ControlCounters {
-        self.inner.counters()
+        ControlCounters::default()
     }
     fn label(&self) -> String {
-        format!("gated {}", self.inner.label())
+        "gated".into()
     }
 }
 
@@ -83,7 +107,9 @@ impl Rig {
         Rig {
             sim: Simulation::new(&p.vehicle, config, PhysState::zeros(), false),
             ctl: Gated {
-                inner: FixedRateDlqr::design(&p, 0.02).expect("DLQR at 50 Hz"),
+                inner: Inner::Dlqr(Box::new(
+                    FixedRateDlqr::design(&p, 0.02).expect("DLQR at 50 Hz"),
+                )),
                 motors: MotorCommand::Off,
                 hover: p.vehicle.mass * p.vehicle.gravity,
             },
@@ -590,4 +616,54 @@ fn mission_items_apply_speed_rate_and_land_in_order() {
     assert!((rig.pos().x - 4.0).abs() < 0.3);
     assert_eq!(rig.ap.mission_status().state, MissionState::Complete);
     assert!(rig.run_until(3.0, |r| !r.ap.armed()));
+}
+
+#[test]
+fn co_regulated_controller_flies_a_mission_at_its_own_rates() {
+    let mut rig = Rig::new(AutopilotParams::default());
+    let p = Params::hummingbird();
+    let cyber = p.cyber.clone().unwrap();
+    rig.ctl.inner = Inner::Coreg(
+        CoRegulated::new(&p, &cyber, 30.0, GainSourceKind::Fprb).expect("co-regulated"),
+    );
+    rig.ap
+        .replace_mission(vec![
+            wp(0, 5.0, 0.0, 2.5),
+            wp(1, 5.0, 5.0, 2.5),
+            wp(2, 0.0, 0.0, 2.5),
+        ])
+        .unwrap();
+    rig.cmd(Command::Arm).unwrap();
+    rig.cmd(Command::MissionStart { first_item: None }).unwrap();
+    let (mut holds, mut shortest, mut longest) = (0u32, f64::INFINITY, 0.0f64);
+    let mut t_prev = rig.t();
+    let ok = rig.run_until(40.0, |r| {
+        let dt = r.t() - t_prev;
+        t_prev = r.t();
+        if r.ctl.motors == MotorCommand::Flying {
+            holds += 1;
+            shortest = shortest.min(dt);
+            longest = longest.max(dt);
+        }
+        r.saw(|k| *k == EventKind::MissionFinished).is_some()
+    });
+    assert!(ok, "events {:#?}", rig.events);
+    let reached = rig
+        .events
+        .iter()
+        .filter(|e| matches!(e.kind, EventKind::ItemReached(_)))
+        .count();
+    assert_eq!(reached, 3);
+    eprintln!(
+        "co-regulated mission: {holds} holds, periods {:.1}-{:.1} ms, max tilt {:.1} deg",
+        shortest * 1e3,
+        longest * 1e3,
+        rig.max_tilt.to_degrees()
+    );
+    // The moving reference keeps the tracking error small, so the cyber
+    // controller (thesis eq. 4.1: rate driven by |X_p - X_p,ref|) stays
+    // close to its 30 Hz reference; what matters here is that the variable
+    // period flows through the autopilot's timers without harm.
+    assert!(shortest > 1.0 / 1000.0 && longest < 1.0 / 20.0);
+    assert!(rig.max_tilt.to_degrees() < 30.0);
 }
