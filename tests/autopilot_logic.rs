@@ -497,3 +497,28 @@ fn hostile_input_never_panics() {
     .contains("NAV_ACC_RAD"));
     assert!(Autopilot::new(AutopilotParams::default(), Vec3::new(f64::NAN, 0.0, 0.0)).is_err());
 }
+
+#[test]
+fn a_take_off_item_below_the_vehicle_is_reached_at_once() {
+    let mut a = flying();
+    a.replace_mission(vec![
+        MissionItem {
+            seq: 0,
+            item: NavItem::Takeoff { altitude: 1.0 },
+        },
+        wp(1, 0.0),
+    ])
+    .unwrap();
+    a.handle(1.0, &at(2.5), Command::MissionStart { first_item: None })
+        .unwrap();
+    let mut events = Vec::new();
+    for t in [1.0, 1.02, 1.04] {
+        events.extend(a.update(t, &at(2.5)).events);
+    }
+    assert!(events.iter().any(|e| e.kind == EventKind::ItemReached(0)));
+    assert_eq!(a.mission_status().current_seq, 1);
+    assert_eq!(a.last_heartbeat(0), None);
+    a.handle(1.1, &at(2.5), Command::GroundStationHeartbeat(3))
+        .unwrap();
+    assert_eq!(a.last_heartbeat(3), Some(1.1));
+}

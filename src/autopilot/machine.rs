@@ -185,6 +185,10 @@ impl Autopilot {
     pub fn rate_reference(&self) -> (f64, bool) {
         self.rate_ref
     }
+    /// Sim time of the last ground-station heartbeat on `link`, if any.
+    pub fn last_heartbeat(&self, link: u8) -> Option<f64> {
+        self.links.iter().find(|l| l.0 == link).map(|l| l.1)
+    }
     /// Whether the data-link-loss failsafe is in force.
     pub fn data_link_lost(&self) -> bool {
         self.dl_lost
@@ -1216,7 +1220,14 @@ impl Autopilot {
                     altitude
                 };
                 let target = self.takeoff_target(alt);
-                self.start_climb(target);
+                if self.in_air() && c.z >= target.z - self.p.nav_mc_alt_rad {
+                    // Already that high: reached at once (no descent).
+                    self.task = Task::Fly {
+                        target: self.stop_point(),
+                    };
+                } else {
+                    self.start_climb(target);
+                }
             }
             NavItem::Land { position } => {
                 let xy = position.map(|p| (p.x, p.y));
