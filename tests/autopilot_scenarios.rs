@@ -477,6 +477,22 @@ fn horizontal_fence_breach_holds_near_the_fence() {
     assert!(rig
         .saw(|k| matches!(k, EventKind::ItemReached(_)))
         .is_none());
+    // Resuming the mission outside the fence trips it again at once.
+    rig.cmd(Command::MissionStart { first_item: None }).unwrap();
+    rig.step();
+    assert_eq!(rig.ap.mode(), FlightMode::Hold);
+    let breaches = rig
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::Failsafe(Failsafe::Geofence))
+        .count();
+    assert_eq!(breaches, 2);
+    // Holding inside the fence again clears it.
+    rig.cmd(Command::Reposition(Vec3::new(3.0, 0.0, 2.5)))
+        .unwrap();
+    assert!(rig.run_until(10.0, |r| r
+        .saw(|k| *k == EventKind::Recovered(Failsafe::Geofence))
+        .is_some()));
 }
 
 #[test]

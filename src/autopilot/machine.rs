@@ -921,9 +921,16 @@ impl Autopilot {
                 }
             }
         }
-        // Geofence cylinder around home.
+        // Geofence cylinder around home. The action fires on a breach, and
+        // again whenever a mode that could carry the vehicle further out
+        // (MISSION, OFFBOARD, TAKEOFF) is entered while still outside.
+        let acting = !matches!(self.p.gf_action, FenceAction::None | FenceAction::Warning);
+        let outward = matches!(
+            self.mode,
+            FlightMode::Mission | FlightMode::Offboard | FlightMode::Takeoff
+        );
         match self.outside_fence(pos) {
-            Some(why) if !self.fence_out && airborne => {
+            Some(why) if airborne && (!self.fence_out || (acting && outward)) => {
                 self.fence_out = true;
                 let act = self.p.gf_action;
                 self.emit(

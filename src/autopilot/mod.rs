@@ -42,7 +42,8 @@
 //! - Failsafes: data-link loss (no ground-station heartbeat for
 //!   `COM_DL_LOSS_T`, armed once any heartbeat was seen) -> `NAV_DLL_ACT`;
 //!   geofence cylinder (`GF_MAX_HOR_DIST` around home, `GF_MAX_VER_DIST` above
-//!   it) -> `GF_ACTION`, once per breach; crash (tilt beyond `FD_FAIL_TILT`, or
+//!   it) -> `GF_ACTION` on the breach and again on entering MISSION, OFFBOARD or
+//!   TAKEOFF while still outside; crash (tilt beyond `FD_FAIL_TILT`, or
 //!   a vertical deceleration only a ground impact produces) -> disarm. Failsafes
 //!   act only while armed in the air.
 //! - A disarm switches the mode to HOLD (so that a re-arm starts clean).
