@@ -522,3 +522,18 @@ fn a_take_off_item_below_the_vehicle_is_reached_at_once() {
         .unwrap();
     assert_eq!(a.last_heartbeat(3), Some(1.1));
 }
+
+#[test]
+fn a_take_off_interrupted_by_hold_counts_as_in_air() {
+    let mut a = ap();
+    a.handle(0.0, &at(0.0), Command::Arm).unwrap();
+    a.handle(0.0, &at(0.0), Command::Takeoff { altitude: None })
+        .unwrap();
+    a.update(0.0, &at(0.0));
+    a.update(0.5, &at(0.3));
+    assert_eq!(a.landed_state(), LandedState::Takeoff);
+    a.handle(0.5, &at(0.3), Command::SetMode(FlightMode::Hold))
+        .unwrap();
+    assert_eq!(a.landed_state(), LandedState::InAir);
+    assert_eq!(a.update(0.52, &at(0.3)).motors, MotorCommand::Flying);
+}

@@ -418,7 +418,10 @@ impl Autopilot {
                 format!("Mode {} -> {}", from.name(), to.name()),
             );
         }
-        if self.landed == LandedState::Landing && !matches!(to, FlightMode::Land) {
+        // A landing or take-off interrupted by another mode: in the air.
+        if (self.landed == LandedState::Landing && to != FlightMode::Land)
+            || (self.landed == LandedState::Takeoff && to != FlightMode::Takeoff)
+        {
             self.set_landed(LandedState::InAir);
         }
         if !self.armed || !self.in_air() {

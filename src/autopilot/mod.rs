@@ -46,7 +46,28 @@
 //!   TAKEOFF while still outside; crash (tilt beyond `FD_FAIL_TILT`, or
 //!   a vertical deceleration only a ground impact produces) -> disarm. Failsafes
 //!   act only while armed in the air.
-//! - A disarm switches the mode to HOLD (so that a re-arm starts clean).
+//! - A disarm switches the mode to HOLD (so that a re-arm starts clean),
+//!   except in OFFBOARD.
+//!
+//! # Commands
+//! Duplicates are idempotent: a command already in effect (arm when armed,
+//! the current mode again, a take-off while taking off, a mission start while
+//! the mission runs) returns `Accepted { changed: false }`, so each MAVSDK
+//! retransmission gets its ACCEPTED. Refusals: arming in the air
+//! (Denied), while moving or with a non-finite state (TemporarilyRejected);
+//! disarming in the air without force (Denied); take-off disarmed or to a
+//! non-positive altitude (Denied); mission start/MISSION mode without a
+//! mission or from a missing item (Denied); a rate reference outside
+//! `[CPS_RATE_MIN, CPS_RATE_MAX]` (Denied); OFFBOARD without a fresh setpoint
+//! (TemporarilyRejected); reposition outside the geofence or non-finite
+//! (Denied) or while landed (TemporarilyRejected); speeds outside
+//! `(0, MPC_XY_VEL_MAX]` and non-finite homes/setpoints (Denied).
+//!
+//! # For the flight thread
+//! While `motors` is [`MotorCommand::Off`], apply zero thrust instead of the
+//! controller's input, reset its position integrators and skip its
+//! `applied` step (the vehicle rests on the ground; integrating the error
+//! there would wind up). tests/autopilot_scenarios.rs has such a wrapper.
 //! - The reference carries no yaw (the controller holds psi = 0); waypoint
 //!   yaw is accepted and ignored.
 
