@@ -43,8 +43,11 @@ pub fn figure_setup(name: &str) -> Option<(TrajTime, bool)> {
 pub fn figure(ctx: &Context, name: &str) -> anyhow::Result<Report> {
     let (time, pseudo) =
         figure_setup(name).ok_or_else(|| anyhow::anyhow!("unknown figure {name}"))?;
-    let mut report = Report::default();
-    report.text = format!(
+    let mut report = Report {
+        text: String::new(),
+        files: Vec::new(),
+    };
+    report.text += &format!(
         "{name}: the four test trajectories, mission time {}, {} pseudo waypoints, dt {THESIS_DT} s\n",
         match time {
             TrajTime::Time(t) => format!("{t} s"),
