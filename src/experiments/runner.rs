@@ -3,6 +3,7 @@
 //! each experiment returns.
 
 use super::flight::{fly, ControllerSpec, Flight, FlightSettings};
+use crate::control::gains::GainSourceKind;
 use crate::guidance::mission::Mission;
 use crate::model::rotors::SaturationMode;
 use crate::model::Params;
@@ -24,6 +25,8 @@ pub struct Context {
     pub progress: bool,
     /// Write PNG figures.
     pub figures: bool,
+    /// Gain source of every co-regulated flight.
+    pub gains: GainSourceKind,
 }
 
 impl Context {
@@ -32,9 +35,10 @@ impl Context {
             params,
             missions_dir: missions_dir.to_path_buf(),
             out_dir: out_dir.to_path_buf(),
-            saturation: SaturationMode::Channel,
+            saturation: SaturationMode::Rotor,
             progress: false,
             figures: true,
+            gains: GainSourceKind::Schedule,
         }
     }
 

@@ -32,6 +32,9 @@ pub struct VehicleParams {
     pub rotor_thrust_min: f64,
     /// Tilt beyond which the flight counts as lost control, rad.
     pub max_tilt: f64,
+    /// Largest tilt the trajectory generator plans for, rad (bounds the LSPB
+    /// blend acceleration; below `max_tilt`).
+    pub planning_tilt: f64,
 }
 
 /// LQR weights: `Q = q_scale * diag(q)` (15 entries), `R = diag(r)` (4 entries).
@@ -151,6 +154,14 @@ impl Params {
         if v.max_tilt > std::f64::consts::PI {
             return Err(c.invalid("vehicle.max_tilt", v.max_tilt, "must be at most pi rad"));
         }
+        c.positive("vehicle.planning_tilt", v.planning_tilt)?;
+        if v.planning_tilt >= std::f64::consts::FRAC_PI_2 || v.planning_tilt > v.max_tilt {
+            return Err(c.invalid(
+                "vehicle.planning_tilt",
+                v.planning_tilt,
+                "must be below pi/2 rad and not above vehicle.max_tilt",
+            ));
+        }
         let l = &self.lqr;
         c.positive("lqr.q_scale", l.q_scale)?;
         for (i, q) in l.q.iter().enumerate() {
@@ -167,11 +178,7 @@ impl Params {
             c.positive("cyber.rate_min", cy.rate_min)?;
             c.positive("cyber.rate_max", cy.rate_max)?;
             if cy.rate_max <= cy.rate_min {
-                return Err(c.invalid(
-                    "cyber.rate_max",
-                    cy.rate_max,
-                    "must exceed cyber.rate_min",
-                ));
+                return Err(c.invalid("cyber.rate_max", cy.rate_max, "must exceed cyber.rate_min"));
             }
             c.positive("cyber.rate_ref", cy.rate_ref)?;
             if cy.rate_ref < cy.rate_min || cy.rate_ref > cy.rate_max {
@@ -268,7 +275,10 @@ mod tests {
 
     #[test]
     fn unknown_field_is_named() {
-        let e = err_of(&bundled().replace("air_density = 1.225", "air_density = 1.225\nairdensity = 1.0"));
+        let e = err_of(&bundled().replace(
+            "air_density = 1.225",
+            "air_density = 1.225\nairdensity = 1.0",
+        ));
         assert!(e.contains("airdensity"), "{e}");
     }
 

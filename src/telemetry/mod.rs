@@ -514,7 +514,7 @@ impl Decimator {
 /// Counters of one flight's feed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FeedStats {
-    /// Snapshots handed to the logging thread.
+    /// Snapshots and events handed to the logging thread.
     pub sent: u64,
     /// Snapshots and events dropped because the channel was full.
     pub dropped: u64,
@@ -596,7 +596,9 @@ impl FlightFeed {
             level,
             text: text.into(),
         });
-        if !ok {
+        if ok {
+            self.stats.sent += 1;
+        } else {
             self.stats.dropped += 1;
         }
     }
