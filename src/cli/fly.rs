@@ -63,7 +63,7 @@ pub struct FlyArgs {
     pub csv: Option<PathBuf>,
     #[cfg(feature = "telemetry")]
     #[command(flatten)]
-    pub telemetry: coreg::telemetry::TelemetryArgs,
+    pub telemetry: Box<coreg::telemetry::TelemetryArgs>,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -168,7 +168,8 @@ pub fn run(args: FlyArgs) -> Result<()> {
         };
     }
     #[cfg(feature = "telemetry")]
-    let mut logger = coreg::telemetry::start_for_fly(&args.telemetry, &params, &mission, &settings)?;
+    let mut logger =
+        coreg::telemetry::start_for_fly(&args.telemetry, &params, &mission, &settings)?;
     #[cfg(feature = "telemetry")]
     let observer = logger.as_mut().map(|l| l as &mut dyn coreg::sim::Observer);
     #[cfg(not(feature = "telemetry"))]

@@ -2,7 +2,10 @@
 //! [`TelemetryArgs`] into a command), and the two entry points the commands
 //! call: [`start_for_flight`] and [`start_for_experiment`].
 
-use super::{scene, FeedStats, FlightFeed, FlightInfo, Rates, Recorder, RecorderConfig, Sink, Stats, TelemetryError};
+use super::{
+    scene, FeedStats, FlightFeed, FlightInfo, Rates, Recorder, RecorderConfig, Sink, Stats,
+    TelemetryError,
+};
 use crate::experiments::flight::FlightSettings;
 use crate::guidance::mission::Mission;
 use crate::model::rotors::{ChannelLimits, SaturationMode};
@@ -109,7 +112,9 @@ impl TelemetryArgs {
             sinks.push(Sink::Connect(url.clone()));
         }
         if self.rerun_spawn {
-            sinks.push(Sink::Spawn { port: rerun::DEFAULT_SERVER_PORT });
+            sinks.push(Sink::Spawn {
+                port: rerun::DEFAULT_SERVER_PORT,
+            });
         }
         sinks
     }
@@ -122,8 +127,10 @@ impl TelemetryArgs {
         }
         match self.rerun_linger {
             None => Ok(Some(None)),
-            Some(s) if s.is_finite() && s >= 0.0 && s <= 1e6 => Ok(Some(Some(Duration::from_secs_f64(s)))),
-            Some(s) => Err(TelemetryError::Other(format!("--rerun-linger {s}: must be seconds in [0, 1e6]"))),
+            Some(s) if (0.0..=1e6).contains(&s) => Ok(Some(Some(Duration::from_secs_f64(s)))),
+            Some(s) => Err(TelemetryError::Other(format!(
+                "--rerun-linger {s}: must be seconds in [0, 1e6]"
+            ))),
         }
     }
 }
@@ -131,7 +138,11 @@ impl TelemetryArgs {
 /// The default recording of `coreg fly`: `out/<mission>-<controller>.rrd`,
 /// e.g. `out/step-dlqr_1000_hz.rrd`.
 pub fn default_rrd_path(mission: &str, controller_label: &str) -> PathBuf {
-    PathBuf::from("out").join(format!("{}-{}.rrd", scene::slug(mission), scene::slug(controller_label)))
+    PathBuf::from("out").join(format!(
+        "{}-{}.rrd",
+        scene::slug(mission),
+        scene::slug(controller_label)
+    ))
 }
 
 /// Telemetry of one flight: a [`Recorder`] with one [`FlightFeed`] at the
@@ -161,12 +172,22 @@ impl FlightLogger {
                 }
             }
             Some(Some(d)) if !d.is_zero() => {
-                eprintln!("telemetry: flight done; serving {:.1} s more", d.as_secs_f64());
+                eprintln!(
+                    "telemetry: flight done; serving {:.1} s more",
+                    d.as_secs_f64()
+                );
                 std::thread::sleep(d);
             }
             _ => {}
         }
         let stats = self.recorder.finish()?;
+        if stats.dropped > 0 {
+            eprintln!(
+                "warning: telemetry: {} of {} messages dropped (logging fell behind; lower --rerun-*-hz or raise --rerun-queue)",
+                stats.dropped,
+                stats.sent + stats.dropped
+            );
+        }
         Ok((feed, stats))
     }
 }
@@ -207,7 +228,11 @@ pub fn start_for_flight(
         eprintln!("telemetry: {e}");
     }
     let feed = recorder.flight("", info, &rates);
-    Ok(Some(FlightLogger { recorder, feed: Some(feed), linger }))
+    Ok(Some(FlightLogger {
+        recorder,
+        feed: Some(feed),
+        linger,
+    }))
 }
 
 /// [`start_for_flight`] for `coreg fly`: names the recording
@@ -227,7 +252,12 @@ pub fn start_for_fly(
         info.input_limits = Some(ChannelLimits::from_vehicle(&params.vehicle));
     }
     let name = format!("{} / {label}", mission.name);
-    start_for_flight(args, &name, Some(default_rrd_path(&mission.name, &label)), &info)
+    start_for_flight(
+        args,
+        &name,
+        Some(default_rrd_path(&mission.name, &label)),
+        &info,
+    )
 }
 
 /// Start one recording for several flights (`coreg experiment --rrd FILE`):
@@ -249,7 +279,10 @@ pub fn start_for_experiment(
         recording_name: name.to_string(),
         sinks,
         queue: args.rerun_queue,
-        layout: flight_names.iter().map(|n| scene::flight_prefix(n)).collect(),
+        layout: flight_names
+            .iter()
+            .map(|n| scene::flight_prefix(n))
+            .collect(),
     };
     let recorder = Recorder::start(&cfg)?;
     for e in recorder.endpoints() {

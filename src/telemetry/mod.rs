@@ -69,7 +69,9 @@ pub enum TelemetryError {
     Serve { addr: String, reason: String },
     #[error("telemetry: bad viewer URL {url:?}: {reason} (expected rerun+http://HOST:PORT/proxy)")]
     Url { url: String, reason: String },
-    #[error("telemetry: cannot spawn a viewer: {0} (install one with `pip install rerun-sdk==0.36.3`)")]
+    #[error(
+        "telemetry: cannot spawn a viewer: {0} (install one with `pip install rerun-sdk==0.36.3`)"
+    )]
     Spawn(String),
     #[error("telemetry: {0}")]
     Other(String),
@@ -106,7 +108,11 @@ impl Default for Rates {
 impl Rates {
     /// Check that every rate is finite and non-negative and the sizes are usable.
     pub fn validate(&self) -> Result<(), TelemetryError> {
-        for (name, v) in [("plots", self.plots_hz), ("pose", self.pose_hz), ("path", self.path_hz)] {
+        for (name, v) in [
+            ("plots", self.plots_hz),
+            ("pose", self.pose_hz),
+            ("path", self.path_hz),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(TelemetryError::Other(format!(
                     "{name} rate {v}: must be a finite number of Hz >= 0 (0 turns the stream off)"
@@ -131,7 +137,11 @@ pub enum Sink {
     /// An in-process gRPC server viewers connect to
     /// (`rerun --connect rerun+http://IP:PORT/proxy`). It keeps at most
     /// `memory_limit_bytes` of history and drops the oldest beyond that.
-    Serve { bind_ip: String, port: u16, memory_limit_bytes: u64 },
+    Serve {
+        bind_ip: String,
+        port: u16,
+        memory_limit_bytes: u64,
+    },
     /// A running viewer or server at a `rerun+http://HOST:PORT/proxy` URL.
     Connect(String),
     /// Start the `rerun` viewer found on PATH and connect to it on `port`.
@@ -185,7 +195,12 @@ pub struct FlightInfo {
 impl FlightInfo {
     /// From a mission, the parameters and whatever settings the caller wants
     /// kept with the recording.
-    pub fn new(label: &str, mission: &Mission, params: &Params, settings: serde_json::Value) -> Self {
+    pub fn new(
+        label: &str,
+        mission: &Mission,
+        params: &Params,
+        settings: serde_json::Value,
+    ) -> Self {
         let p = |v: &crate::model::Vec3| [v[0], v[1], v[2]];
         FlightInfo {
             label: label.to_string(),
@@ -234,10 +249,23 @@ pub(crate) struct Snapshot {
 
 /// Messages to the logging thread.
 pub(crate) enum Msg {
-    Begin { flight: u32, prefix: String, info: Box<FlightInfo>, rates: Rates },
+    Begin {
+        flight: u32,
+        prefix: String,
+        info: Box<FlightInfo>,
+        rates: Rates,
+    },
     Snapshot(Snapshot),
-    Event { flight: Option<u32>, t: f64, level: Level, text: String },
-    End { flight: u32, t: f64 },
+    Event {
+        flight: Option<u32>,
+        t: f64,
+        level: Level,
+        text: String,
+    },
+    End {
+        flight: u32,
+        t: f64,
+    },
     Shutdown,
 }
 
@@ -357,7 +385,9 @@ impl Recorder {
     /// Open the sinks and start the logging thread.
     pub fn start(cfg: &RecorderConfig) -> Result<Recorder, TelemetryError> {
         if cfg.queue == 0 {
-            return Err(TelemetryError::Other("queue: the channel needs room for at least one message".into()));
+            return Err(TelemetryError::Other(
+                "queue: the channel needs room for at least one message".into(),
+            ));
         }
         let (rec, endpoints) = writer::open(cfg)?;
         let mut r = Recorder::with_stream(rec, cfg.queue, cfg.layout.clone());
@@ -367,7 +397,11 @@ impl Recorder {
     }
 
     /// Start the logging thread on an already built stream (tests: a memory sink).
-    pub(crate) fn with_stream(rec: rerun::RecordingStream, queue: usize, layout: Vec<String>) -> Recorder {
+    pub(crate) fn with_stream(
+        rec: rerun::RecordingStream,
+        queue: usize,
+        layout: Vec<String>,
+    ) -> Recorder {
         let (tx, rx): (SyncSender<Msg>, Receiver<Msg>) = sync_channel(queue.max(1));
         let shared = Arc::new(Shared {
             tx,
@@ -431,7 +465,12 @@ impl Recorder {
     /// A text event not tied to a flight (e.g. a daemon's mode change), at
     /// simulated time `t`. Never blocks.
     pub fn event(&self, t: f64, level: Level, text: &str) -> bool {
-        self.shared.try_send(Msg::Event { flight: None, t, level, text: text.to_string() })
+        self.shared.try_send(Msg::Event {
+            flight: None,
+            t,
+            level,
+            text: text.to_string(),
+        })
     }
 
     pub fn stats(&self) -> Stats {
@@ -461,7 +500,12 @@ impl Recorder {
             )));
         }
         let _ = thread.join();
-        let err = self.shared.first_error.lock().unwrap_or_else(|e| e.into_inner()).take();
+        let err = self
+            .shared
+            .first_error
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take();
         match err {
             Some(e) => Err(TelemetryError::Other(e)),
             None => Ok(self.shared.stats()),
@@ -488,14 +532,17 @@ pub(crate) struct Decimator {
 
 impl Decimator {
     pub fn new(rate_hz: f64) -> Self {
-        Decimator { rate: rate_hz, next: 0 }
+        Decimator {
+            rate: rate_hz,
+            next: 0,
+        }
     }
 
     /// Whether the sample at `t` is the first of a new bucket. The small
     /// offset puts grid times such as `0.1 = 100 * 1e-3` that round just
     /// below a bucket edge into the bucket they name.
     pub fn due(&mut self, t: f64) -> bool {
-        if !(self.rate > 0.0) {
+        if self.rate.is_nan() || self.rate <= 0.0 {
             return false;
         }
         if self.rate.is_infinite() {
@@ -549,10 +596,14 @@ impl FlightFeed {
             plots: Decimator::new(rates.plots_hz),
             pose: Decimator::new(rates.pose_hz),
             path: Decimator::new(rates.path_hz),
-            enabled: [(rates.plots_hz, PLOTS), (rates.pose_hz, POSE), (rates.path_hz, PATH)]
-                .iter()
-                .filter(|(r, _)| *r > 0.0)
-                .fold(0, |m, (_, bit)| m | bit),
+            enabled: [
+                (rates.plots_hz, PLOTS),
+                (rates.pose_hz, POSE),
+                (rates.path_hz, PATH),
+            ]
+            .iter()
+            .filter(|(r, _)| *r > 0.0)
+            .fold(0, |m, (_, bit)| m | bit),
             hold: None,
             last: None,
             last_sent: None,
@@ -629,7 +680,13 @@ impl FlightFeed {
                 }
             }
         }
-        self.shared.send_within(Msg::End { flight: self.flight, t: t_end }, wait);
+        self.shared.send_within(
+            Msg::End {
+                flight: self.flight,
+                t: t_end,
+            },
+            wait,
+        );
         self.stats
     }
 }
@@ -656,7 +713,13 @@ impl Observer for FlightFeed {
             self.event(
                 sample.t,
                 Level::Info,
-                format!("waypoint {} active: ({:.3}, {:.3}, {:.3})", wp + 1, p[0], p[1], p[2]),
+                format!(
+                    "waypoint {} active: ({:.3}, {:.3}, {:.3})",
+                    wp + 1,
+                    p[0],
+                    p[1],
+                    p[2]
+                ),
             );
             self.waypoint = Some(wp);
         }

@@ -2,7 +2,9 @@
 //! rotation, the static vehicle geometry, and the blueprint.
 
 use crate::model::VehicleParams;
-use rerun::blueprint::{Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical};
+use rerun::blueprint::{
+    Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
+};
 
 /// Quaternion `(x, y, z, w)` of the body-to-world rotation
 /// `R = Rz(psi) Ry(theta) Rx(phi)` (ZYX Euler angles, thesis eq. 3.1 and
@@ -65,7 +67,11 @@ pub fn slug(name: &str) -> String {
                 out.push('_');
             }
             gap = false;
-            out.push(if c == '.' { 'p' } else { c.to_ascii_lowercase() });
+            out.push(if c == '.' {
+                'p'
+            } else {
+                c.to_ascii_lowercase()
+            });
         } else {
             gap = true;
         }
@@ -91,12 +97,20 @@ pub fn join(prefix: &str, path: &str) -> String {
 /// overlays every flight and each plot holds that quantity of every flight.
 pub fn blueprint(prefixes: &[String]) -> Blueprint {
     let single = prefixes.len() == 1 && prefixes[0].is_empty();
-    let origin_3d = if single { "/world".to_string() } else { "/flights".to_string() };
+    let origin_3d = if single {
+        "/world".to_string()
+    } else {
+        "/flights".to_string()
+    };
     let plot = |title: &str, paths: &[&str]| {
         TimeSeriesView::new(title).with_contents(
             prefixes
                 .iter()
-                .flat_map(|p| paths.iter().map(move |path| format!("+ /{}", join(p, path))))
+                .flat_map(|p| {
+                    paths
+                        .iter()
+                        .map(move |path| format!("+ /{}", join(p, path)))
+                })
                 .collect::<Vec<_>>(),
         )
     };
@@ -112,7 +126,9 @@ pub fn blueprint(prefixes: &[String]) -> Blueprint {
             .collect::<Vec<_>>(),
     );
     let left = Vertical::new([
-        Spatial3DView::new("3D").with_origin(origin_3d.as_str()).into(),
+        Spatial3DView::new("3D")
+            .with_origin(origin_3d.as_str())
+            .into(),
         events.into(),
     ])
     .with_row_shares([0.8, 0.2]);
@@ -153,8 +169,16 @@ mod tests {
             assert!(((x * x + y * y + z * z + w * w) - 1.0).abs() < 1e-12);
             let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
             let r = rz(psi) * ry(theta) * rx(phi);
-            for v in [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(0.3, -1.0, 2.0)] {
-                assert!((q * v - r * v).norm() < 1e-12, "phi {phi} theta {theta} psi {psi}");
+            for v in [
+                Vector3::x(),
+                Vector3::y(),
+                Vector3::z(),
+                Vector3::new(0.3, -1.0, 2.0),
+            ] {
+                assert!(
+                    (q * v - r * v).norm() < 1e-12,
+                    "phi {phi} theta {theta} psi {psi}"
+                );
             }
         }
     }
@@ -162,7 +186,10 @@ mod tests {
     #[test]
     fn slugs_are_entity_safe() {
         assert_eq!(slug("DLQR @ 50 Hz"), "dlqr_50_hz");
-        assert_eq!(slug("Co-Reg @ 12.5 Hz (schedule)"), "co-reg_12p5_hz_schedule");
+        assert_eq!(
+            slug("Co-Reg @ 12.5 Hz (schedule)"),
+            "co-reg_12p5_hz_schedule"
+        );
         assert_eq!(slug("///"), "flight");
         assert_eq!(flight_prefix("a b"), "flights/a_b");
         assert_eq!(join("", "world"), "world");

@@ -23,13 +23,19 @@ const FINALISE_TIMEOUT: Duration = Duration::from_secs(10);
 pub(crate) fn register(shared: Arc<Shared>) -> u64 {
     INSTALL.call_once(install);
     let id = NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    REGISTRY.lock().unwrap_or_else(|e| e.into_inner()).push((id, shared));
+    REGISTRY
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push((id, shared));
     id
 }
 
 /// The recorder finished normally; forget it.
 pub(crate) fn unregister(id: u64) {
-    REGISTRY.lock().unwrap_or_else(|e| e.into_inner()).retain(|(i, _)| *i != id);
+    REGISTRY
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .retain(|(i, _)| *i != id);
 }
 
 fn install() {
@@ -52,11 +58,17 @@ fn install() {
                     .map(|(_, s)| s)
                     .collect();
                 if !open.is_empty() {
-                    eprintln!("coreg: signal {sig}: finalising {} recording(s)", open.len());
+                    eprintln!(
+                        "coreg: signal {sig}: finalising {} recording(s)",
+                        open.len()
+                    );
                 }
                 for s in open {
                     if !s.shutdown_and_wait(FINALISE_TIMEOUT) {
-                        eprintln!("coreg: a recording did not finalise within {} s", FINALISE_TIMEOUT.as_secs());
+                        eprintln!(
+                            "coreg: a recording did not finalise within {} s",
+                            FINALISE_TIMEOUT.as_secs()
+                        );
                     }
                 }
                 std::process::exit(128 + sig);

@@ -34,10 +34,16 @@ fn mission() -> Mission {
 fn fly(obs: &mut dyn Observer, t_stop: f64) -> FlightRecord {
     let params = Params::hummingbird();
     let m = mission();
-    let spec = ControllerSpec::Coreg { rate_ref_hz: 50.0, gains: GainSourceKind::Dare };
+    let spec = ControllerSpec::Coreg {
+        rate_ref_hz: 50.0,
+        gains: GainSourceKind::Dare,
+    };
     let mut controller = spec.build(&params).expect("coreg controller builds");
     let mut reference = TimedWaypoints::new(&m, None);
-    let cfg = EngineConfig { t_stop, ..EngineConfig::default() };
+    let cfg = EngineConfig {
+        t_stop,
+        ..EngineConfig::default()
+    };
     let mut engine = Engine::new(&params.vehicle, cfg).with_observer(obs);
     let x0 = PhysState::zeros();
     engine.run(controller.as_mut(), &mut reference, x0)
@@ -45,7 +51,12 @@ fn fly(obs: &mut dyn Observer, t_stop: f64) -> FlightRecord {
 
 fn info() -> FlightInfo {
     let params = Params::hummingbird();
-    FlightInfo::new("Co-Reg @ 50 Hz", &mission(), &params, serde_json::json!({"controller": "coreg"}))
+    FlightInfo::new(
+        "Co-Reg @ 50 Hz",
+        &mission(),
+        &params,
+        serde_json::json!({"controller": "coreg"}),
+    )
 }
 
 /// Every time-stamped value of one component of one entity, by `sim_time`
@@ -58,12 +69,16 @@ fn series<C: rerun::Component + Clone>(
     let timeline = rerun::TimelineName::from("sim_time");
     let mut out = Vec::new();
     for msg in msgs {
-        let LogMsg::ArrowMsg(_, arrow) = msg else { continue };
+        let LogMsg::ArrowMsg(_, arrow) = msg else {
+            continue;
+        };
         let chunk = Chunk::from_arrow_msg(arrow).expect("chunk decodes");
         if chunk.entity_path().to_string() != entity || chunk.is_static() {
             continue;
         }
-        let times = chunk.iter_component_indices(timeline, component).map(|(t, _)| t.as_i64() as f64 * 1e-9);
+        let times = chunk
+            .iter_component_indices(timeline, component)
+            .map(|(t, _)| t.as_i64() as f64 * 1e-9);
         let values = chunk.iter_component::<C>(component);
         for (t, batch) in times.zip(values) {
             out.push((t, batch.to_vec()));
@@ -76,7 +91,9 @@ fn series<C: rerun::Component + Clone>(
 fn entities(msgs: &[LogMsg]) -> std::collections::BTreeSet<String> {
     msgs.iter()
         .filter_map(|m| match m {
-            LogMsg::ArrowMsg(_, a) => Chunk::from_arrow_msg(a).ok().map(|c| c.entity_path().to_string()),
+            LogMsg::ArrowMsg(_, a) => Chunk::from_arrow_msg(a)
+                .ok()
+                .map(|c| c.entity_path().to_string()),
             _ => None,
         })
         .collect()
@@ -84,7 +101,9 @@ fn entities(msgs: &[LogMsg]) -> std::collections::BTreeSet<String> {
 
 fn decode_file(path: &Path) -> Vec<LogMsg> {
     let r = std::io::BufReader::new(std::fs::File::open(path).expect("rrd exists"));
-    DecoderApp::decode_lazy(r).map(|m| m.expect("message decodes")).collect()
+    DecoderApp::decode_lazy(r)
+        .map(|m| m.expect("message decodes"))
+        .collect()
 }
 
 /// Number of samples a `rate` stream logs over a flight ending at `t_end`
@@ -120,7 +139,10 @@ fn decimator_keeps_the_first_sample_of_each_bucket() {
 fn flight_recording_reads_back() {
     let dir = std::env::temp_dir().join(format!("coreg-telemetry-{}", std::process::id()));
     let path = dir.join("flight.rrd");
-    let args = TelemetryArgs { rrd: Some(path.clone()), ..TelemetryArgs::default() };
+    let args = TelemetryArgs {
+        rrd: Some(path.clone()),
+        ..TelemetryArgs::default()
+    };
     let mut logger = start_for_flight(&args, "test flight", None, &info())
         .expect("telemetry starts")
         .expect("a file sink is on");
@@ -163,7 +185,11 @@ fn flight_recording_reads_back() {
 
     let last = record.samples.last().expect("samples");
     assert!((last.t - t_stop).abs() < 1e-12);
-    let by_time: BTreeMap<i64, &Sample> = record.samples.iter().map(|s| ((s.t * 1e3).round() as i64, s)).collect();
+    let by_time: BTreeMap<i64, &Sample> = record
+        .samples
+        .iter()
+        .map(|s| ((s.t * 1e3).round() as i64, s))
+        .collect();
 
     // The path: one piece (200 points > 12), as many points as the 10 Hz
     // decimation implies, ending at the final position.
@@ -176,7 +202,11 @@ fn flight_recording_reads_back() {
     assert_eq!(final_strip.len(), expected_count(10.0, t_stop));
     let p = final_strip.last().expect("points");
     for i in 0..3 {
-        assert!((p.0[i] as f64 - last.state[i]).abs() < 1e-6, "path end {p:?} vs {:?}", last.state);
+        assert!(
+            (p.0[i] as f64 - last.state[i]).abs() < 1e-6,
+            "path end {p:?} vs {:?}",
+            last.state
+        );
     }
 
     // The last logged vehicle translation equals the final sample position.
@@ -193,7 +223,11 @@ fn flight_recording_reads_back() {
     }
 
     // The sampling-rate series equals the samples' rate at the decimated times.
-    let rate = series::<rerun::components::Scalar>(&msgs, "/cyber/rate_hz", rerun::Scalars::descriptor_scalars().component);
+    let rate = series::<rerun::components::Scalar>(
+        &msgs,
+        "/cyber/rate_hz",
+        rerun::Scalars::descriptor_scalars().component,
+    );
     assert_eq!(rate.len(), expected_count(50.0, t_stop));
     let mut distinct = std::collections::BTreeSet::new();
     for (t, v) in &rate {
@@ -228,7 +262,10 @@ fn full_channel_drops_instead_of_blocking() {
         done_cv: Condvar::new(),
         next_flight: AtomicU32::new(0),
     });
-    let rates = Rates { plots_hz: f64::INFINITY, ..Rates::default() };
+    let rates = Rates {
+        plots_hz: f64::INFINITY,
+        ..Rates::default()
+    };
     let mut feed = FlightFeed::new(shared.clone(), 0, Params::hummingbird().vehicle, &rates);
     let m = mission();
     let mut reference = TimedWaypoints::new(&m, None);
@@ -264,18 +301,26 @@ fn full_channel_drops_instead_of_blocking() {
     assert_eq!(stats.sent + stats.dropped, total);
     assert_eq!(feed.stats().sent + feed.stats().dropped, total);
     // 20k non-blocking calls take microseconds each, far below a second.
-    assert!(elapsed < Duration::from_secs(2), "producer took {elapsed:?}");
+    assert!(
+        elapsed < Duration::from_secs(2),
+        "producer took {elapsed:?}"
+    );
     assert_eq!(rx.try_iter().count(), queue);
 }
 
 /// Two flights in one in-memory recording, each under its own prefix.
 #[test]
 fn flights_share_one_recording_under_prefixes() {
-    let (rec, storage) = rerun::RecordingStreamBuilder::new(APP_ID).memory().expect("memory sink");
+    let (rec, storage) = rerun::RecordingStreamBuilder::new(APP_ID)
+        .memory()
+        .expect("memory sink");
     let names = ["DLQR @ 50 Hz".to_string(), "Co-Reg @ 50 Hz".to_string()];
     let prefixes: Vec<String> = names.iter().map(|n| scene::flight_prefix(n)).collect();
     let recorder = Recorder::with_stream(rec, 1024, prefixes.clone());
-    let rates = Rates { path_piece_points: 4, ..Rates::default() };
+    let rates = Rates {
+        path_piece_points: 4,
+        ..Rates::default()
+    };
     for p in &prefixes {
         let mut feed = recorder.flight(p, &info(), &rates);
         let record = fly(&mut feed, 0.5);
@@ -287,15 +332,24 @@ fn flights_share_one_recording_under_prefixes() {
     let msgs = storage.take();
     let names = entities(&msgs);
     for p in &prefixes {
-        for e in ["world/vehicle", "state/position/x", "cyber/rate_hz", "events", "world/path/0000", "world/path/0001"] {
+        for e in [
+            "world/vehicle",
+            "state/position/x",
+            "cyber/rate_hz",
+            "events",
+            "world/path/0000",
+            "world/path/0001",
+        ] {
             let full = format!("/{p}/{e}");
             assert!(names.contains(&full), "missing {full}; have {names:?}");
         }
         // Pieces of 4 points joined at their ends: 0.5 s at 10 Hz gives 6
         // points, so pieces [0..4) and [3..6) -> lengths 4 and 3.
         let comp = rerun::LineStrips3D::descriptor_strips().component;
-        let a = series::<rerun::components::LineStrip3D>(&msgs, &format!("/{p}/world/path/0000"), comp);
-        let b = series::<rerun::components::LineStrip3D>(&msgs, &format!("/{p}/world/path/0001"), comp);
+        let a =
+            series::<rerun::components::LineStrip3D>(&msgs, &format!("/{p}/world/path/0000"), comp);
+        let b =
+            series::<rerun::components::LineStrip3D>(&msgs, &format!("/{p}/world/path/0001"), comp);
         let a = &a.last().expect("piece 0").1[0].0;
         let b = &b.last().expect("piece 1").1[0].0;
         assert_eq!((a.len(), b.len()), (4, 3));
@@ -319,17 +373,33 @@ fn logging_cost_ratio() {
     let run = |log: bool| -> (Duration, u64) {
         let mut controller = spec.build(&params).expect("controller");
         let mut reference = TimedWaypoints::new(&m, None);
-        let cfg = EngineConfig { t_stop: 20.0, ..EngineConfig::default() };
+        let cfg = EngineConfig {
+            t_stop: 20.0,
+            ..EngineConfig::default()
+        };
         let started = Instant::now();
         let mut dropped = 0;
         if log {
-            let args = TelemetryArgs { rrd: Some(dir.join("bench.rrd")), ..TelemetryArgs::default() };
+            let args = TelemetryArgs {
+                rrd: Some(dir.join("bench.rrd")),
+                ..TelemetryArgs::default()
+            };
             let info = FlightInfo::new("DLQR @ 1000 Hz", &m, &params, serde_json::Value::Null);
-            let mut logger = start_for_flight(&args, "bench", None, &info).expect("start").expect("sink");
+            let mut logger = start_for_flight(&args, "bench", None, &info)
+                .expect("start")
+                .expect("sink");
+            let opened = started.elapsed();
             let mut engine = Engine::new(&params.vehicle, cfg).with_observer(&mut logger);
             let rec = engine.run(controller.as_mut(), &mut reference, PhysState::zeros());
             assert!(rec.outcome.completed());
+            let flown = started.elapsed();
             let (feed, _) = logger.finish().expect("finish");
+            println!(
+                "  with logging: open {:.3} s, flight loop {:.3} s, finish {:.3} s",
+                opened.as_secs_f64(),
+                (flown - opened).as_secs_f64(),
+                (started.elapsed() - flown).as_secs_f64()
+            );
             dropped = feed.dropped;
         } else {
             let mut engine = Engine::new(&params.vehicle, cfg);
@@ -342,11 +412,17 @@ fn logging_cost_ratio() {
     for round in 0..3 {
         let a = run(false).0;
         let (b, dropped) = run(true);
-        println!("round {round}: off {:.3} s, on {:.3} s (file, dropped {dropped})", a.as_secs_f64(), b.as_secs_f64());
+        println!(
+            "round {round}: off {:.3} s, on {:.3} s (file, dropped {dropped})",
+            a.as_secs_f64(),
+            b.as_secs_f64()
+        );
         off = off.min(a);
         on = on.min(b);
     }
-    let size = std::fs::metadata(dir.join("bench.rrd")).map(|m| m.len()).unwrap_or(0);
+    let size = std::fs::metadata(dir.join("bench.rrd"))
+        .map(|m| m.len())
+        .unwrap_or(0);
     println!(
         "logging cost: best off {:.3} s, best on {:.3} s, ratio on/off {:.3}; rrd {} KiB",
         off.as_secs_f64(),

@@ -2,13 +2,16 @@
 //! on the `sim_time` timeline, and finalises the recording.
 
 use super::scene::{self, join};
-use super::{FlightInfo, Level, Msg, Rates, RecorderConfig, Shared, Sink, Snapshot, TelemetryError, PATH, PLOTS, POSE};
+use super::{
+    FlightInfo, Level, Msg, Rates, RecorderConfig, Shared, Sink, Snapshot, TelemetryError, PATH,
+    PLOTS, POSE,
+};
 use rerun::external::re_uri;
 use rerun::sink::{FileSink, GrpcSink, LogSink};
 use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder};
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::Ordering;
-use std::sync::mpsc::Receiver;
+use std::sync::mpsc::{Receiver, TryRecvError};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -39,23 +42,35 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
                 sinks.push(Box::new(f));
                 endpoints.push(format!("recording to {}", path.display()));
             }
-            Sink::Serve { bind_ip, port, memory_limit_bytes } => {
+            Sink::Serve {
+                bind_ip,
+                port,
+                memory_limit_bytes,
+            } => {
                 let addr = format!("{bind_ip}:{port}");
                 // The server binds on its own thread and only logs a failure;
                 // probe the address first so that a busy port is an error here.
-                let probe = std::net::TcpListener::bind(addr.as_str()).map_err(|e| TelemetryError::Serve {
-                    addr: addr.clone(),
-                    reason: e.to_string(),
+                let probe = std::net::TcpListener::bind(addr.as_str()).map_err(|e| {
+                    TelemetryError::Serve {
+                        addr: addr.clone(),
+                        reason: e.to_string(),
+                    }
                 })?;
                 drop(probe);
                 let opts = rerun::ServerOptions {
                     memory_limit: rerun::MemoryLimit::from_bytes(*memory_limit_bytes),
                     ..Default::default()
                 };
-                let server = rerun::grpc_server::GrpcServerSink::new(bind_ip, *port, opts).map_err(|e| {
-                    TelemetryError::Serve { addr: addr.clone(), reason: e.to_string() }
-                })?;
-                let host = if bind_ip == "0.0.0.0" { "127.0.0.1" } else { bind_ip.as_str() };
+                let server = rerun::grpc_server::GrpcServerSink::new(bind_ip, *port, opts)
+                    .map_err(|e| TelemetryError::Serve {
+                        addr: addr.clone(),
+                        reason: e.to_string(),
+                    })?;
+                let host = if bind_ip == "0.0.0.0" {
+                    "127.0.0.1"
+                } else {
+                    bind_ip.as_str()
+                };
                 sinks.push(Box::new(server));
                 endpoints.push(format!(
                     "serving gRPC on {addr}; watch with: rerun --connect rerun+http://{host}:{port}/proxy"
@@ -66,7 +81,10 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
                 endpoints.push(format!("streaming to {url}"));
             }
             Sink::Spawn { port } => {
-                let opts = rerun::SpawnOptions { port: *port, ..Default::default() };
+                let opts = rerun::SpawnOptions {
+                    port: *port,
+                    ..Default::default()
+                };
                 let info = rerun::spawn(&opts).map_err(|e| TelemetryError::Spawn(e.to_string()))?;
                 let url = format!("rerun+http://127.0.0.1:{}/proxy", info.port);
                 sinks.push(Box::new(GrpcSink::new(parse_proxy_url(&url)?)));
@@ -75,7 +93,9 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
         }
     }
     if sinks.is_empty() {
-        return Err(TelemetryError::Other("no sink given (file, serve, connect or spawn)".into()));
+        return Err(TelemetryError::Other(
+            "no sink given (file, serve, connect or spawn)".into(),
+        ));
     }
     let rec = RecordingStreamBuilder::new(super::APP_ID)
         .recording_name(cfg.recording_name.clone())
@@ -88,8 +108,14 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
 fn parse_proxy_url(url: &str) -> Result<re_uri::ProxyUri, TelemetryError> {
     match url.parse::<re_uri::RedapUri>() {
         Ok(re_uri::RedapUri::Proxy(uri)) => Ok(uri),
-        Ok(_) => Err(TelemetryError::Url { url: url.into(), reason: "not a /proxy endpoint".into() }),
-        Err(e) => Err(TelemetryError::Url { url: url.into(), reason: e.to_string() }),
+        Ok(_) => Err(TelemetryError::Url {
+            url: url.into(),
+            reason: "not a /proxy endpoint".into(),
+        }),
+        Err(e) => Err(TelemetryError::Url {
+            url: url.into(),
+            reason: e.to_string(),
+        }),
     }
 }
 
@@ -122,6 +148,20 @@ const INPUT_NAMES: [&str; 4] = ["tau_phi", "tau_theta", "tau_psi", "thrust_dev"]
 const THRUST_NAMES: [&str; 4] = ["T1", "T2", "T3", "T4"];
 
 impl Paths {
+    /// The plotted scalar entities, in the order of a snapshot's row.
+    #[rustfmt::skip]
+    fn scalars(&self) -> [&EntityPath; N_SCALARS] {
+        let p = self;
+        [
+            &p.position[0], &p.position[1], &p.position[2], &p.position[3], &p.position[4], &p.position[5],
+            &p.velocity[0], &p.velocity[1], &p.velocity[2], &p.velocity[3], &p.velocity[4], &p.velocity[5],
+            &p.attitude[0], &p.attitude[1], &p.attitude[2],
+            &p.input[0], &p.input[1], &p.input[2], &p.input[3],
+            &p.thrust[0], &p.thrust[1], &p.thrust[2], &p.thrust[3],
+            &p.rate, &p.rate_ref, &p.u_c, &p.exec_us, &p.utilization, &p.power,
+        ]
+    }
+
     fn new(prefix: &str) -> Self {
         let e = |p: &str| EntityPath::from(join(prefix, p));
         Paths {
@@ -136,7 +176,12 @@ impl Paths {
             input: INPUT_NAMES.map(|n| e(&format!("control/input/{n}"))),
             thrust: THRUST_NAMES.map(|n| e(&format!("control/thrust/{n}"))),
             thrust_limits: [e("control/thrust/T_min"), e("control/thrust/T_max")],
-            input_limits: INPUT_NAMES.map(|n| [e(&format!("control/input/{n}_min")), e(&format!("control/input/{n}_max"))]),
+            input_limits: INPUT_NAMES.map(|n| {
+                [
+                    e(&format!("control/input/{n}_min")),
+                    e(&format!("control/input/{n}_max")),
+                ]
+            }),
             rate: e("cyber/rate_hz"),
             rate_ref: e("cyber/rate_ref_hz"),
             u_c: e("cyber/u_c"),
@@ -156,7 +201,20 @@ struct FlightState {
     piece: Vec<[f32; 3]>,
     piece_index: usize,
     limits_logged: bool,
+    /// Plot rows not yet sent: times and one row of [`N_SCALARS`] values each.
+    times: Vec<f64>,
+    rows: Vec<[f64; N_SCALARS]>,
 }
+
+/// Scalar series per plot snapshot, in the order of [`Paths::scalars`].
+const N_SCALARS: usize = 29;
+
+/// Plot rows buffered per flight before they go out as one column chunk per
+/// entity (`send_columns`): one call per entity instead of one `log` per
+/// value, which is what makes logging cheap next to a lockstep flight. The
+/// buffer is also sent whenever the channel runs empty, so a live viewer
+/// lags by at most one message burst.
+const BATCH_ROWS: usize = 128;
 
 struct Writer {
     rec: RecordingStream,
@@ -169,7 +227,11 @@ impl Writer {
     fn check<T, E: std::fmt::Display>(&self, r: Result<T, E>) {
         if let Err(e) = r {
             self.shared.log_errors.fetch_add(1, Ordering::Relaxed);
-            let mut first = self.shared.first_error.lock().unwrap_or_else(|e| e.into_inner());
+            let mut first = self
+                .shared
+                .first_error
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
             if first.is_none() {
                 *first = Some(format!("logging: {e}"));
             }
@@ -181,48 +243,74 @@ impl Writer {
     }
 
     fn style(&self, path: &EntityPath, name: &str, color: [u8; 3]) {
-        self.check(self.rec.log_static(
-            path.clone(),
-            &rerun::SeriesLines::new().with_names([name]).with_colors([color]),
-        ));
+        self.check(
+            self.rec.log_static(
+                path.clone(),
+                &rerun::SeriesLines::new()
+                    .with_names([name])
+                    .with_colors([color]),
+            ),
+        );
     }
 
     fn begin(&mut self, flight: u32, prefix: String, info: Box<FlightInfo>, rates: Rates) {
         let paths = Paths::new(&prefix);
         let rec = &self.rec;
         let f32x3 = |p: &[f64; 3]| [p[0] as f32, p[1] as f32, p[2] as f32];
-        self.check(rec.log_static(join(&prefix, "world"), &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()));
+        self.check(rec.log_static(
+            join(&prefix, "world"),
+            &rerun::ViewCoordinates::RIGHT_HAND_Z_UP(),
+        ));
         if !prefix.is_empty() {
             // The 3D view of several flights has its origin at `flights`.
             self.check(rec.log_static("flights", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP()));
         }
-        self.check(rec.log_static(join(&prefix, "world/vehicle/body/arms"), &scene::body_arms(&info.vehicle)));
-        self.check(rec.log_static(join(&prefix, "world/vehicle/body/rotors"), &scene::rotor_discs(&info.vehicle)));
-        let wps: Vec<[f32; 3]> = info.waypoints.iter().map(f32x3).collect();
         self.check(rec.log_static(
-            join(&prefix, "world/mission/waypoints"),
-            &rerun::Points3D::new(wps.clone())
-                .with_radii([0.04])
-                .with_colors([[250, 170, 30]])
-                .with_labels((1..=wps.len()).map(|i| format!("{i}"))),
+            join(&prefix, "world/vehicle/body/arms"),
+            &scene::body_arms(&info.vehicle),
         ));
+        self.check(rec.log_static(
+            join(&prefix, "world/vehicle/body/rotors"),
+            &scene::rotor_discs(&info.vehicle),
+        ));
+        let wps: Vec<[f32; 3]> = info.waypoints.iter().map(f32x3).collect();
+        self.check(
+            rec.log_static(
+                join(&prefix, "world/mission/waypoints"),
+                &rerun::Points3D::new(wps.clone())
+                    .with_radii([0.04])
+                    .with_colors([[250, 170, 30]])
+                    .with_labels((1..=wps.len()).map(|i| format!("{i}"))),
+            ),
+        );
         let mut plan = vec![f32x3(&info.start)];
         plan.extend(wps.iter().copied());
-        self.check(rec.log_static(
-            join(&prefix, "world/mission/plan"),
-            &rerun::LineStrips3D::new([plan]).with_colors([[250, 170, 30]]).with_radii([0.006]),
-        ));
-        self.check(rec.log_static(
-            join(&prefix, "world/home"),
-            &rerun::Points3D::new([f32x3(&info.start)]).with_radii([0.05]).with_colors([[30, 160, 60]]),
-        ));
+        self.check(
+            rec.log_static(
+                join(&prefix, "world/mission/plan"),
+                &rerun::LineStrips3D::new([plan])
+                    .with_colors([[250, 170, 30]])
+                    .with_radii([0.006]),
+            ),
+        );
+        self.check(
+            rec.log_static(
+                join(&prefix, "world/home"),
+                &rerun::Points3D::new([f32x3(&info.start)])
+                    .with_radii([0.05])
+                    .with_colors([[30, 160, 60]]),
+            ),
+        );
         let settings = serde_json::to_string_pretty(&info.settings).unwrap_or_default();
         let params = serde_json::to_string_pretty(&info.params).unwrap_or_default();
         let doc = format!(
             "# {} on {}\n\n## Settings\n\n```json\n{settings}\n```\n\n## Parameters\n\n```json\n{params}\n```\n",
             info.label, info.mission
         );
-        self.check(rec.log_static(join(&prefix, "info"), &rerun::TextDocument::from_markdown(doc)));
+        self.check(rec.log_static(
+            join(&prefix, "info"),
+            &rerun::TextDocument::from_markdown(doc),
+        ));
 
         let rgb = [[220, 50, 50], [40, 160, 40], [40, 80, 220]];
         let light = [[240, 150, 150], [140, 210, 140], [140, 170, 240]];
@@ -230,7 +318,11 @@ impl Writer {
             self.style(&paths.position[i], POS_NAMES[i], rgb[i]);
             self.style(&paths.position[i + 3], POS_NAMES[i + 3], light[i]);
             self.style(&paths.velocity[i], &format!("v{}", POS_NAMES[i]), rgb[i]);
-            self.style(&paths.velocity[i + 3], &format!("v{}", POS_NAMES[i + 3]), light[i]);
+            self.style(
+                &paths.velocity[i + 3],
+                &format!("v{}", POS_NAMES[i + 3]),
+                light[i],
+            );
             self.style(&paths.attitude[i], ATT_NAMES[i], rgb[i]);
         }
         let four = [[220, 50, 50], [40, 160, 40], [40, 80, 220], [200, 140, 0]];
@@ -252,6 +344,8 @@ impl Writer {
                 piece: Vec::new(),
                 piece_index: 0,
                 limits_logged: false,
+                times: Vec::with_capacity(BATCH_ROWS),
+                rows: Vec::with_capacity(BATCH_ROWS),
             },
         );
     }
@@ -278,21 +372,36 @@ impl Writer {
         if s.streams & POSE != 0 {
             let [qx, qy, qz, qw] = scene::body_to_world_quaternion(x[3], x[4], x[5]);
             let q = rerun::Quaternion::from_xyzw([qx as f32, qy as f32, qz as f32, qw as f32]);
-            self.check(self.rec.log(f.paths.vehicle.clone(), &rerun::Transform3D::from_translation_rotation(pos, q)));
-            let r = [s.ref_pos[0] as f32, s.ref_pos[1] as f32, s.ref_pos[2] as f32];
             self.check(self.rec.log(
-                f.paths.reference.clone(),
-                &rerun::Points3D::new([r]).with_radii([0.03]).with_colors([[200, 40, 200]]),
+                f.paths.vehicle.clone(),
+                &rerun::Transform3D::from_translation_rotation(pos, q),
             ));
+            let r = [
+                s.ref_pos[0] as f32,
+                s.ref_pos[1] as f32,
+                s.ref_pos[2] as f32,
+            ];
+            self.check(
+                self.rec.log(
+                    f.paths.reference.clone(),
+                    &rerun::Points3D::new([r])
+                        .with_radii([0.03])
+                        .with_colors([[200, 40, 200]]),
+                ),
+            );
             if f.trail.len() >= f.rates.trail_points {
                 f.trail.pop_front();
             }
             f.trail.push_back(pos);
             let strip: Vec<[f32; 3]> = f.trail.iter().copied().collect();
-            self.check(self.rec.log(
-                f.paths.trail.clone(),
-                &rerun::LineStrips3D::new([strip]).with_colors([[30, 120, 230]]).with_radii([0.008]),
-            ));
+            self.check(
+                self.rec.log(
+                    f.paths.trail.clone(),
+                    &rerun::LineStrips3D::new([strip])
+                        .with_colors([[30, 120, 230]])
+                        .with_radii([0.008]),
+                ),
+            );
         }
         if s.streams & PATH != 0 {
             if f.piece.len() >= f.rates.path_piece_points {
@@ -305,36 +414,69 @@ impl Writer {
             }
             f.piece.push(pos);
             let path = format!("{}/{:04}", f.paths.path_prefix, f.piece_index);
-            self.check(self.rec.log(
-                path,
-                &rerun::LineStrips3D::new([f.piece.clone()]).with_colors([[20, 20, 20]]).with_radii([0.005]),
-            ));
+            self.check(
+                self.rec.log(
+                    path,
+                    &rerun::LineStrips3D::new([f.piece.clone()])
+                        .with_colors([[20, 20, 20]])
+                        .with_radii([0.005]),
+                ),
+            );
         }
         if s.streams & PLOTS != 0 {
-            let p = &f.paths;
-            for i in 0..3 {
-                self.scalar(&p.position[i], x[i]);
-                self.scalar(&p.position[i + 3], s.ref_pos[i]);
-                self.scalar(&p.velocity[i], x[6 + i]);
-                self.scalar(&p.velocity[i + 3], s.ref_vel[i]);
-                self.scalar(&p.attitude[i], x[3 + i]);
-            }
-            for i in 0..4 {
-                self.scalar(&p.input[i], s.input[i]);
-                self.scalar(&p.thrust[i], s.thrusts[i]);
-            }
-            self.scalar(&p.rate, s.rate_hz);
-            self.scalar(&p.rate_ref, s.rate_ref_hz);
-            self.scalar(&p.u_c, s.u_c);
-            self.scalar(&p.exec_us, s.exec_time_s * 1e6);
-            self.scalar(&p.utilization, if s.period > 0.0 { s.exec_time_s / s.period } else { 0.0 });
-            self.scalar(&p.power, s.power_w);
             if !f.limits_logged {
                 self.limits(&f);
                 f.limits_logged = true;
             }
+            let util = if s.period > 0.0 {
+                s.exec_time_s / s.period
+            } else {
+                0.0
+            };
+            let (r, v, i, th) = (&s.ref_pos, &s.ref_vel, &s.input, &s.thrusts);
+            #[rustfmt::skip]
+            let row = [
+                x[0], x[1], x[2], r[0], r[1], r[2],
+                x[6], x[7], x[8], v[0], v[1], v[2],
+                x[3], x[4], x[5],
+                i[0], i[1], i[2], i[3],
+                th[0], th[1], th[2], th[3],
+                s.rate_hz, s.rate_ref_hz, s.u_c, s.exec_time_s * 1e6, util, s.power_w,
+            ];
+            f.times.push(s.t);
+            f.rows.push(row);
+            if f.times.len() >= BATCH_ROWS {
+                self.send_rows(&mut f);
+            }
         }
         self.flights.insert(s.flight, f);
+    }
+
+    /// Send a flight's buffered plot rows as one column chunk per entity.
+    fn send_rows(&self, f: &mut FlightState) {
+        if f.times.is_empty() {
+            return;
+        }
+        for (j, path) in f.paths.scalars().into_iter().enumerate() {
+            let time = rerun::TimeColumn::new_duration_secs(TIMELINE, f.times.iter().copied());
+            let values =
+                rerun::Scalars::new(f.rows.iter().map(|row| row[j])).columns_of_unit_batches();
+            match values {
+                Ok(cols) => self.check(self.rec.send_columns(path.clone(), [time], cols)),
+                Err(e) => self.check::<(), _>(Err(e)),
+            }
+        }
+        f.times.clear();
+        f.rows.clear();
+    }
+
+    /// Send every flight's buffered plot rows.
+    fn send_all_rows(&mut self) {
+        let mut flights = std::mem::take(&mut self.flights);
+        for f in flights.values_mut() {
+            self.send_rows(f);
+        }
+        self.flights = flights;
     }
 
     fn event(&self, flight: Option<u32>, t: f64, level: Level, text: &str) {
@@ -348,11 +490,15 @@ impl Writer {
             Level::Error => rerun::TextLogLevel::ERROR,
         };
         self.rec.set_duration_secs(TIMELINE, t);
-        self.check(self.rec.log(path, &rerun::TextLog::new(text).with_level(level)));
+        self.check(
+            self.rec
+                .log(path, &rerun::TextLog::new(text).with_level(level)),
+        );
     }
 
     fn end(&mut self, flight: u32, t: f64) {
-        if let Some(f) = self.flights.remove(&flight) {
+        if let Some(mut f) = self.flights.remove(&flight) {
+            self.send_rows(&mut f);
             self.rec.set_duration_secs(TIMELINE, t);
             // A second point of each limit series, so it draws as a line
             // over the whole flight.
@@ -376,11 +522,33 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
         flights: HashMap::new(),
         global_events: EntityPath::from("events"),
     };
-    while let Ok(msg) = rx.recv() {
+    loop {
+        let msg = match rx.try_recv() {
+            Ok(m) => m,
+            Err(TryRecvError::Empty) => {
+                // Idle: send what is buffered before waiting.
+                w.send_all_rows();
+                match rx.recv() {
+                    Ok(m) => m,
+                    Err(_) => break,
+                }
+            }
+            Err(TryRecvError::Disconnected) => break,
+        };
         match msg {
-            Msg::Begin { flight, prefix, info, rates } => w.begin(flight, prefix, info, rates),
+            Msg::Begin {
+                flight,
+                prefix,
+                info,
+                rates,
+            } => w.begin(flight, prefix, info, rates),
             Msg::Snapshot(s) => w.snapshot(&s),
-            Msg::Event { flight, t, level, text } => w.event(flight, t, level, &text),
+            Msg::Event {
+                flight,
+                t,
+                level,
+                text,
+            } => w.event(flight, t, level, &text),
             Msg::End { flight, t } => w.end(flight, t),
             Msg::Shutdown => {
                 shared.logged.fetch_add(1, Ordering::Relaxed);
@@ -389,6 +557,7 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
         }
         shared.logged.fetch_add(1, Ordering::Relaxed);
     }
+    w.send_all_rows();
     let flushed = w.rec.flush_with_timeout(FLUSH_TIMEOUT);
     w.check(flushed);
     drop(w);
