@@ -180,7 +180,7 @@ impl FlightLogger {
             }
             _ => {}
         }
-        let stats = self.recorder.finish()?;
+        let stats = self.recorder.finish_lenient()?;
         if stats.dropped > 0 {
             eprintln!(
                 "warning: telemetry: {} of {} messages dropped (logging fell behind; lower --rerun-*-hz or raise --rerun-queue)",

@@ -75,6 +75,9 @@ pub enum TelemetryError {
     Spawn(String),
     #[error("telemetry: {0}")]
     Other(String),
+    /// A sink failed while flushing or shutting down (files are complete).
+    #[error("telemetry: {0}")]
+    Sink(String),
 }
 
 /// Per-stream decimation (Hz of simulated time; 0 turns a stream off) and
@@ -292,6 +295,8 @@ pub(crate) struct Shared {
     pub first_error: Mutex<Option<String>>,
     pub done: Mutex<bool>,
     pub done_cv: Condvar,
+    /// The logging thread has dropped its stream (live sinks shut down).
+    pub released: std::sync::atomic::AtomicBool,
     pub next_flight: AtomicU32,
 }
 
@@ -412,6 +417,7 @@ impl Recorder {
             first_error: Mutex::new(None),
             done: Mutex::new(false),
             done_cv: Condvar::new(),
+            released: std::sync::atomic::AtomicBool::new(false),
             next_flight: AtomicU32::new(0),
         });
         let s = shared.clone();
@@ -499,19 +505,52 @@ impl Recorder {
                 FINISH_TIMEOUT.as_secs()
             )));
         }
-        let _ = thread.join();
-        let err = self
+        // Files are finalised; give the live sinks a moment to shut down.
+        let deadline = Instant::now() + RELEASE_TIMEOUT;
+        while !self.shared.released.load(Ordering::Acquire) && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let released = self.shared.released.load(Ordering::Acquire);
+        let mut err = self
             .shared
             .first_error
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .take();
+        if released {
+            let _ = thread.join();
+        } else {
+            // Leave the thread behind (the process exit ends it).
+            drop(thread);
+            err = Some(format!(
+                "{}a live sink did not shut down within {} s (a viewer that never connected?); files are complete",
+                err.map(|e| format!("{e}; ")).unwrap_or_default(),
+                RELEASE_TIMEOUT.as_secs()
+            ));
+        }
         match err {
-            Some(e) => Err(TelemetryError::Other(e)),
+            Some(e) => Err(TelemetryError::Sink(e)),
             None => Ok(self.shared.stats()),
         }
     }
+
+    /// [`Recorder::finish`] for commands whose flight already succeeded: a
+    /// sink error (a live viewer that never connected, say; files are
+    /// complete by then) is printed as a warning instead of returned. Fails
+    /// only if the logging thread did not finish its files in time.
+    pub fn finish_lenient(mut self) -> Result<Stats, TelemetryError> {
+        match self.finish_inner() {
+            Err(TelemetryError::Sink(e)) => {
+                eprintln!("warning: telemetry: {e}");
+                Ok(self.shared.stats())
+            }
+            other => other,
+        }
+    }
 }
+
+/// How long finishing waits for live sinks to shut down after the files are complete.
+pub const RELEASE_TIMEOUT: Duration = Duration::from_secs(2);
 
 impl Drop for Recorder {
     fn drop(&mut self) {

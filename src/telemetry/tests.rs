@@ -260,6 +260,7 @@ fn full_channel_drops_instead_of_blocking() {
         first_error: Mutex::new(None),
         done: Mutex::new(false),
         done_cv: Condvar::new(),
+        released: std::sync::atomic::AtomicBool::new(false),
         next_flight: AtomicU32::new(0),
     });
     let rates = Rates {

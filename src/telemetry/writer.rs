@@ -77,7 +77,9 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
                 ));
             }
             Sink::Connect(url) => {
-                sinks.push(Box::new(GrpcSink::new(parse_proxy_url(url)?)));
+                let uri = parse_proxy_url(url)?;
+                probe_listener(url)?;
+                sinks.push(Box::new(GrpcSink::new(uri)));
                 endpoints.push(format!("streaming to {url}"));
             }
             Sink::Spawn { port } => {
@@ -103,6 +105,34 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
         .set_sinks(sinks)
         .map_err(|e| TelemetryError::Other(format!("opening the recording: {e}")))?;
     Ok((rec, endpoints))
+}
+
+/// Fail early when nothing listens at a viewer URL: a gRPC client sink
+/// that never connects retries forever, its buffers fill, and from then on
+/// the logging thread (and with it every teed file) stalls until the process
+/// ends. A viewer that goes away mid-flight can still cause that; the
+/// flight itself is never blocked (the feed drops instead).
+fn probe_listener(url: &str) -> Result<(), TelemetryError> {
+    use std::net::ToSocketAddrs;
+    let rest = url.split_once("://").map(|(_, r)| r).unwrap_or(url);
+    let authority = rest.split('/').next().unwrap_or(rest);
+    let bad = |reason: String| TelemetryError::Url {
+        url: url.into(),
+        reason,
+    };
+    let addrs: Vec<_> = authority
+        .to_socket_addrs()
+        .map_err(|e| bad(format!("cannot resolve {authority}: {e}")))?
+        .collect();
+    for a in &addrs {
+        if std::net::TcpStream::connect_timeout(a, Duration::from_secs(1)).is_ok() {
+            return Ok(());
+        }
+    }
+    Err(TelemetryError::Other(format!(
+        "{url}: nothing listens at {authority}; start a viewer first (`rerun`, from pip install rerun-sdk==0.36.3) \
+         or let viewers connect to us with --rerun-serve"
+    )))
 }
 
 fn parse_proxy_url(url: &str) -> Result<re_uri::ProxyUri, TelemetryError> {
@@ -558,10 +588,19 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
         shared.logged.fetch_add(1, Ordering::Relaxed);
     }
     w.send_all_rows();
+    // Files first: this writes their footers and leaves live sinks running,
+    // so a file is complete even if a live sink below never lets go.
+    w.rec.finalize_deferred_sinks();
     let flushed = w.rec.flush_with_timeout(FLUSH_TIMEOUT);
     w.check(flushed);
+    {
+        let mut done = shared.done.lock().unwrap_or_else(|e| e.into_inner());
+        *done = true;
+        shared.done_cv.notify_all();
+    }
+    // Dropping the last handle shuts the live sinks down. A gRPC client that
+    // never connected waits here forever (its Drop flushes without a
+    // timeout); the recorder then detaches this thread.
     drop(w);
-    let mut done = shared.done.lock().unwrap_or_else(|e| e.into_inner());
-    *done = true;
-    shared.done_cv.notify_all();
+    shared.released.store(true, Ordering::Release);
 }
