@@ -433,3 +433,73 @@ fn logging_cost_ratio() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The in-process gRPC server listens while the recording is open, a busy
+/// port is refused up front, and bad flags name what was wrong.
+#[test]
+fn serve_sink_listens_and_bad_input_is_refused() {
+    let free = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    let port = free.local_addr().expect("addr").port();
+    drop(free);
+    let sink = Sink::Serve {
+        bind_ip: "127.0.0.1".into(),
+        port,
+        memory_limit_bytes: 16 << 20,
+    };
+    let recorder =
+        Recorder::start(&RecorderConfig::single("serve test", vec![sink])).expect("serves");
+    assert!(recorder.endpoints()[0].contains(&format!(
+        "rerun --connect rerun+http://127.0.0.1:{port}/proxy"
+    )));
+    let deadline = Instant::now() + Duration::from_secs(5);
+    let addr: std::net::SocketAddr = format!("127.0.0.1:{port}").parse().expect("addr");
+    while std::net::TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_err() {
+        assert!(
+            Instant::now() < deadline,
+            "the gRPC server never listened on {port}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // A second server on the same port is refused with the address in the message.
+    let busy = Sink::Serve {
+        bind_ip: "127.0.0.1".into(),
+        port,
+        memory_limit_bytes: 16 << 20,
+    };
+    match Recorder::start(&RecorderConfig::single("busy", vec![busy])) {
+        Err(TelemetryError::Serve { addr, .. }) => assert_eq!(addr, format!("127.0.0.1:{port}")),
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(_) => panic!("a busy port was accepted"),
+    }
+    let mut feed = recorder.flight("", &info(), &Rates::default());
+    assert!(fly(&mut feed, 0.2).outcome.completed());
+    assert_eq!(feed.finish().dropped, 0);
+    recorder.finish().expect("finishes");
+
+    let url = Recorder::start(&RecorderConfig::single(
+        "u",
+        vec![Sink::Connect("http://example/x".into())],
+    ));
+    assert!(
+        matches!(url, Err(TelemetryError::Url { .. })),
+        "{:?}",
+        url.err()
+    );
+    let bad = TelemetryArgs {
+        rerun_plot_hz: -1.0,
+        ..TelemetryArgs::default()
+    };
+    let e = start_for_flight(&bad, "x", None, &info())
+        .err()
+        .expect("negative rate refused");
+    assert!(e.to_string().contains("plots rate -1"), "{e}");
+    let none = TelemetryArgs {
+        no_rrd: true,
+        ..TelemetryArgs::default()
+    };
+    assert!(
+        start_for_flight(&none, "x", Some("out/x.rrd".into()), &info())
+            .expect("ok")
+            .is_none()
+    );
+}
