@@ -99,6 +99,24 @@ pub fn normalise_by_column_min(rows: &[[f64; 7]]) -> Vec<[f64; 7]> {
         .collect()
 }
 
+/// PSE (eq. 4.3) with `X_p,j,max` read as the largest `|X_p,j|` of the flight
+/// itself, instead of the fixed physical envelope of [`crate::metrics::MetricConfig`].
+/// The thesis does not define `X_p,j,max`; this second reading is reported
+/// beside Table 4.2 to show how much the normalisation alone moves PSE.
+pub fn pse_own_maxima(f: &Flight, params: &crate::model::Params) -> f64 {
+    let mut cfg = crate::metrics::MetricConfig::default();
+    for j in 0..12 {
+        let m = f
+            .record
+            .samples
+            .iter()
+            .map(|s| s.state[j].abs())
+            .fold(0.0, f64::max);
+        cfg.state_max[j] = if m > 1e-9 { m } else { 1.0 };
+    }
+    crate::metrics::compute(&f.record, &params.vehicle, &cfg).pse
+}
+
 /// Measured work of one flight (issue: "count what is saved").
 #[derive(Debug, Clone, Serialize)]
 pub struct Savings {
@@ -231,6 +249,25 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
                 "thesis": thesis, "outcome": f.record.outcome, "savings": savings_of(f),
             }));
         }
+        // The PSE normalisation question: the same flights, X_p,j,max read as
+        // each flight's own state maxima.
+        let own: Vec<f64> = flights[..5]
+            .iter()
+            .map(|f| pse_own_maxima(f, &ctx.params))
+            .collect();
+        let own_min = own
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        write!(
+            text,
+            "\n  PSE with X_p,j,max = each flight's own max |X_p,j| (normalised by the minimum):"
+        )?;
+        for (f, v) in flights[..5].iter().zip(&own) {
+            write!(text, "  {} {:.4}", f.label, v / own_min)?;
+        }
+        writeln!(text)?;
         // Measured savings: DLQR @ 1 kHz against co-regulation @ 30 Hz.
         writeln!(
             text,
