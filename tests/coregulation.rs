@@ -217,3 +217,21 @@ proptest! {
         }
     }
 }
+
+/// `cyber.stable_rate_min` in the params file is what `coreg experiment
+/// stability` measures (so the lower rate limit co-regulation enforces is not
+/// a stale number).
+#[test]
+fn params_stable_rate_min_is_the_measured_one() {
+    let c = ctx();
+    let rows = coreg::experiments::chapter4::stability_rows(&c, 31).unwrap();
+    let measured = coreg::experiments::chapter4::lowest_converging_rate(&rows).unwrap();
+    let recorded = c.params.cyber.as_ref().unwrap().stable_rate_min.unwrap();
+    assert!(
+        (measured - recorded).abs() < 0.01,
+        "measured {measured} Hz, params say {recorded} Hz"
+    );
+    // Every discretised closed loop on the grid is stable: the limit comes
+    // from the nonlinear plant, not from the linear design.
+    assert!(rows.iter().all(|r| r.closed_loop_radius < 1.0));
+}

@@ -15,7 +15,8 @@ use crate::model::rotors::Actuation;
 use crate::model::{CyberParams, Params, PhysState};
 use crate::sim::{Command, ControlCounters, Controller};
 
-/// Co-regulation: a rate-varying DLQR.
+/// Co-regulation: a rate-varying DLQR. Its lower rate limit is
+/// [`CyberParams::effective_rate_min`]: never below the measured stable range.
 pub struct CoRegulated {
     pub cyber: CyberController,
     pub law: FeedbackLaw,
@@ -37,6 +38,9 @@ impl CoRegulated {
     ) -> Result<Self, ControlError> {
         let (a, b) = augmented_model(&params.vehicle);
         let cost = LqrCost::from_weights(&params.lqr);
+        let mut cyber = cyber.clone();
+        cyber.rate_min = cyber.effective_rate_min().0;
+        let cyber = &cyber;
         let initial = rate_ref.clamp(cyber.rate_min, cyber.rate_max);
         let gains: Box<dyn GainSource + Send> = match kind {
             GainSourceKind::Dare => Box::new(DareEachStep::new(&a, &b, &cost)),

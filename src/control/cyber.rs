@@ -99,6 +99,7 @@ mod tests {
             rate_min: 1.0,
             rate_max: 1000.0,
             rate_ref: 30.0,
+            stable_rate_min: None,
         }
     }
 

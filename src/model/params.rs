@@ -63,6 +63,32 @@ pub struct CyberParams {
     pub rate_max: f64,
     /// Default rate reference x_c,ref, Hz.
     pub rate_ref: f64,
+    /// Lowest rate from which fixed-rate DLQR still converges on the step and
+    /// the five-waypoint mission in the nonlinear plant, Hz, as measured by
+    /// `coreg experiment stability`. A `rate_min` below it is raised to it
+    /// (with a note) when co-regulation is built. Optional: no check without it.
+    #[serde(default)]
+    pub stable_rate_min: Option<f64>,
+}
+
+impl CyberParams {
+    /// The lower rate limit actually used: `rate_min`, raised to
+    /// `stable_rate_min` when it lies below; the note says so.
+    pub fn effective_rate_min(&self) -> (f64, Option<String>) {
+        match self.stable_rate_min {
+            Some(stable) if self.rate_min < stable => (
+                stable.min(self.rate_max),
+                Some(format!(
+                    "cyber.rate_min {} Hz is below the stable range (DLQR converges from {} Hz up, \
+                     `coreg experiment stability`); co-regulation uses {} Hz as its lower limit",
+                    self.rate_min,
+                    stable,
+                    stable.min(self.rate_max)
+                )),
+            ),
+            _ => (self.rate_min, None),
+        }
+    }
 }
 
 /// Everything in one params file.
@@ -181,6 +207,9 @@ impl Params {
                 return Err(c.invalid("cyber.rate_max", cy.rate_max, "must exceed cyber.rate_min"));
             }
             c.positive("cyber.rate_ref", cy.rate_ref)?;
+            if let Some(s) = cy.stable_rate_min {
+                c.positive("cyber.stable_rate_min", s)?;
+            }
             if cy.rate_ref < cy.rate_min || cy.rate_ref > cy.rate_max {
                 return Err(c.invalid(
                     "cyber.rate_ref",
