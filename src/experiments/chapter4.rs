@@ -245,7 +245,7 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
                 writeln!(text, "    {}", super::output::outcome_text(f))?;
             }
             json_rows.push(json!({
-                "mission": name, "controller": label, "normalised": ours, "raw": raw[ri],
+                "mission": name, "controller": label, "metrics": f.metrics, "normalised": ours, "raw": raw[ri],
                 "thesis": thesis, "outcome": f.record.outcome, "savings": savings_of(f),
             }));
         }
