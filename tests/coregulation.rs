@@ -1,6 +1,9 @@
 //! Co-regulation (thesis Chapter 4): the gain sources agree, the rate stays
 //! in its band, and extreme rate changes never produce non-finite values.
 
+mod common;
+use common::ctx;
+
 use coreg::control::discretize::zoh;
 use coreg::control::gains::{
     DareEachStep, ForwardRiccati, GainSchedule, GainSource, GainSourceKind, SCHEDULE_POINTS,
@@ -8,22 +11,9 @@ use coreg::control::gains::{
 use coreg::control::riccati::solve_dare;
 use coreg::control::LqrCost;
 use coreg::experiments::flight::{fly, ControllerSpec};
-use coreg::experiments::runner::Context;
 use coreg::model::linear::augmented_model;
 use coreg::model::{position, Params};
 use proptest::prelude::*;
-use std::path::Path;
-
-fn ctx() -> Context {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut c = Context::new(
-        Params::hummingbird(),
-        &root.join("missions"),
-        &std::env::temp_dir(),
-    );
-    c.figures = false;
-    c
-}
 
 /// The schedule (241 log-spaced rates, linear interpolation in log rate)
 /// agrees with a fresh DARE solve to 0.5 % of ||K|| at every rate in

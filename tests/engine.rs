@@ -1,23 +1,15 @@
 //! The simulation engine (thesis Algorithm 1): deterministic, grid-sampled,
 //! and the same whether run whole or one hold at a time.
 
+mod common;
+use common::ctx;
+
 use coreg::control::gains::GainSourceKind;
 use coreg::control::physical::FixedRateDlqr;
 use coreg::experiments::flight::{fly, ControllerSpec};
-use coreg::experiments::runner::Context;
 use coreg::guidance::timed::TimedWaypoints;
 use coreg::model::{Params, PhysState};
 use coreg::sim::{Engine, EngineConfig, Simulation};
-use std::path::Path;
-
-fn ctx() -> Context {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    Context::new(
-        Params::hummingbird(),
-        &root.join("missions"),
-        &std::env::temp_dir(),
-    )
-}
 
 fn bits(x: &PhysState) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()

@@ -1,23 +1,12 @@
 //! The thesis's qualitative Chapter 3 claims, checked on our own numbers.
 //! Where our model disagrees, the test asserts what we measured and says why.
 
+mod common;
+use common::ctx;
+
 use coreg::experiments::chapter3::{
     roll_flights, sweep_rows, table_3_3_flights, ROLL_RATES, TABLE_3_3_MISSIONS, TABLE_3_3_RATES,
 };
-use coreg::experiments::runner::Context;
-use coreg::model::Params;
-use std::path::Path;
-
-fn ctx() -> Context {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut c = Context::new(
-        Params::hummingbird(),
-        &root.join("missions"),
-        &std::env::temp_dir(),
-    );
-    c.figures = false;
-    c
-}
 
 /// Thesis 3.6.3.1 / Fig. 3.4: the gain falls as the period grows.
 #[test]
