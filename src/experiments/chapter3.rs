@@ -181,16 +181,8 @@ pub fn roll(ctx: &Context) -> anyhow::Result<Report> {
             writeln!(text, "{:>8} lost control at {time:.3} s: {reason}", "")?;
         }
     }
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
-    let json_path = ctx.out_path("roll.json");
-    write_json(
-        &json_path,
-        &json!({"experiment": "roll", "rows": rows, "flights": flights.iter().map(flight_entry).collect::<Vec<_>>()}),
-    )?;
-    report.files.push(json_path);
+    let mut report = Report::new(text);
+    report.write_json(ctx, "roll.json", &json!({"experiment": "roll", "rows": rows, "flights": flights.iter().map(flight_entry).collect::<Vec<_>>()}))?;
     if ctx.figures {
         let path = ctx.out_path("fig-3.2.png");
         super::figures::roll_figure(&path, &flights, &ROLL_RATES)?;
@@ -220,16 +212,8 @@ pub fn fig_3_3(ctx: &Context) -> anyhow::Result<Report> {
         FIG_3_3_RATES, ctx.saturation
     )?;
     metrics_table(&mut text, &flights)?;
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
-    let json_path = ctx.out_path("fig-3.3.json");
-    write_json(
-        &json_path,
-        &json!({"experiment": "fig-3.3", "flights": flights.iter().map(flight_entry).collect::<Vec<_>>()}),
-    )?;
-    report.files.push(json_path);
+    let mut report = Report::new(text);
+    report.write_json(ctx, "fig-3.3.json", &json!({"experiment": "fig-3.3", "flights": flights.iter().map(flight_entry).collect::<Vec<_>>()}))?;
     if ctx.figures {
         let path = ctx.out_path("fig-3.3.png");
         super::figures::paths_figure(&path, "Fig. 3.3: five-waypoint paths", &flights, &mission)?;
@@ -375,16 +359,12 @@ pub fn sweep(ctx: &Context) -> anyhow::Result<Report> {
         text,
         "('!' marks a flight that lost control; its metrics cover the time flown.)"
     )?;
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
-    let json_path = ctx.out_path("sweep.json");
-    write_json(
-        &json_path,
+    let mut report = Report::new(text);
+    report.write_json(
+        ctx,
+        "sweep.json",
         &json!({"experiment": "sweep", "saturation": ctx.saturation, "rows": rows}),
     )?;
-    report.files.push(json_path);
     let csv_path = ctx.out_path("sweep.csv");
     let mut csv = String::from(
         "period,gain_norm,h2_norm,closed_loop_radius,riccati_residual,step_cse,step_mse,step_ce,step_completed,traj_cse,traj_mse,traj_ce,traj_completed\n",
@@ -506,10 +486,7 @@ pub fn table_3_3(ctx: &Context) -> anyhow::Result<Report> {
             }
         }
     }
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
+    let mut report = Report::new(text);
     let json_path = ctx.out_path("table-3.3.json");
     let flights: Vec<_> = grid.iter().flatten().map(flight_entry).collect();
     write_json(
@@ -593,16 +570,12 @@ pub fn utilization(ctx: &Context) -> anyhow::Result<Report> {
         writeln!(text, "{p:>10.4} {u_thesis:>14.4} {u_ours:>16.2e}")?;
         rows.push(json!({"period": p, "utilization_wcet_0_5ms": u_thesis, "utilization_measured_mean": u_ours}));
     }
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
-    let json_path = ctx.out_path("utilization.json");
-    write_json(
-        &json_path,
+    let mut report = Report::new(text);
+    report.write_json(
+        ctx,
+        "utilization.json",
         &json!({"experiment": "utilization", "measured": measured, "rows": rows}),
     )?;
-    report.files.push(json_path);
     if ctx.figures {
         let path = ctx.out_path("fig-3.8.png");
         super::figures::utilization_figure(&path, &periods, measured.mean_s)?;

@@ -2,7 +2,6 @@
 //! `fig-4.2`, `fig-4.3` and the `stability` report.
 
 use super::flight::{ControllerSpec, Flight};
-use super::output::write_json;
 use super::runner::{fly_all, Context, Report};
 use crate::control::analysis::{closed_loop_h2, spectral_radius};
 use crate::control::discretize::zoh;
@@ -308,16 +307,8 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
             a.control_cpu_time_s / b.control_cpu_time_s.max(1e-12)
         )?;
     }
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
-    let path = ctx.out_path("table-4.2.json");
-    write_json(
-        &path,
-        &json!({"experiment": "table-4.2", "gain_source": gains, "saturation": ctx.saturation, "columns": TABLE_4_2_COLUMNS, "rows": json_rows}),
-    )?;
-    report.files.push(path);
+    let mut report = Report::new(text);
+    report.write_json(ctx, "table-4.2.json", &json!({"experiment": "table-4.2", "gain_source": gains, "saturation": ctx.saturation, "columns": TABLE_4_2_COLUMNS, "rows": json_rows}))?;
     Ok(report)
 }
 
@@ -359,10 +350,7 @@ fn fig_4_x(
         "{name}: {mission} under DLQR 50 Hz, DLQR 5 Hz, co-regulation 30 Hz ({gains:?})"
     )?;
     super::chapter3::metrics_table(&mut text, &flights)?;
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
+    let mut report = Report::new(text);
     if ctx.figures {
         let path = ctx.out_path(&format!("{name}.png"));
         super::figures::time_response_figure(&path, name, &flights, mission == "step")?;
@@ -477,15 +465,7 @@ pub fn stability(ctx: &Context) -> anyhow::Result<Report> {
         )?,
         None => writeln!(text, "no grid rate converges on both missions")?,
     }
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
-    let path = ctx.out_path("stability.json");
-    write_json(
-        &path,
-        &json!({"experiment": "stability", "saturation": ctx.saturation, "rows": rows, "lowest_converging_rate_hz": lowest}),
-    )?;
-    report.files.push(path);
+    let mut report = Report::new(text);
+    report.write_json(ctx, "stability.json", &json!({"experiment": "stability", "saturation": ctx.saturation, "rows": rows, "lowest_converging_rate_hz": lowest}))?;
     Ok(report)
 }

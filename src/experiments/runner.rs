@@ -69,6 +69,29 @@ pub struct Report {
     pub files: Vec<PathBuf>,
 }
 
+impl Report {
+    /// A report with its text and no files yet.
+    pub fn new(text: String) -> Self {
+        Report {
+            text,
+            files: Vec::new(),
+        }
+    }
+
+    /// Write `value` as `ctx.out_dir/file` and list the file.
+    pub fn write_json(
+        &mut self,
+        ctx: &Context,
+        file: &str,
+        value: &serde_json::Value,
+    ) -> anyhow::Result<()> {
+        let path = ctx.out_path(file);
+        super::output::write_json(&path, value)?;
+        self.files.push(path);
+        Ok(())
+    }
+}
+
 /// Fly every `(mission, settings)` pair on all cores. Results come back in
 /// input order, each flight independent and deterministic.
 pub fn fly_all(
