@@ -6,6 +6,7 @@ use coreg::control::gains::GainSourceKind;
 use coreg::experiments::flight::{fly, ControllerSpec, FlightSettings, ReferenceMode};
 use coreg::experiments::output;
 use coreg::guidance::mission::Mission;
+use coreg::guidance::trajectory::{plan_mission, TrajectoryTiming};
 use coreg::model::rotors::SaturationMode;
 use coreg::model::Params;
 use coreg::sim::Ground;
@@ -30,9 +31,24 @@ pub struct FlyArgs {
     /// Where co-regulation gets its gain for each new period.
     #[arg(long, value_enum, default_value_t = GainSourceKind::Schedule)]
     pub gain_source: GainSourceKind,
-    /// Reference mode.
-    #[arg(long, value_enum, default_value_t = ReferenceMode::Timed)]
-    pub reference: ReferenceMode,
+    /// Reference mode: `timed` waypoints (thesis Chapters 3-4) or the
+    /// Chapter 5 LSPB `trajectory` tracked with acceleration feed-forward.
+    #[arg(long, value_enum, default_value_t = ReferenceKind::Timed)]
+    pub reference: ReferenceKind,
+    /// Trajectory mission time, s (below the minimum feasible time: an error
+    /// that names the minimum). Default: the mission's duration.
+    #[arg(long, conflicts_with = "traj_min_time")]
+    pub traj_time: Option<f64>,
+    /// Fly the trajectory in its minimum feasible mission time.
+    #[arg(long)]
+    pub traj_min_time: bool,
+    /// Trajectory through the waypoints (pseudo waypoints, thesis Algorithm 3).
+    #[arg(long)]
+    pub pseudo: bool,
+    /// Plan co-regulation's rate reference along the trajectory with this
+    /// time-average budget, Hz (per-waypoint `rate_ref`s override it).
+    #[arg(long, value_name = "BUDGET_HZ")]
+    pub rate_plan: Option<f64>,
     /// Replace every leg time of the mission, s.
     #[arg(long)]
     pub leg_time: Option<f64>,
@@ -63,7 +79,15 @@ pub struct FlyArgs {
     pub csv: Option<PathBuf>,
 }
 
-#[derive(Clone, Copy, clap::ValueEnum)]
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReferenceKind {
+    /// Next waypoint at fixed times.
+    Timed,
+    /// LSPB trajectory (position, velocity, acceleration feed-forward).
+    Trajectory,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ControllerKind {
     /// Fixed-rate discrete LQR.
     Dlqr,
@@ -135,7 +159,46 @@ pub fn run(args: FlyArgs) -> Result<()> {
         }
     };
     let mut settings = FlightSettings::for_mission(&mission, controller);
-    settings.reference = args.reference;
+    let trajectory_only = [
+        ("--traj-time", args.traj_time.is_some()),
+        ("--traj-min-time", args.traj_min_time),
+        ("--pseudo", args.pseudo),
+        ("--rate-plan", args.rate_plan.is_some()),
+    ];
+    if args.reference == ReferenceKind::Timed {
+        if let Some((flag, _)) = trajectory_only.iter().find(|(_, set)| *set) {
+            bail!("{flag} needs --reference trajectory");
+        }
+    }
+    if args.reference == ReferenceKind::Trajectory {
+        if args.leg_time.is_some() {
+            bail!("--leg-time applies to --reference timed; use --traj-time for a trajectory");
+        }
+        let timing = if args.traj_min_time {
+            TrajectoryTiming::Minimum
+        } else {
+            let t = args.traj_time.unwrap_or_else(|| mission.duration());
+            if !(t.is_finite() && t > 0.0 && t <= 1e5) {
+                bail!("--traj-time {t}: must be a positive number of seconds (at most 1e5)");
+            }
+            TrajectoryTiming::Total(t)
+        };
+        let traj = plan_mission(&mission, &params.vehicle, timing, args.pseudo)?;
+        // Default stop time: the trajectory, then the last waypoint held for
+        // its leg time (as the timed mode holds it).
+        settings.duration =
+            traj.duration() + mission.waypoints.last().map(|w| w.leg_time).unwrap_or(0.0);
+        settings.reference = ReferenceMode::Trajectory {
+            timing,
+            pseudo: args.pseudo,
+        };
+        if let Some(b) = args.rate_plan {
+            if args.controller != ControllerKind::Coreg {
+                bail!("--rate-plan {b}: only co-regulation follows a rate reference (use --controller coreg)");
+            }
+            settings.rate_plan = Some(b);
+        }
+    }
     if let Some(t) = args.leg_time {
         if !(t.is_finite() && t > 0.0) {
             bail!("--leg-time {t}: must be a positive number of seconds");

@@ -52,7 +52,7 @@ impl CoRegulated {
         };
         Ok(CoRegulated {
             cyber: CyberController::new(cyber, initial),
-            law: FeedbackLaw::default(),
+            law: FeedbackLaw::for_vehicle(&params.vehicle),
             rate_ref,
             gains,
             kind,

@@ -64,4 +64,7 @@ pub enum ControlError {
     NoStabilisingSolution { period: f64, reason: String },
     #[error("co-regulation needs a [cyber] section in the params file")]
     MissingCyberParams,
+    /// The reference (e.g. a trajectory or its rate plan) could not be built.
+    #[error("{0}")]
+    Reference(String),
 }

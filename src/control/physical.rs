@@ -7,6 +7,34 @@
 //! `x_I[k+1] = x_I[k] + T_d[k] (p[k] - p_ref[k])`.
 //! Anti-windup by conditional integration: while the actuators saturate, the
 //! integrators hold their value, so they cannot wind up against a limit.
+//!
+//! # Acceleration feed-forward (trajectory tracking, thesis 5.5.2)
+//!
+//! A moving reference (the Chapter 5 LSPB trajectory) has a velocity and an
+//! acceleration. The thesis notes (5.5.2) that a position-only reference
+//! fights such a trajectory. The linear hover model (thesis eq. 3.2) reads
+//! `xddot = g theta - Dx/m xdot`, `yddot = -g phi - Dy/m ydot`,
+//! `zddot = N/m - Dz/m zdot`, angle accelerations `tau / I`. A reference
+//! `X_ref(t)` is a solution of the augmented model (eq. 3.3),
+//! `Xdot_ref = A X_ref + B u_ff`, if (neglecting the drag terms)
+//!
+//! - `p_ref`, `v_ref = pdot_ref` from the trajectory, `a_ref = vdot_ref`;
+//! - `theta_ref = a_x / g`, `phi_ref = -a_y / g` (rows 7, 8 of eq. 3.2),
+//!   `psi_ref = 0`, angle rates zero (LSPB acceleration is piecewise constant,
+//!   so the reference angles are constant on every segment);
+//! - `u_ff = (0, 0, 0, N_ff)` with `N_ff = m a_z` (row 9), no torques;
+//! - integrator reference 0.
+//!
+//! Then the error `e = X_aug - X_aug,ref` obeys `edot = A e + B (u - u_ff)`
+//! (eq. 3.3 minus the reference's own equation), and the DLQR designed for
+//! eq. 3.3-3.4 stabilises it with `u = u_ff - K e`: the law used here. Under
+//! a zero-order hold the same holds exactly between control instants on every
+//! constant-acceleration segment, since `u_ff` is constant there.
+//!
+//! The drag terms `Dx/m v_x` (0.0146 1/s for the Hummingbird, 0.004 rad of
+//! tilt at 3 m/s) are left to the integrators, so that with zero reference
+//! acceleration the law is bit-identical to the position/velocity law of
+//! the waypoint modes and of the autopilot's carrot (regression-tested).
 
 use super::discretize::zoh;
 use super::riccati::solve_dare;
@@ -14,7 +42,7 @@ use super::{ControlError, Gain, LqrCost};
 use crate::guidance::Reference;
 use crate::model::linear::augmented_model;
 use crate::model::rotors::Actuation;
-use crate::model::{Input, Params, PhysState, Vec3};
+use crate::model::{Input, Params, PhysState, Vec3, VehicleParams};
 use crate::sim::{Command, ControlCounters, Controller};
 use nalgebra::SVector;
 
@@ -26,13 +54,43 @@ pub struct FeedbackLaw {
     pub integrator: Vec3,
     /// Hold the integrators while saturated.
     pub anti_windup: bool,
+    /// Acceleration feed-forward of the module docs; `None` ignores the
+    /// reference acceleration (the law before trajectory tracking).
+    pub feedforward: Option<HoverFeedforward>,
+}
+
+/// The vehicle constants of the hover feed-forward (module docs): a desired
+/// acceleration `a` maps to `theta_ref = a_x / g`, `phi_ref = -a_y / g` and
+/// `N_ff = m a_z` (thesis eq. 3.2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoverFeedforward {
+    /// Vehicle mass, kg.
+    pub mass: f64,
+    /// Gravity, m/s^2.
+    pub gravity: f64,
+}
+
+impl HoverFeedforward {
+    pub fn from_vehicle(p: &VehicleParams) -> Self {
+        HoverFeedforward {
+            mass: p.mass,
+            gravity: p.gravity,
+        }
+    }
+
+    /// `(phi_ref, theta_ref, N_ff)` for a desired acceleration, rad, rad, N.
+    pub fn of(&self, a: &Vec3) -> (f64, f64, f64) {
+        (-a[1] / self.gravity, a[0] / self.gravity, self.mass * a[2])
+    }
 }
 
 impl Default for FeedbackLaw {
+    /// No feed-forward (see [`FeedbackLaw::for_vehicle`]).
     fn default() -> Self {
         FeedbackLaw {
             integrator: Vec3::zeros(),
             anti_windup: true,
+            feedforward: None,
         }
     }
 }
@@ -53,9 +111,30 @@ impl FeedbackLaw {
         e
     }
 
-    /// `u = -K e`.
+    /// The law with the acceleration feed-forward of a vehicle.
+    pub fn for_vehicle(p: &VehicleParams) -> Self {
+        FeedbackLaw {
+            feedforward: Some(HoverFeedforward::from_vehicle(p)),
+            ..FeedbackLaw::default()
+        }
+    }
+
+    /// `u = u_ff - K (X_aug - X_aug,ref)` (module docs). With zero reference
+    /// acceleration, or without feed-forward, this is exactly `u = -K e` of
+    /// [`FeedbackLaw::error`], bit for bit.
     pub fn input(&self, k: &Gain, x: &PhysState, r: &Reference) -> Input {
-        -(k * self.error(x, r))
+        match self.feedforward {
+            Some(ff) if r.acceleration != Vec3::zeros() => {
+                let (phi_ref, theta_ref, n_ff) = ff.of(&r.acceleration);
+                let mut e = self.error(x, r);
+                e[3] -= phi_ref;
+                e[4] -= theta_ref;
+                let mut u = -(k * e);
+                u[3] += n_ff;
+                u
+            }
+            _ => -(k * self.error(x, r)),
+        }
     }
 
     /// Advance the integrators over a hold of `period` seconds.
@@ -91,7 +170,7 @@ impl FixedRateDlqr {
             period,
             gain: sol.k,
             riccati_residual: sol.residual,
-            law: FeedbackLaw::default(),
+            law: FeedbackLaw::for_vehicle(&params.vehicle),
             counters: ControlCounters {
                 dare_solves: 1,
                 discretisations: 1,

@@ -7,11 +7,13 @@ use crate::control::gains::GainSourceKind;
 use crate::control::physical::FixedRateDlqr;
 use crate::control::ControlError;
 use crate::guidance::mission::Mission;
+use crate::guidance::rate_plan::{RatePlan, RatePlanConfig};
 use crate::guidance::timed::TimedWaypoints;
+use crate::guidance::trajectory::{TrajectoryError, TrajectoryReference, TrajectoryTiming};
 use crate::guidance::ReferenceSource;
 use crate::metrics::{self, MetricConfig, Metrics};
 use crate::model::rotors::SaturationMode;
-use crate::model::{Params, PhysState};
+use crate::model::{Params, PhysState, Vec3};
 use crate::sim::engine::Stopwatch;
 use crate::sim::ode::Tolerances;
 use crate::sim::{Controller, Engine, EngineConfig, FlightRecord, Ground, Observer};
@@ -71,11 +73,19 @@ impl ControllerSpec {
 }
 
 /// How the mission becomes a reference.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ReferenceMode {
     /// Next waypoint at fixed times (thesis Chapters 3-4).
     Timed,
+    /// The Chapter 5 LSPB trajectory through the mission's start and
+    /// waypoints, tracked with acceleration feed-forward
+    /// ([`crate::guidance::trajectory`]).
+    Trajectory {
+        timing: TrajectoryTiming,
+        /// Pass through the waypoints (pseudo waypoints, Algorithm 3).
+        pseudo: bool,
+    },
 }
 
 /// Everything that defines one flight.
@@ -86,6 +96,9 @@ pub struct FlightSettings {
     pub reference: ReferenceMode,
     /// Replaces every leg time of the mission, s.
     pub leg_time: Option<f64>,
+    /// Trajectory mode only: plan the control-rate reference with this
+    /// time-average budget, Hz ([`crate::guidance::rate_plan`]).
+    pub rate_plan: Option<f64>,
     /// Stop time, s (default: the mission's duration).
     pub duration: f64,
     pub saturation: SaturationMode,
@@ -106,12 +119,54 @@ impl FlightSettings {
             controller,
             reference: ReferenceMode::Timed,
             leg_time: None,
+            rate_plan: None,
             duration: mission.duration(),
             saturation: SaturationMode::Rotor,
             tolerances: Tolerances::default(),
             sample_dt: 1e-3,
             ground: Ground::None,
             initial_state: x0,
+        }
+    }
+}
+
+/// Build the trajectory reference of a flight: the vehicle must start at the
+/// mission's start, and a rate budget plans the rate reference over the
+/// flight's duration with the params' co-regulation limits.
+pub fn trajectory_reference(
+    params: &Params,
+    mission: &Mission,
+    settings: &FlightSettings,
+    timing: TrajectoryTiming,
+    pseudo: bool,
+) -> Result<TrajectoryReference, ControlError> {
+    let err = |e: &dyn std::fmt::Display| ControlError::Reference(e.to_string());
+    let x0 = &settings.initial_state;
+    let initial = Vec3::new(
+        x0.first().copied().unwrap_or(f64::NAN),
+        x0.get(1).copied().unwrap_or(f64::NAN),
+        x0.get(2).copied().unwrap_or(f64::NAN),
+    );
+    if !((initial - mission.start).norm() <= 1e-6) {
+        return Err(err(&TrajectoryError::StartMismatch {
+            mission: mission.name.clone(),
+            start: mission.start.into(),
+            initial: initial.into(),
+        }));
+    }
+    let r = TrajectoryReference::new(mission, &params.vehicle, timing, pseudo)
+        .map_err(|e| err(&e))?;
+    match settings.rate_plan {
+        None => Ok(r),
+        Some(budget) => {
+            let cyber = params
+                .cyber
+                .as_ref()
+                .ok_or(ControlError::MissingCyberParams)?;
+            let cfg = RatePlanConfig::new(budget, cyber.rate_min, cyber.rate_max, cyber.k_c);
+            let plan =
+                RatePlan::plan(r.trajectory(), settings.duration, &cfg).map_err(|e| err(&e))?;
+            Ok(r.with_rate_plan(plan))
         }
     }
 }
@@ -163,6 +218,9 @@ pub fn fly_observed(
     let mut controller = settings.controller.build(params)?;
     let mut reference: Box<dyn ReferenceSource> = match settings.reference {
         ReferenceMode::Timed => Box::new(TimedWaypoints::new(mission, settings.leg_time)),
+        ReferenceMode::Trajectory { timing, pseudo } => Box::new(trajectory_reference(
+            params, mission, settings, timing, pseudo,
+        )?),
     };
     let config = EngineConfig {
         t_stop: settings.duration,

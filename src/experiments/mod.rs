@@ -12,12 +12,13 @@ pub mod flight;
 pub mod output;
 pub mod plot;
 pub mod runner;
+pub mod tracking;
 pub mod tune;
 
 use runner::{Context, Report};
 
 /// Names accepted by `coreg experiment`.
-pub const EXPERIMENTS: [&str; 15] = [
+pub const EXPERIMENTS: [&str; 17] = [
     "roll",
     "fig-3.3",
     "sweep",
@@ -33,6 +34,8 @@ pub const EXPERIMENTS: [&str; 15] = [
     "fig-5.3",
     "fig-5.4",
     "fig-5.5",
+    "tracking",
+    "rate-plan",
 ];
 
 /// Run one experiment by name.
@@ -50,6 +53,8 @@ pub fn run(name: &str, ctx: &Context) -> anyhow::Result<Report> {
         "table-5.1" => chapter5_runs::table(ctx, false),
         "table-5.2" => chapter5_runs::table(ctx, true),
         "fig-5.2" | "fig-5.3" | "fig-5.4" | "fig-5.5" => chapter5_runs::figure(ctx, name),
+        "tracking" => tracking::tracking(ctx),
+        "rate-plan" => tracking::rate_plan(ctx),
         other => anyhow::bail!(
             "unknown experiment {other:?}; known: {}",
             EXPERIMENTS.join(", ")

@@ -7,7 +7,9 @@
 
 pub mod lspb;
 pub mod mission;
+pub mod rate_plan;
 pub mod timed;
+pub mod trajectory;
 
 use crate::model::{PhysState, Vec3};
 use serde::Serialize;
