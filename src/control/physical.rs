@@ -25,6 +25,14 @@
 //! - `u_ff = (0, 0, 0, N_ff)` with `N_ff = m a_z` (row 9), no torques;
 //! - integrator reference 0.
 //!
+//! The Chapter 5 blends run at up to 0.8 g per axis, where these first-order
+//! values are far off (two axes at 7.85 m/s^2 need 2.6 N more thrust to hold
+//! altitude, which `N_ff = m a_z` does not give, and the tilt is 0.9 rad, not
+//! the 1.1 rad the linear map adds up to). [`HoverFeedforward::of`] therefore
+//! computes the reference attitude and thrust from the nonlinear
+//! translational dynamics (eq. 3.1): the same structure, equal to the values
+//! above to first order in `|a| / g`. The gain stays the hover DLQR of eq. 3.4.
+//!
 //! Then the error `e = X_aug - X_aug,ref` obeys `edot = A e + B (u - u_ff)`
 //! (eq. 3.3 minus the reference's own equation), and the DLQR designed for
 //! eq. 3.3-3.4 stabilises it with `u = u_ff - K e`: the law used here. Under
@@ -59,9 +67,11 @@ pub struct FeedbackLaw {
     pub feedforward: Option<HoverFeedforward>,
 }
 
-/// The vehicle constants of the hover feed-forward (module docs): a desired
-/// acceleration `a` maps to `theta_ref = a_x / g`, `phi_ref = -a_y / g` and
-/// `N_ff = m a_z` (thesis eq. 3.2).
+/// The vehicle constants of the acceleration feed-forward (module docs): a
+/// desired acceleration `a` maps to a reference attitude and thrust. To first
+/// order in `a` these are the hover values `theta_ref = a_x / g`,
+/// `phi_ref = -a_y / g`, `N_ff = m a_z` (thesis eq. 3.2); [`Self::of`] uses
+/// the exact inversion of the translational dynamics (eq. 3.1, drag aside).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HoverFeedforward {
     /// Vehicle mass, kg.
@@ -78,9 +88,25 @@ impl HoverFeedforward {
         }
     }
 
-    /// `(phi_ref, theta_ref, N_ff)` for a desired acceleration, rad, rad, N.
+    /// `(phi_ref, theta_ref, N_ff)` for a desired acceleration, rad, rad, N:
+    /// the specific thrust `f = a + g e3` must point along the body z axis,
+    /// which for `psi = 0` is `(sin(theta) cos(phi), -sin(phi), cos(theta)
+    /// cos(phi))` (eq. 3.1 with `R = Rz Ry Rx`), so
+    /// `phi_ref = asin(-f_y / |f|)`, `theta_ref = atan2(f_x, f_z)` and
+    /// `N_ff = m |f| - m g`. For small `a` these are the hover values
+    /// `-a_y / g`, `a_x / g`, `m a_z` (errors of second order in `|a| / g`).
     pub fn of(&self, a: &Vec3) -> (f64, f64, f64) {
-        (-a[1] / self.gravity, a[0] / self.gravity, self.mass * a[2])
+        let f = Vec3::new(a[0], a[1], a[2] + self.gravity);
+        let n = f.norm();
+        if !(n > 0.0 && n.is_finite()) {
+            // Free fall (or non-finite): no attitude can help; hover values.
+            return (-a[1] / self.gravity, a[0] / self.gravity, self.mass * a[2]);
+        }
+        (
+            (-f[1] / n).clamp(-1.0, 1.0).asin(),
+            f[0].atan2(f[2]),
+            self.mass * (n - self.gravity),
+        )
     }
 }
 

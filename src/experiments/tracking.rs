@@ -312,7 +312,7 @@ fn fmt_table(text: &mut String, rows: &[TrackingRow]) -> std::fmt::Result {
             } else {
                 "never".into()
             },
-            if r.outcome == "completed" {
+            if r.outcome.starts_with("completed") {
                 String::new()
             } else {
                 format!("  {}", r.outcome)
@@ -568,7 +568,7 @@ pub fn rate_plan(ctx: &Context) -> anyhow::Result<Report> {
             r.cr,
             r.mxp,
             r.mean_rate_hz,
-            if r.outcome == "completed" {
+            if r.outcome.starts_with("completed") {
                 String::new()
             } else {
                 format!("  {}", r.outcome)

@@ -7,6 +7,18 @@
 //! and feeds the acceleration forward (see [`crate::control::physical`]).
 //! After the trajectory ends the last point is held at rest.
 //!
+//! # The feed-forward acceleration is a window average
+//!
+//! LSPB accelerations are steps, and every blend runs at the acceleration
+//! bound (eq. 5.3), so a blend on a slow leg is short: 13 ms on the 10 s step
+//! mission, shorter than a 30 Hz hold. Sampled at one control instant and held
+//! for the period, such a pulse would be applied several times too long, or
+//! missed. `Reference::acceleration` is therefore the mean acceleration over a
+//! window of [`FF_WINDOW_S`] centred at `t`, `(v(t + w/2) - v(t - w/2)) / w`
+//! (exact: `v` is piecewise linear), which equals `a(t)` wherever the window
+//! lies inside one segment and spreads a short pulse over the window with the
+//! same velocity change. Position and velocity are the exact samples.
+//!
 //! # The straight leg for the metrics
 //!
 //! TE and MSE (thesis eqs. 4.4, 3.7) measure the distance to the line through
@@ -38,6 +50,10 @@ use super::rate_plan::RatePlan;
 use super::{Reference, ReferenceSource};
 use crate::model::{PhysState, Vec3, VehicleParams};
 use serde::Serialize;
+
+/// Width of the window the feed-forward acceleration is averaged over, s
+/// (module docs): one hold at 10 Hz.
+pub const FF_WINDOW_S: f64 = 0.1;
 
 /// Mission time of a trajectory reference.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -157,6 +173,13 @@ impl TrajectoryReference {
         (path[j], path[j + 1])
     }
 
+    /// The mean trajectory acceleration over the window of [`FF_WINDOW_S`]
+    /// centred at `t` (module docs), m/s^2.
+    pub fn feedforward_acceleration(&self, t: f64) -> Vec3 {
+        let h = 0.5 * FF_WINDOW_S;
+        (self.traj.sample(t + h).1 - self.traj.sample(t - h).1) / FF_WINDOW_S
+    }
+
     /// The rate reference at `t`: the active waypoint's `rate_ref`, else the
     /// plan's, else none.
     pub fn rate_ref_at(&self, t: f64) -> Option<f64> {
@@ -166,7 +189,8 @@ impl TrajectoryReference {
 
 impl ReferenceSource for TrajectoryReference {
     fn at(&mut self, t: f64, _state: &PhysState) -> Reference {
-        let (position, velocity, acceleration) = self.traj.sample(t);
+        let (position, velocity, _) = self.traj.sample(t);
+        let acceleration = self.feedforward_acceleration(t);
         let (q0, q1) = self.leg_at(t);
         Reference {
             position,
