@@ -28,7 +28,11 @@ fn params() -> Params {
 }
 
 fn ctx() -> Context {
-    Context::new(params(), Path::new("missions"), Path::new("/tmp/coreg-tracking-test"))
+    Context::new(
+        params(),
+        Path::new("missions"),
+        Path::new("/tmp/coreg-tracking-test"),
+    )
 }
 
 fn mission(name: &str) -> Mission {
@@ -39,8 +43,8 @@ fn mission(name: &str) -> Mission {
 fn reference_is_the_lspb_sample_and_holds_the_end() {
     let p = params();
     let m = mission("ch5_3_hairpin_climb");
-    let mut r = TrajectoryReference::new(&m, &p.vehicle, TrajectoryTiming::Total(4.0), false)
-        .unwrap();
+    let mut r =
+        TrajectoryReference::new(&m, &p.vehicle, TrajectoryTiming::Total(4.0), false).unwrap();
     let traj = r.trajectory().clone();
     let x = PhysState::zeros();
     let h = 0.5 * FF_WINDOW_S;
@@ -124,7 +128,7 @@ fn zero_acceleration_law_is_bit_identical() {
     // the hover map theta = a_x / g, phi = -a_y / g, N = m a_z.
     let ff = HoverFeedforward::from_vehicle(&p.vehicle);
     let a = Vec3::new(0.01, -0.02, 0.015);
-    let (phi, theta, n) = ff.of(&a);
+    let (phi, theta, n) = ff.of(&a, &PhysState::zeros());
     let g = p.vehicle.gravity;
     assert!((theta - a.x / g).abs() < 1e-5 && (phi + a.y / g).abs() < 1e-5);
     assert!((n - p.vehicle.mass * a.z).abs() < 1e-4);
@@ -132,7 +136,10 @@ fn zero_acceleration_law_is_bit_identical() {
     r.acceleration = Vec3::new(2.0, 0.0, 0.0);
     let u = law.input(&dlqr.gain, &PhysState::zeros(), &r);
     let old = old_law(&dlqr.gain, &law, &PhysState::zeros(), &r);
-    assert!((u[1] - old[1]).abs() > 1e-3, "pitch torque must see theta_ref");
+    assert!(
+        (u[1] - old[1]).abs() > 1e-3,
+        "pitch torque must see theta_ref"
+    );
 }
 
 #[test]
@@ -160,7 +167,11 @@ fn trajectory_tracking_flies_every_ch5_mission_to_the_end() {
             let f = fly(&ctx.params, &m, &s, false).unwrap();
             let end = coreg::model::position(&f.record.final_state);
             let miss = (end - m.waypoints.last().unwrap().position).norm();
-            eprintln!("{name} {}: {:?}, final miss {miss:.4} m", c.label(), f.record.outcome);
+            eprintln!(
+                "{name} {}: {:?}, final miss {miss:.4} m",
+                c.label(),
+                f.record.outcome
+            );
             if !converged(&f, &m) {
                 report.push(format!("{name} {}: miss {miss:.4} m", c.label()));
             }
@@ -227,7 +238,13 @@ fn infeasible_trajectory_time_names_the_minimum() {
     assert!(e.contains("vehicle starts at"), "{e}");
 }
 
-fn plan_for(name: &str) -> (coreg::guidance::lspb::LspbTrajectory, RatePlan, RatePlanConfig) {
+fn plan_for(
+    name: &str,
+) -> (
+    coreg::guidance::lspb::LspbTrajectory,
+    RatePlan,
+    RatePlanConfig,
+) {
     let p = params();
     let m = mission(name);
     let (timing, _) = trajectory_timing(&p, &m).unwrap();
@@ -240,7 +257,12 @@ fn plan_for(name: &str) -> (coreg::guidance::lspb::LspbTrajectory, RatePlan, Rat
 
 #[test]
 fn rate_plan_meets_the_budget_and_favours_blends() {
-    for name in ["five_waypoint", "square", "ch5_2_right_angles", "ch5_4_climbing_zigzag"] {
+    for name in [
+        "five_waypoint",
+        "square",
+        "ch5_2_right_angles",
+        "ch5_4_climbing_zigzag",
+    ] {
         let (traj, plan, cfg) = plan_for(name);
         let avg = plan.average();
         assert!((avg - 30.0).abs() <= 0.3, "{name}: average {avg}");
@@ -259,7 +281,10 @@ fn rate_plan_meets_the_budget_and_favours_blends() {
             traj.segment_at(t)
                 .is_some_and(|s| s.kind == SegmentKind::Linear)
         });
-        assert!(blend > linear, "{name}: blends {blend} Hz, linear {linear} Hz");
+        assert!(
+            blend > linear,
+            "{name}: blends {blend} Hz, linear {linear} Hz"
+        );
     }
     // Bad budgets are errors, not clamps.
     let (traj, _, mut cfg) = plan_for("step");

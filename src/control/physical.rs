@@ -29,9 +29,11 @@
 //! values are far off (two axes at 7.85 m/s^2 need 2.6 N more thrust to hold
 //! altitude, which `N_ff = m a_z` does not give, and the tilt is 0.9 rad, not
 //! the 1.1 rad the linear map adds up to). [`HoverFeedforward::of`] therefore
-//! computes the reference attitude and thrust from the nonlinear
-//! translational dynamics (eq. 3.1): the same structure, equal to the values
-//! above to first order in `|a| / g`. The gain stays the hover DLQR of eq. 3.4.
+//! computes the reference attitude from the nonlinear translational dynamics
+//! (eq. 3.1) and the thrust feed-forward as the projection of the needed
+//! force on the body axis the vehicle has: the same structure, equal to the
+//! values above to first order in `|a| / g` (exactly `m a_z` at hover
+//! attitude). The gain stays the hover DLQR of eq. 3.4.
 //!
 //! Then the error `e = X_aug - X_aug,ref` obeys `edot = A e + B (u - u_ff)`
 //! (eq. 3.3 minus the reference's own equation), and the DLQR designed for
@@ -88,25 +90,33 @@ impl HoverFeedforward {
         }
     }
 
-    /// `(phi_ref, theta_ref, N_ff)` for a desired acceleration, rad, rad, N:
-    /// the specific thrust `f = a + g e3` must point along the body z axis,
-    /// which for `psi = 0` is `(sin(theta) cos(phi), -sin(phi), cos(theta)
-    /// cos(phi))` (eq. 3.1 with `R = Rz Ry Rx`), so
-    /// `phi_ref = asin(-f_y / |f|)`, `theta_ref = atan2(f_x, f_z)` and
-    /// `N_ff = m |f| - m g`. For small `a` these are the hover values
-    /// `-a_y / g`, `a_x / g`, `m a_z` (errors of second order in `|a| / g`).
-    pub fn of(&self, a: &Vec3) -> (f64, f64, f64) {
-        let f = Vec3::new(a[0], a[1], a[2] + self.gravity);
+    /// `(phi_ref, theta_ref, N_ff)` for a desired acceleration `a` at state
+    /// `x`, rad, rad, N: the specific thrust `f = a + g e3` must point along
+    /// the body z axis, which for `psi = 0` is `(sin(theta) cos(phi),
+    /// -sin(phi), cos(theta) cos(phi))` (eq. 3.1 with `R = Rz Ry Rx`), so
+    /// `phi_ref = asin(-f_y / |f|)` and `theta_ref = atan2(f_x, f_z)`. The
+    /// rotors push along the body z axis `b3(x)` the vehicle HAS, not the one
+    /// it should have, so the thrust feed-forward is the part of `m f` along
+    /// it: `N_ff = m f . b3(x) - m g` (while the attitude lags a jump of the
+    /// reference, the full `m |f|` would mostly lift the vehicle). At hover
+    /// attitude `b3 = e3` and `N_ff = m a_z` exactly; for small `a` the angles
+    /// are the hover values `-a_y / g`, `a_x / g` (errors of second order in
+    /// `|a| / g`).
+    pub fn of(&self, a: &Vec3, x: &PhysState) -> (f64, f64, f64) {
+        let g = self.gravity;
+        let f = Vec3::new(a[0], a[1], a[2] + g);
         let n = f.norm();
-        if !(n > 0.0 && n.is_finite()) {
-            // Free fall (or non-finite): no attitude can help; hover values.
-            return (-a[1] / self.gravity, a[0] / self.gravity, self.mass * a[2]);
-        }
-        (
-            (-f[1] / n).clamp(-1.0, 1.0).asin(),
-            f[0].atan2(f[2]),
-            self.mass * (n - self.gravity),
-        )
+        let (phi, theta) = if n > 0.0 && n.is_finite() {
+            ((-f[1] / n).clamp(-1.0, 1.0).asin(), f[0].atan2(f[2]))
+        } else {
+            // Free fall (or non-finite): no attitude helps; hover values.
+            (-a[1] / g, a[0] / g)
+        };
+        let (sf, cf) = x[3].sin_cos();
+        let (st, ct) = x[4].sin_cos();
+        let (sp, cp) = x[5].sin_cos();
+        let b3 = Vec3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf);
+        (phi, theta, self.mass * (f.dot(&b3) - g))
     }
 }
 
@@ -151,7 +161,7 @@ impl FeedbackLaw {
     pub fn input(&self, k: &Gain, x: &PhysState, r: &Reference) -> Input {
         match self.feedforward {
             Some(ff) if r.acceleration != Vec3::zeros() => {
-                let (phi_ref, theta_ref, n_ff) = ff.of(&r.acceleration);
+                let (phi_ref, theta_ref, n_ff) = ff.of(&r.acceleration, x);
                 let mut e = self.error(x, r);
                 e[3] -= phi_ref;
                 e[4] -= theta_ref;

@@ -154,8 +154,8 @@ pub fn trajectory_reference(
             initial: initial.into(),
         }));
     }
-    let r = TrajectoryReference::new(mission, &params.vehicle, timing, pseudo)
-        .map_err(|e| err(&e))?;
+    let r =
+        TrajectoryReference::new(mission, &params.vehicle, timing, pseudo).map_err(|e| err(&e))?;
     match settings.rate_plan {
         None => Ok(r),
         Some(budget) => {

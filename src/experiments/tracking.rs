@@ -139,10 +139,7 @@ pub fn path_errors(f: &Flight, mission: &Mission) -> (f64, f64) {
         acc += (s[i].t - s[i - 1].t) * (s[i].t * d[i] + s[i - 1].t * d[i - 1]) / 2.0;
     }
     let max = d.iter().copied().fold(f64::NAN, f64::max);
-    (
-        if t_tot > 0.0 { acc / t_tot } else { f64::NAN },
-        max,
-    )
+    (if t_tot > 0.0 { acc / t_tot } else { f64::NAN }, max)
 }
 
 /// First time after which the vehicle stays within [`ARRIVAL_RADIUS`] of the
@@ -341,7 +338,10 @@ pub fn tracking(ctx: &Context) -> anyhow::Result<Report> {
     )?;
     fmt_table(&mut text, &rows)?;
     // Summary: trajectory vs timed per controller and mission.
-    writeln!(text, "\ntrajectory / timed ratios (below 1: tracking is better):")?;
+    writeln!(
+        text,
+        "\ntrajectory / timed ratios (below 1: tracking is better):"
+    )?;
     writeln!(
         text,
         "{:<22} {:<24} {:>7} {:>7} {:>7} {:>7} {:>9}",
