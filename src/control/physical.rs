@@ -65,8 +65,9 @@ pub struct FeedbackLaw {
     /// Hold the integrators while saturated.
     pub anti_windup: bool,
     /// Acceleration feed-forward of the module docs; `None` ignores the
-    /// reference acceleration (the law before trajectory tracking).
-    pub feedforward: Option<HoverFeedforward>,
+    /// reference acceleration (the law before trajectory tracking). Boxed to
+    /// keep the controllers small (they are moved by value in enums).
+    pub feedforward: Option<Box<HoverFeedforward>>,
 }
 
 /// The vehicle constants of the acceleration feed-forward (module docs): a
@@ -150,7 +151,7 @@ impl FeedbackLaw {
     /// The law with the acceleration feed-forward of a vehicle.
     pub fn for_vehicle(p: &VehicleParams) -> Self {
         FeedbackLaw {
-            feedforward: Some(HoverFeedforward::from_vehicle(p)),
+            feedforward: Some(Box::new(HoverFeedforward::from_vehicle(p))),
             ..FeedbackLaw::default()
         }
     }
@@ -159,7 +160,7 @@ impl FeedbackLaw {
     /// acceleration, or without feed-forward, this is exactly `u = -K e` of
     /// [`FeedbackLaw::error`], bit for bit.
     pub fn input(&self, k: &Gain, x: &PhysState, r: &Reference) -> Input {
-        match self.feedforward {
+        match self.feedforward.as_deref() {
             Some(ff) if r.acceleration != Vec3::zeros() => {
                 let (phi_ref, theta_ref, n_ff) = ff.of(&r.acceleration, x);
                 let mut e = self.error(x, r);

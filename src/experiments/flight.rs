@@ -147,7 +147,8 @@ pub fn trajectory_reference(
         x0.get(1).copied().unwrap_or(f64::NAN),
         x0.get(2).copied().unwrap_or(f64::NAN),
     );
-    if !((initial - mission.start).norm() <= 1e-6) {
+    let offset = (initial - mission.start).norm();
+    if offset.is_nan() || offset > 1e-6 {
         return Err(err(&TrajectoryError::StartMismatch {
             mission: mission.name.clone(),
             start: mission.start.into(),

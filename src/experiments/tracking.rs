@@ -237,12 +237,15 @@ fn tracking_controllers(gains: GainSourceKind) -> Vec<ControllerSpec> {
     ]
 }
 
+/// The flights of one mission with the mission.
+pub type MissionFlights = (Mission, Vec<Flight>);
+
 /// The tracking flights of `missions`: per mission, for each controller,
 /// timed then trajectory. Returns the rows and the flights in that order.
 pub fn tracking_flights(
     ctx: &Context,
     missions: &[&str],
-) -> anyhow::Result<(Vec<TrackingRow>, Vec<(Mission, Vec<Flight>)>)> {
+) -> anyhow::Result<(Vec<TrackingRow>, Vec<MissionFlights>)> {
     let mut rows = Vec::new();
     let mut all = Vec::new();
     for name in missions {
