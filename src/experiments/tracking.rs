@@ -600,10 +600,13 @@ pub fn rate_plan(ctx: &Context) -> anyhow::Result<Report> {
         "{:<22} {:>7} {:>7} {:>7} {:>8} {:>8}  verdict",
         "mission", "TE", "MSE", "PSE", "CR const", "CR plan"
     )?;
-    let (mut helps, mut hurts) = (0, 0);
+    let (mut helps, mut hurts, mut pse_lower) = (0, 0, 0);
     for chunk in rows.chunks(4) {
         let (c, p) = (&chunk[2], &chunk[3]);
         let (te, mse, pse) = (p.te / c.te, p.mse / c.mse, p.pse / c.pse);
+        if pse < 1.0 {
+            pse_lower += 1;
+        }
         // Equal CR within 5 % counts as the same budget.
         let same_cr = (p.cr - c.cr).abs() <= 0.05 * c.cr;
         let verdict = match (te < 1.0, mse < 1.0, same_cr) {
@@ -626,8 +629,8 @@ pub fn rate_plan(ctx: &Context) -> anyhow::Result<Report> {
     }
     writeln!(
         text,
-        "plan helps on {helps} of {} missions, does not on {hurts}; the rest mixed or at unequal CR",
-        rows.len() / 4
+        "plan helps (TE and MSE) on {helps} of {n} missions, does not on {hurts}; the rest mixed or at unequal CR; PSE is lower with the plan on {pse_lower} of {n}",
+        n = rows.len() / 4
     )?;
     let mut report = Report {
         text,

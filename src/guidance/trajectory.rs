@@ -78,8 +78,8 @@ impl TrajectoryTiming {
 /// Why a trajectory reference could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TrajectoryError {
-    #[error("trajectory for mission {mission:?}: {source}")]
-    Plan { mission: String, source: LspbError },
+    #[error("trajectory for mission {mission:?}: {error}")]
+    Plan { mission: String, error: LspbError },
     #[error(
         "trajectory for mission {mission:?} starts at the mission start {start:?}, but the vehicle starts at {initial:?}"
     )]
@@ -98,9 +98,9 @@ pub fn plan_mission(
     timing: TrajectoryTiming,
     pseudo: bool,
 ) -> Result<LspbTrajectory, TrajectoryError> {
-    let err = |source| TrajectoryError::Plan {
+    let err = |error| TrajectoryError::Plan {
         mission: mission.name.clone(),
-        source,
+        error,
     };
     let limits = Limits::from_vehicle(vehicle).map_err(err)?;
     LspbTrajectory::from_mission(mission, &limits, &timing.mission_timing(), pseudo).map_err(err)
