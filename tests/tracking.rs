@@ -320,3 +320,26 @@ fn waypoint_rate_ref_overrides_the_plan() {
     }
     assert!(over > 10 && planned > 10);
 }
+
+#[test]
+fn pseudo_trajectory_reaches_each_waypoint_at_its_arrival_time() {
+    let p = params();
+    let m = mission("ch5_2_right_angles");
+    let mut r =
+        TrajectoryReference::new(&m, &p.vehicle, TrajectoryTiming::Total(5.0), true).unwrap();
+    let arr = r.arrivals().to_vec();
+    assert_eq!(arr.len(), m.waypoints.len());
+    assert!(arr.windows(2).all(|w| w[0] < w[1]), "{arr:?}");
+    let x = PhysState::zeros();
+    for (k, w) in m.waypoints.iter().enumerate() {
+        let rf = r.at(arr[k], &x);
+        assert!(
+            (rf.position - w.position).norm() < 1e-6,
+            "waypoint {k} at {}: {:?}",
+            arr[k],
+            rf.position
+        );
+        // Just before its arrival the waypoint is the active one.
+        assert_eq!(r.at(arr[k] - 1e-3, &x).waypoint, k);
+    }
+}
