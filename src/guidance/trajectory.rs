@@ -31,7 +31,8 @@
 //! linear segments lie on their legs, eq. 5.13), so TE/MSE are the thesis's
 //! straight-line metrics there; in a blend the line is offset from the leg by
 //! the trajectory's own rounding of the corner (its Table 5.1 cross-track
-//! error, a few cm for the missions flown here). With pseudo waypoints the
+//! error). The `tracking` experiment therefore also reports a mode-independent
+//! distance to the mission polyline. With pseudo waypoints the
 //! legs are those of the pseudo path (as in the thesis's Table 5.2).
 //!
 //! # Active waypoint and per-waypoint rate references
