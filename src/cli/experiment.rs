@@ -10,8 +10,8 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct ExperimentArgs {
-    /// Experiment name (roll, fig-3.3, sweep, table-3.3, utilization, table-4.2,
-    /// fig-4.2, fig-4.3, stability), or `all`.
+    /// Experiment name (e.g. table-3.3, table-4.2, table-5.1, tracking; an
+    /// unknown name lists them all), or `all`.
     pub name: String,
     /// Output folder.
     #[arg(long, default_value = "out")]
