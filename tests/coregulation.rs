@@ -1,6 +1,9 @@
 //! Co-regulation (thesis Chapter 4): the gain sources agree, the rate stays
 //! in its band, and extreme rate changes never produce non-finite values.
 
+mod common;
+use common::ctx;
+
 use coreg::control::discretize::zoh;
 use coreg::control::gains::{
     DareEachStep, ForwardRiccati, GainSchedule, GainSource, GainSourceKind, SCHEDULE_POINTS,
@@ -8,22 +11,9 @@ use coreg::control::gains::{
 use coreg::control::riccati::solve_dare;
 use coreg::control::LqrCost;
 use coreg::experiments::flight::{fly, ControllerSpec};
-use coreg::experiments::runner::Context;
 use coreg::model::linear::augmented_model;
 use coreg::model::{position, Params};
 use proptest::prelude::*;
-use std::path::Path;
-
-fn ctx() -> Context {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut c = Context::new(
-        Params::hummingbird(),
-        &root.join("missions"),
-        &std::env::temp_dir(),
-    );
-    c.figures = false;
-    c
-}
 
 /// The schedule (241 log-spaced rates, linear interpolation in log rate)
 /// agrees with a fresh DARE solve to 0.5 % of ||K|| at every rate in
@@ -216,4 +206,22 @@ proptest! {
             coreg::sim::Outcome::LostControl { time, .. } => prop_assert!(time.is_finite()),
         }
     }
+}
+
+/// `cyber.stable_rate_min` in the params file is what `coreg experiment
+/// stability` measures (so the lower rate limit co-regulation enforces is not
+/// a stale number).
+#[test]
+fn params_stable_rate_min_is_the_measured_one() {
+    let c = ctx();
+    let rows = coreg::experiments::chapter4::stability_rows(&c, 31).unwrap();
+    let measured = coreg::experiments::chapter4::lowest_converging_rate(&rows).unwrap();
+    let recorded = c.params.cyber.as_ref().unwrap().stable_rate_min.unwrap();
+    assert!(
+        (measured - recorded).abs() < 0.01,
+        "measured {measured} Hz, params say {recorded} Hz"
+    );
+    // Every discretised closed loop on the grid is stable: the limit comes
+    // from the nonlinear plant, not from the linear design.
+    assert!(rows.iter().all(|r| r.closed_loop_radius < 1.0));
 }

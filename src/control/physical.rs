@@ -7,6 +7,44 @@
 //! `x_I[k+1] = x_I[k] + T_d[k] (p[k] - p_ref[k])`.
 //! Anti-windup by conditional integration: while the actuators saturate, the
 //! integrators hold their value, so they cannot wind up against a limit.
+//!
+//! # Acceleration feed-forward (trajectory tracking, thesis 5.5.2)
+//!
+//! A moving reference (the Chapter 5 LSPB trajectory) has a velocity and an
+//! acceleration. The thesis notes (5.5.2) that a position-only reference
+//! fights such a trajectory. The linear hover model (thesis eq. 3.2) reads
+//! `xddot = g theta - Dx/m xdot`, `yddot = -g phi - Dy/m ydot`,
+//! `zddot = N/m - Dz/m zdot`, angle accelerations `tau / I`. A reference
+//! `X_ref(t)` is a solution of the augmented model (eq. 3.3),
+//! `Xdot_ref = A X_ref + B u_ff`, if (neglecting the drag terms)
+//!
+//! - `p_ref`, `v_ref = pdot_ref` from the trajectory, `a_ref = vdot_ref`;
+//! - `theta_ref = a_x / g`, `phi_ref = -a_y / g` (rows 7, 8 of eq. 3.2),
+//!   `psi_ref = 0`, angle rates zero (LSPB acceleration is piecewise constant,
+//!   so the reference angles are constant on every segment);
+//! - `u_ff = (0, 0, 0, N_ff)` with `N_ff = m a_z` (row 9), no torques;
+//! - integrator reference 0.
+//!
+//! The Chapter 5 blends run at up to 0.8 g per axis, where these first-order
+//! values are far off (two axes at 7.85 m/s^2 need 2.6 N more thrust to hold
+//! altitude, which `N_ff = m a_z` does not give, and the tilt is 0.9 rad, not
+//! the 1.1 rad the linear map adds up to). [`HoverFeedforward::of`] therefore
+//! computes the reference attitude from the nonlinear translational dynamics
+//! (eq. 3.1) and the thrust feed-forward as the projection of the needed
+//! force on the body axis the vehicle has: the same structure, equal to the
+//! values above to first order in `|a| / g` (exactly `m a_z` at hover
+//! attitude). The gain stays the hover DLQR of eq. 3.4.
+//!
+//! Then the error `e = X_aug - X_aug,ref` obeys `edot = A e + B (u - u_ff)`
+//! (eq. 3.3 minus the reference's own equation), and the DLQR designed for
+//! eq. 3.3-3.4 stabilises it with `u = u_ff - K e`: the law used here. Under
+//! a zero-order hold the same holds exactly between control instants on every
+//! constant-acceleration segment, since `u_ff` is constant there.
+//!
+//! The drag terms `Dx/m v_x` (0.0146 1/s for the Hummingbird, 0.004 rad of
+//! tilt at 3 m/s) are left to the integrators, so that with zero reference
+//! acceleration the law is bit-identical to the position/velocity law of
+//! the waypoint modes and of the autopilot's carrot (regression-tested).
 
 use super::discretize::zoh;
 use super::riccati::solve_dare;
@@ -14,7 +52,7 @@ use super::{ControlError, Gain, LqrCost};
 use crate::guidance::Reference;
 use crate::model::linear::augmented_model;
 use crate::model::rotors::Actuation;
-use crate::model::{Input, Params, PhysState, Vec3};
+use crate::model::{Input, Params, PhysState, Vec3, VehicleParams};
 use crate::sim::{Command, ControlCounters, Controller};
 use nalgebra::SVector;
 
@@ -26,13 +64,70 @@ pub struct FeedbackLaw {
     pub integrator: Vec3,
     /// Hold the integrators while saturated.
     pub anti_windup: bool,
+    /// Acceleration feed-forward of the module docs; `None` ignores the
+    /// reference acceleration (the law before trajectory tracking). Boxed to
+    /// keep the controllers small (they are moved by value in enums).
+    pub feedforward: Option<Box<HoverFeedforward>>,
+}
+
+/// The vehicle constants of the acceleration feed-forward (module docs): a
+/// desired acceleration `a` maps to a reference attitude and thrust. To first
+/// order in `a` these are the hover values `theta_ref = a_x / g`,
+/// `phi_ref = -a_y / g`, `N_ff = m a_z` (thesis eq. 3.2); [`Self::of`] uses
+/// the exact inversion of the translational dynamics (eq. 3.1, drag aside).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoverFeedforward {
+    /// Vehicle mass, kg.
+    pub mass: f64,
+    /// Gravity, m/s^2.
+    pub gravity: f64,
+}
+
+impl HoverFeedforward {
+    pub fn from_vehicle(p: &VehicleParams) -> Self {
+        HoverFeedforward {
+            mass: p.mass,
+            gravity: p.gravity,
+        }
+    }
+
+    /// `(phi_ref, theta_ref, N_ff)` for a desired acceleration `a` at state
+    /// `x`, rad, rad, N: the specific thrust `f = a + g e3` must point along
+    /// the body z axis, which for `psi = 0` is `(sin(theta) cos(phi),
+    /// -sin(phi), cos(theta) cos(phi))` (eq. 3.1 with `R = Rz Ry Rx`), so
+    /// `phi_ref = asin(-f_y / |f|)` and `theta_ref = atan2(f_x, f_z)`. The
+    /// rotors push along the body z axis `b3(x)` the vehicle HAS, not the one
+    /// it should have, so the thrust feed-forward is the part of `m f` along
+    /// it: `N_ff = m f . b3(x) - m g` (while the attitude lags a jump of the
+    /// reference, the full `m |f|` would mostly lift the vehicle). At hover
+    /// attitude `b3 = e3` and `N_ff = m a_z` exactly; for small `a` the angles
+    /// are the hover values `-a_y / g`, `a_x / g` (errors of second order in
+    /// `|a| / g`).
+    pub fn of(&self, a: &Vec3, x: &PhysState) -> (f64, f64, f64) {
+        let g = self.gravity;
+        let f = Vec3::new(a[0], a[1], a[2] + g);
+        let n = f.norm();
+        let (phi, theta) = if n > 0.0 && n.is_finite() {
+            ((-f[1] / n).clamp(-1.0, 1.0).asin(), f[0].atan2(f[2]))
+        } else {
+            // Free fall (or non-finite): no attitude helps; hover values.
+            (-a[1] / g, a[0] / g)
+        };
+        let (sf, cf) = x[3].sin_cos();
+        let (st, ct) = x[4].sin_cos();
+        let (sp, cp) = x[5].sin_cos();
+        let b3 = Vec3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf);
+        (phi, theta, self.mass * (f.dot(&b3) - g))
+    }
 }
 
 impl Default for FeedbackLaw {
+    /// No feed-forward (see [`FeedbackLaw::for_vehicle`]).
     fn default() -> Self {
         FeedbackLaw {
             integrator: Vec3::zeros(),
             anti_windup: true,
+            feedforward: None,
         }
     }
 }
@@ -53,9 +148,30 @@ impl FeedbackLaw {
         e
     }
 
-    /// `u = -K e`.
+    /// The law with the acceleration feed-forward of a vehicle.
+    pub fn for_vehicle(p: &VehicleParams) -> Self {
+        FeedbackLaw {
+            feedforward: Some(Box::new(HoverFeedforward::from_vehicle(p))),
+            ..FeedbackLaw::default()
+        }
+    }
+
+    /// `u = u_ff - K (X_aug - X_aug,ref)` (module docs). With zero reference
+    /// acceleration, or without feed-forward, this is exactly `u = -K e` of
+    /// [`FeedbackLaw::error`], bit for bit.
     pub fn input(&self, k: &Gain, x: &PhysState, r: &Reference) -> Input {
-        -(k * self.error(x, r))
+        match self.feedforward.as_deref() {
+            Some(ff) if r.acceleration != Vec3::zeros() => {
+                let (phi_ref, theta_ref, n_ff) = ff.of(&r.acceleration, x);
+                let mut e = self.error(x, r);
+                e[3] -= phi_ref;
+                e[4] -= theta_ref;
+                let mut u = -(k * e);
+                u[3] += n_ff;
+                u
+            }
+            _ => -(k * self.error(x, r)),
+        }
     }
 
     /// Advance the integrators over a hold of `period` seconds.
@@ -91,7 +207,7 @@ impl FixedRateDlqr {
             period,
             gain: sol.k,
             riccati_residual: sol.residual,
-            law: FeedbackLaw::default(),
+            law: FeedbackLaw::for_vehicle(&params.vehicle),
             counters: ControlCounters {
                 dare_solves: 1,
                 discretisations: 1,

@@ -2,7 +2,6 @@
 //! `fig-4.2`, `fig-4.3` and the `stability` report.
 
 use super::flight::{ControllerSpec, Flight};
-use super::output::write_json;
 use super::runner::{fly_all, Context, Report};
 use crate::control::analysis::{closed_loop_h2, spectral_radius};
 use crate::control::discretize::zoh;
@@ -97,6 +96,24 @@ pub fn normalise_by_column_min(rows: &[[f64; 7]]) -> Vec<[f64; 7]> {
             out
         })
         .collect()
+}
+
+/// PSE (eq. 4.3) with `X_p,j,max` read as the largest `|X_p,j|` of the flight
+/// itself, instead of the fixed physical envelope of [`crate::metrics::MetricConfig`].
+/// The thesis does not define `X_p,j,max`; this second reading is reported
+/// beside Table 4.2 to show how much the normalisation alone moves PSE.
+pub fn pse_own_maxima(f: &Flight, params: &crate::model::Params) -> f64 {
+    let mut cfg = crate::metrics::MetricConfig::default();
+    for j in 0..12 {
+        let m = f
+            .record
+            .samples
+            .iter()
+            .map(|s| s.state[j].abs())
+            .fold(0.0, f64::max);
+        cfg.state_max[j] = if m > 1e-9 { m } else { 1.0 };
+    }
+    crate::metrics::compute(&f.record, &params.vehicle, &cfg).pse
 }
 
 /// Measured work of one flight (issue: "count what is saved").
@@ -227,10 +244,29 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
                 writeln!(text, "    {}", super::output::outcome_text(f))?;
             }
             json_rows.push(json!({
-                "mission": name, "controller": label, "normalised": ours, "raw": raw[ri],
+                "mission": name, "controller": label, "metrics": f.metrics, "normalised": ours, "raw": raw[ri],
                 "thesis": thesis, "outcome": f.record.outcome, "savings": savings_of(f),
             }));
         }
+        // The PSE normalisation question: the same flights, X_p,j,max read as
+        // each flight's own state maxima.
+        let own: Vec<f64> = flights[..5]
+            .iter()
+            .map(|f| pse_own_maxima(f, &ctx.params))
+            .collect();
+        let own_min = own
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        write!(
+            text,
+            "\n  PSE with X_p,j,max = each flight's own max |X_p,j| (normalised by the minimum):"
+        )?;
+        for (f, v) in flights[..5].iter().zip(&own) {
+            write!(text, "  {} {:.4}", f.label, v / own_min)?;
+        }
+        writeln!(text)?;
         // Measured savings: DLQR @ 1 kHz against co-regulation @ 30 Hz.
         writeln!(
             text,
@@ -271,16 +307,8 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
             a.control_cpu_time_s / b.control_cpu_time_s.max(1e-12)
         )?;
     }
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
-    let path = ctx.out_path("table-4.2.json");
-    write_json(
-        &path,
-        &json!({"experiment": "table-4.2", "gain_source": gains, "saturation": ctx.saturation, "columns": TABLE_4_2_COLUMNS, "rows": json_rows}),
-    )?;
-    report.files.push(path);
+    let mut report = Report::new(text);
+    report.write_json(ctx, "table-4.2.json", &json!({"experiment": "table-4.2", "gain_source": gains, "saturation": ctx.saturation, "columns": TABLE_4_2_COLUMNS, "rows": json_rows}))?;
     Ok(report)
 }
 
@@ -322,10 +350,7 @@ fn fig_4_x(
         "{name}: {mission} under DLQR 50 Hz, DLQR 5 Hz, co-regulation 30 Hz ({gains:?})"
     )?;
     super::chapter3::metrics_table(&mut text, &flights)?;
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
+    let mut report = Report::new(text);
     if ctx.figures {
         let path = ctx.out_path(&format!("{name}.png"));
         super::figures::time_response_figure(&path, name, &flights, mission == "step")?;
@@ -440,15 +465,7 @@ pub fn stability(ctx: &Context) -> anyhow::Result<Report> {
         )?,
         None => writeln!(text, "no grid rate converges on both missions")?,
     }
-    let mut report = Report {
-        text,
-        files: vec![],
-    };
-    let path = ctx.out_path("stability.json");
-    write_json(
-        &path,
-        &json!({"experiment": "stability", "saturation": ctx.saturation, "rows": rows, "lowest_converging_rate_hz": lowest}),
-    )?;
-    report.files.push(path);
+    let mut report = Report::new(text);
+    report.write_json(ctx, "stability.json", &json!({"experiment": "stability", "saturation": ctx.saturation, "rows": rows, "lowest_converging_rate_hz": lowest}))?;
     Ok(report)
 }
