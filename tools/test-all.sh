@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The project's test command (README, .ci/run): installs what the tests need
-# and runs every test. Safe to re-run; idempotent set-up.
+# and runs every test: the Rust suite, the headless (no-Rerun) build, and the
+# Python tests against the real clients (pymavlink, MAVSDK, rerun-sdk).
+# Safe to re-run; the set-up is idempotent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,4 +18,10 @@ fi
 # One release build of everything (tests and binaries share the profile, so
 # the dependency tree is compiled once).
 cargo build --release --all-targets --locked
-cargo test --release --locked -- --test-threads 2
+cargo test --release --locked
+
+# The core must keep building without the Rerun SDK.
+cargo check --release --locked --no-default-features --lib --bins
+
+# Python tests (Rerun read-back, pymavlink and MAVSDK interop) in a local venv.
+bash tools/test-python.sh

@@ -1,8 +1,7 @@
 //! The thesis's qualitative Chapter 3 claims, checked on our own numbers.
 //! Where our model disagrees, the test asserts what we measured and says why.
 
-mod common;
-use common::ctx;
+use crate::common::ctx;
 
 use coreg::experiments::chapter3::{
     roll_flights, sweep_rows, table_3_3_flights, ROLL_RATES, TABLE_3_3_MISSIONS, TABLE_3_3_RATES,

@@ -1,8 +1,7 @@
 //! Co-regulation (thesis Chapter 4): the gain sources agree, the rate stays
 //! in its band, and extreme rate changes never produce non-finite values.
 
-mod common;
-use common::ctx;
+use crate::common::ctx;
 
 use coreg::control::discretize::zoh;
 use coreg::control::gains::{

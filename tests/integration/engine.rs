@@ -1,8 +1,7 @@
 //! The simulation engine (thesis Algorithm 1): deterministic, grid-sampled,
 //! and the same whether run whole or one hold at a time.
 
-mod common;
-use common::ctx;
+use crate::common::ctx;
 
 use coreg::control::gains::GainSourceKind;
 use coreg::control::physical::FixedRateDlqr;

@@ -1,0 +1,18 @@
+//! All integration tests in one binary: one link of the (large) crate
+//! instead of one per file. Each module is one area; `common` is shared set-up.
+
+mod common;
+
+mod architecture;
+mod autopilot_logic;
+mod autopilot_scenarios;
+mod cli_bad_input;
+mod control_fixtures;
+mod coregulation;
+mod coregulation_claims;
+mod engine;
+mod lspb_properties;
+mod mavlink_mission_proptest;
+mod mavlink_params_proptest;
+mod thesis_claims;
+mod tracking;

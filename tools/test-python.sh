@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Python tests against the release binary: read-back of `.rrd` recordings
+# with rerun-sdk, and (with the daemon) interop with pymavlink and MAVSDK.
+# Creates .venv in the repository root if missing and installs the pinned
+# requirements of tests/python/requirements*.txt. Exits non-zero on failure.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$(pwd)
+VENV="${COREG_VENV:-$ROOT/.venv}"
+if [ ! -x "$VENV/bin/python" ]; then
+  python3 -m venv "$VENV"
+fi
+reqs=()
+for r in tests/python/requirements*.txt; do reqs+=(-r "$r"); done
+"$VENV/bin/pip" install -q "${reqs[@]}"
+cargo build --release --locked --bin coreg
+export COREG_BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release/coreg"
+# CI=1: the Rerun CLI does not ask about analytics.
+CI=1 exec "$VENV/bin/python" -m pytest -q -p no:cacheprovider tests/python "$@"
