@@ -11,6 +11,7 @@
 
 pub mod autopilot;
 pub mod control;
+pub mod daemon;
 pub mod experiments;
 pub mod files;
 pub mod guidance;

@@ -4,6 +4,7 @@
 mod bench;
 mod experiment;
 mod fly;
+mod serve;
 mod trajgen;
 mod tune;
 
@@ -33,6 +34,8 @@ enum Command {
     Tune(tune::TuneArgs),
     /// Speed figures of this machine, as JSON.
     Bench(bench::BenchArgs),
+    /// Run the MAVLink SITL daemon (PX4 SITL ports; pymavlink / MAVSDK fly it).
+    Serve(serve::ServeArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -43,6 +46,7 @@ pub fn main() -> ExitCode {
         Command::Tune(args) => tune::run(args),
         Command::Trajgen(args) => trajgen::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Serve(args) => serve::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,148 @@
+//! `coreg serve`: the MAVLink SITL daemon with PX4 SITL's ports and ids.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use coreg::daemon::{self, ServeConfig};
+use coreg::mavlink::frames::GeoOrigin;
+use coreg::model::Params;
+use std::net::{IpAddr, SocketAddr};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Args)]
+pub struct ServeArgs {
+    /// Sim time runs at SPEED times wall time.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// PX4 SITL instance: sysid 1+N, ports 18570+N / 14550+N (GCS) and
+    /// 14580+N / 14540+N (API).
+    #[arg(long, default_value_t = 0)]
+    pub instance: u16,
+    /// Local address the links bind.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub bind: IpAddr,
+    /// Address the links send to before a ground station writes to them.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub remote: IpAddr,
+    /// Override the GCS link's local port.
+    #[arg(long)]
+    pub gcs_local: Option<u16>,
+    /// Override the GCS link's remote port.
+    #[arg(long)]
+    pub gcs_remote: Option<u16>,
+    /// Override the API link's local port.
+    #[arg(long)]
+    pub api_local: Option<u16>,
+    /// Override the API link's remote port.
+    #[arg(long)]
+    pub api_remote: Option<u16>,
+    /// Home position LAT,LON,ALT (degrees, degrees, metres AMSL); default
+    /// PX4 SITL's 47.397742,8.545594,488.
+    #[arg(long)]
+    pub home: Option<String>,
+    /// Parameter file (default: the built-in Hummingbird parameters).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Directory of the parameter state file (default
+    /// $XDG_DATA_HOME/coreg/<instance>).
+    #[arg(long)]
+    pub state_dir: Option<PathBuf>,
+    /// Do not read or write the parameter state file.
+    #[arg(long)]
+    pub no_state: bool,
+    /// Print autopilot events to stderr.
+    #[arg(long, short)]
+    pub verbose: bool,
+    /// Write the pacing figures as JSON here on exit.
+    #[arg(long)]
+    pub stats_json: Option<PathBuf>,
+    /// Exit after this many wall seconds (for benchmarks and scripts).
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+pub fn run(args: ServeArgs) -> Result<()> {
+    let params = match &args.params {
+        Some(p) => Params::load(p)?,
+        None => Params::hummingbird(),
+    };
+    let mut cfg = ServeConfig::px4_sitl(params, args.instance, args.bind, args.remote);
+    cfg.speed = args.speed;
+    cfg.verbose = args.verbose;
+    if let Some(h) = &args.home {
+        cfg.origin = GeoOrigin::parse(h).map_err(anyhow::Error::msg)?;
+    }
+    let set = |a: &mut SocketAddr, p: Option<u16>| {
+        if let Some(p) = p {
+            a.set_port(p);
+        }
+    };
+    set(&mut cfg.links[0].0.bind, args.gcs_local);
+    set(&mut cfg.links[0].0.remote, args.gcs_remote);
+    set(&mut cfg.links[1].0.bind, args.api_local);
+    set(&mut cfg.links[1].0.remote, args.api_remote);
+    cfg.state_dir = if args.no_state {
+        None
+    } else {
+        args.state_dir
+            .clone()
+            .or_else(|| ServeConfig::default_state_dir(args.instance))
+    };
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            bail!("--duration {d}: must be a positive number of seconds");
+        }
+    }
+    // SAFETY: installing a handler that only stores to an atomic.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as usize);
+        libc::signal(libc::SIGTERM, on_signal as *const () as usize);
+    }
+    let d = daemon::spawn(cfg.clone()).context("starting the daemon")?;
+    eprintln!(
+        "coreg serve: sysid {}, speed {}x; GCS link {} -> {}, API link {} -> {}{}",
+        cfg.sysid,
+        cfg.speed,
+        d.local_addrs[0],
+        cfg.links[0].0.remote,
+        d.local_addrs[1],
+        cfg.links[1].0.remote,
+        cfg.state_dir
+            .as_ref()
+            .map(|p| format!("; parameters in {}", p.display()))
+            .unwrap_or_default()
+    );
+    let start = std::time::Instant::now();
+    while !STOP.load(Ordering::SeqCst) && !d.finished() {
+        if args
+            .duration
+            .is_some_and(|t| start.elapsed().as_secs_f64() >= t)
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let stats = d.stop();
+    eprintln!(
+        "coreg serve: {} control steps, sim time {:.1} s; period error p50 {:.1} us p99 {:.1} us max {:.1} us; exec p50 {:.1} us p99 {:.1} us; {} rebases",
+        stats.steps,
+        stats.sim_time,
+        stats.period_error.p50 * 1e6,
+        stats.period_error.p99 * 1e6,
+        stats.period_error.max * 1e6,
+        stats.exec_time.p50 * 1e6,
+        stats.exec_time.p99 * 1e6,
+        stats.rebases
+    );
+    if let Some(p) = &args.stats_json {
+        std::fs::write(p, serde_json::to_string_pretty(&stats)?)
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}

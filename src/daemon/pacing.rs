@@ -1,0 +1,171 @@
+//! Real-time pacing of the flight thread: sim time runs at `speed` times
+//! wall time. Each control instant has a wall deadline; the thread sleeps
+//! (while serving messages) until shortly before it and spins the rest, so
+//! a 1 kHz control task keeps time (OS sleeps and tokio timers have a
+//! millisecond granularity; a spin of a few hundred microseconds does not).
+//! The period error (wake-up minus deadline) and the control-step execution
+//! time are recorded.
+
+use std::time::{Duration, Instant};
+
+/// Spin (busy-wait) this long before each deadline instead of sleeping.
+pub const SPIN: Duration = Duration::from_micros(400);
+/// Falling further behind than this rebases the schedule (a stall, a
+/// debugger, a slow machine) instead of racing to catch up.
+pub const MAX_LAG_S: f64 = 0.25;
+/// Samples kept for the percentiles (a ring).
+pub const KEEP: usize = 20_000;
+
+/// Percentiles of a set of samples, seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Percentiles {
+    pub n: usize,
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+impl Percentiles {
+    /// From raw samples (any order).
+    pub fn of(samples: &[f64]) -> Self {
+        if samples.is_empty() {
+            return Percentiles::default();
+        }
+        let mut s: Vec<f64> = samples.iter().copied().filter(|v| v.is_finite()).collect();
+        s.sort_by(|a, b| a.total_cmp(b));
+        let at = |q: f64| s[((s.len() - 1) as f64 * q).round() as usize];
+        Percentiles {
+            n: s.len(),
+            p50: at(0.5),
+            p99: at(0.99),
+            max: *s.last().unwrap_or(&0.0),
+        }
+    }
+}
+
+/// A ring of the last [`KEEP`] samples.
+#[derive(Clone, Debug, Default)]
+pub struct Ring {
+    v: Vec<f64>,
+    next: usize,
+}
+
+impl Ring {
+    /// Add one sample.
+    pub fn push(&mut self, x: f64) {
+        if self.v.len() < KEEP {
+            self.v.push(x);
+        } else {
+            self.v[self.next] = x;
+            self.next = (self.next + 1) % KEEP;
+        }
+    }
+    /// The samples kept.
+    pub fn samples(&self) -> &[f64] {
+        &self.v
+    }
+}
+
+/// The wall schedule of sim time.
+#[derive(Clone, Debug)]
+pub struct Pacer {
+    speed: f64,
+    wall0: Instant,
+    sim0: f64,
+    /// Wake-up minus deadline, s, per control instant.
+    pub period_error: Ring,
+    /// Times the schedule was rebased because the thread fell behind.
+    pub rebases: u64,
+}
+
+impl Pacer {
+    /// Sim time `sim0` is now.
+    pub fn new(speed: f64, sim0: f64) -> Self {
+        Pacer {
+            speed,
+            wall0: Instant::now(),
+            sim0,
+            period_error: Ring::default(),
+            rebases: 0,
+        }
+    }
+
+    /// The speed factor.
+    pub fn speed(&self) -> f64 {
+        self.speed
+    }
+
+    /// The wall instant at which sim time `t` is due.
+    pub fn deadline(&self, t: f64) -> Instant {
+        let dt = ((t - self.sim0) / self.speed).max(0.0);
+        self.wall0 + Duration::from_secs_f64(dt.min(1e9))
+    }
+
+    /// The sim time the wall clock says it is now.
+    pub fn sim_now(&self) -> f64 {
+        self.sim0 + self.wall0.elapsed().as_secs_f64() * self.speed
+    }
+
+    /// Record the wake-up for the instant due at sim time `t`; rebase when
+    /// too far behind.
+    pub fn woke(&mut self, t: f64) {
+        let now = Instant::now();
+        let d = self.deadline(t);
+        let err = if now >= d {
+            (now - d).as_secs_f64()
+        } else {
+            -(d - now).as_secs_f64()
+        };
+        self.period_error.push(err);
+        if err > MAX_LAG_S {
+            self.wall0 = now;
+            self.sim0 = t;
+            self.rebases += 1;
+        }
+    }
+}
+
+/// Busy-wait until `deadline` (the last [`SPIN`] before it).
+pub fn spin_until(deadline: Instant) {
+    while Instant::now() < deadline {
+        std::hint::spin_loop();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_known_samples() {
+        let v: Vec<f64> = (0..=100).map(|i| i as f64).collect();
+        let p = Percentiles::of(&v);
+        assert_eq!((p.n, p.p50, p.p99, p.max), (101, 50.0, 99.0, 100.0));
+        assert_eq!(Percentiles::of(&[]), Percentiles::default());
+    }
+
+    #[test]
+    fn pacer_deadlines_scale_with_speed() {
+        let p = Pacer::new(10.0, 5.0);
+        let d = p.deadline(6.0) - p.deadline(5.0);
+        assert!((d.as_secs_f64() - 0.1).abs() < 1e-9);
+    }
+
+    #[test]
+    fn spinning_keeps_a_1khz_schedule() {
+        let mut p = Pacer::new(1.0, 0.0);
+        for k in 1..=200 {
+            let t = k as f64 * 1e-3;
+            let d = p.deadline(t);
+            if let Some(sleep) = d.checked_duration_since(Instant::now() + SPIN) {
+                std::thread::sleep(sleep);
+            }
+            spin_until(d);
+            p.woke(t);
+        }
+        let e = Percentiles::of(p.period_error.samples());
+        // Generous bound: a shared CI machine may preempt the thread.
+        assert!(e.p50 < 2e-4, "{e:?}");
+        assert!(e.p50 >= 0.0);
+    }
+}

@@ -1,0 +1,361 @@
+//! UDP links as PX4 SITL opens them (research note section 5): one socket per
+//! link, bound to a local port, sending to a default remote (where pymavlink /
+//! MAVSDK listen with `udpin`) and to every peer that has written to it. The
+//! vehicle speaks first: nothing waits for the ground.
+//!
+//! Each link runs two network-side threads: a reader that decodes datagrams
+//! (MAVLink 1 or 2) into [`Inbound`] messages for the flight thread, and a
+//! writer that serialises the flight thread's messages as MAVLink 2 from the
+//! vehicle's ids. The threads share nothing with the flight thread but the
+//! channels and the atomic counters.
+//!
+//! Frames are always written with an explicit header `{system_id: sysid,
+//! component_id: 1}`; `MavHeader::default()` would send as 255/0 and MAVSDK
+//! would never find an autopilot (research note pitfall 1).
+
+use super::dialect::MavMessage;
+use super::MavId;
+use ::mavlink::{MavHeader, MavlinkVersion, Message};
+use std::io::ErrorKind;
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Forget a peer that has been silent this long (MAVSDK drops remotes idle
+/// for 10 s as well); the default remote is never forgotten.
+pub const PEER_IDLE_S: f64 = 30.0;
+/// Most peers remembered per link: a flood of spoofed senders cannot grow
+/// the list without bound.
+pub const MAX_PEERS: usize = 16;
+
+/// Something a link received.
+#[derive(Debug, Clone)]
+pub enum Inbound {
+    /// A decoded message.
+    Msg {
+        /// Link index (0 GCS, 1 API).
+        link: usize,
+        /// Sender ids from the frame header.
+        from: MavId,
+        /// The message.
+        msg: MavMessage,
+    },
+    /// A frame with a valid CRC whose payload rust-mavlink could not decode
+    /// (an enum value it does not know, e.g. an unknown MAV_CMD in a
+    /// MISSION_ITEM_INT).
+    Undecodable {
+        /// Link index.
+        link: usize,
+        /// Sender ids.
+        from: MavId,
+        /// Message id.
+        msg_id: u32,
+    },
+}
+
+/// Counters of one link, readable from any thread.
+#[derive(Debug, Default)]
+pub struct LinkCounters {
+    /// Datagrams received.
+    pub rx_datagrams: AtomicU64,
+    /// Messages decoded.
+    pub rx_messages: AtomicU64,
+    /// Frames with a valid CRC that could not be decoded, plus datagrams
+    /// with trailing garbage or bad CRCs.
+    pub rx_undecodable: AtomicU64,
+    /// Messages sent (per message, not per peer).
+    pub tx_messages: AtomicU64,
+    /// Send errors (e.g. a peer's port closed).
+    pub tx_errors: AtomicU64,
+}
+
+/// Where a link binds and whom it talks to by default.
+#[derive(Debug, Clone)]
+pub struct LinkSpec {
+    /// Short name for logs ("gcs", "api").
+    pub name: String,
+    /// Local address the socket binds (PX4: 18570 + i, 14580 + i).
+    pub bind: SocketAddr,
+    /// Where the vehicle sends before anyone wrote to it (PX4: 14550,
+    /// 14540 + i).
+    pub remote: SocketAddr,
+}
+
+struct Peers {
+    default: SocketAddr,
+    seen: Vec<(SocketAddr, Instant)>,
+}
+
+impl Peers {
+    fn note(&mut self, a: SocketAddr) {
+        let now = Instant::now();
+        if let Some(p) = self.seen.iter_mut().find(|p| p.0 == a) {
+            p.1 = now;
+            return;
+        }
+        self.seen
+            .retain(|p| now.duration_since(p.1).as_secs_f64() < PEER_IDLE_S);
+        if self.seen.len() >= MAX_PEERS {
+            self.seen.remove(0);
+        }
+        self.seen.push((a, now));
+    }
+
+    fn targets(&self) -> Vec<SocketAddr> {
+        let mut t = vec![self.default];
+        for (a, _) in &self.seen {
+            if !t.contains(a) {
+                t.push(*a);
+            }
+        }
+        t
+    }
+}
+
+/// A running link: its bound address, counters and the sender of messages
+/// to write.
+pub struct Link {
+    /// The spec it was opened with.
+    pub spec: LinkSpec,
+    /// The address actually bound (port 0 in the spec picks a free port).
+    pub local: SocketAddr,
+    /// Counters.
+    pub counters: Arc<LinkCounters>,
+    /// Messages to send from the vehicle on this link.
+    pub tx: Sender<MavMessage>,
+    threads: Vec<JoinHandle<()>>,
+}
+
+impl Link {
+    /// Bind the socket and start the reader and writer threads. Inbound
+    /// messages go to `inbound`; the threads end when `stop` is set.
+    pub fn open(
+        index: usize,
+        spec: LinkSpec,
+        sysid: u8,
+        inbound: Sender<Inbound>,
+        stop: Arc<AtomicBool>,
+    ) -> std::io::Result<Link> {
+        let socket = UdpSocket::bind(spec.bind).map_err(|e| {
+            std::io::Error::new(
+                e.kind(),
+                format!("{} link: cannot bind {}: {e}", spec.name, spec.bind),
+            )
+        })?;
+        socket.set_read_timeout(Some(Duration::from_millis(50)))?;
+        let local = socket.local_addr()?;
+        let reader_socket = socket.try_clone()?;
+        let peers = Arc::new(Mutex::new(Peers {
+            default: spec.remote,
+            seen: Vec::new(),
+        }));
+        let counters = Arc::new(LinkCounters::default());
+        let (tx, rx) = std::sync::mpsc::channel::<MavMessage>();
+
+        let reader = {
+            let peers = peers.clone();
+            let counters = counters.clone();
+            let stop = stop.clone();
+            std::thread::Builder::new()
+                .name(format!("link-{}-rx", spec.name))
+                .spawn(move || reader_loop(index, reader_socket, peers, counters, inbound, stop))?
+        };
+        let writer = {
+            let counters = counters.clone();
+            std::thread::Builder::new()
+                .name(format!("link-{}-tx", spec.name))
+                .spawn(move || writer_loop(socket, sysid, peers, counters, rx, stop))?
+        };
+        Ok(Link {
+            spec,
+            local,
+            counters,
+            tx,
+            threads: vec![reader, writer],
+        })
+    }
+
+    /// Wait for the link's threads (after `stop` was set).
+    pub fn join(self) {
+        drop(self.tx);
+        for t in self.threads {
+            let _ = t.join();
+        }
+    }
+}
+
+fn lock(p: &Mutex<Peers>) -> std::sync::MutexGuard<'_, Peers> {
+    // A poisoned lock only means another link thread panicked mid-update;
+    // the peer list is still usable.
+    p.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Decode every frame in one datagram. Never panics on hostile input.
+pub fn decode_datagram(link: usize, bytes: &[u8], counters: &LinkCounters) -> Vec<Inbound> {
+    let mut out = Vec::new();
+    let mut reader = ::mavlink::MavlinkReader::new(bytes);
+    // A datagram holds at most a few hundred frames; the bound guards
+    // against a decoder that would not advance.
+    for _ in 0..512 {
+        match reader.read_any_raw_message::<MavMessage>() {
+            Ok(raw) => {
+                let from = MavId::new(raw.system_id().min(255) as u8, raw.component_id());
+                let version = raw.version();
+                match MavMessage::parse(version, raw.message_id(), raw.payload()) {
+                    Ok(msg) => {
+                        counters.rx_messages.fetch_add(1, Ordering::Relaxed);
+                        out.push(Inbound::Msg { link, from, msg });
+                    }
+                    Err(_) => {
+                        counters.rx_undecodable.fetch_add(1, Ordering::Relaxed);
+                        out.push(Inbound::Undecodable {
+                            link,
+                            from,
+                            msg_id: raw.message_id(),
+                        });
+                    }
+                }
+            }
+            Err(::mavlink::error::MessageReadError::Io(e))
+                if e.kind() == ErrorKind::UnexpectedEof =>
+            {
+                break
+            }
+            Err(_) => {
+                counters.rx_undecodable.fetch_add(1, Ordering::Relaxed);
+                break;
+            }
+        }
+    }
+    out
+}
+
+fn reader_loop(
+    index: usize,
+    socket: UdpSocket,
+    peers: Arc<Mutex<Peers>>,
+    counters: Arc<LinkCounters>,
+    inbound: Sender<Inbound>,
+    stop: Arc<AtomicBool>,
+) {
+    let mut buf = vec![0u8; 65536];
+    while !stop.load(Ordering::Relaxed) {
+        match socket.recv_from(&mut buf) {
+            Ok((n, from)) => {
+                counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
+                let msgs = decode_datagram(index, &buf[..n], &counters);
+                if !msgs.is_empty() {
+                    lock(&peers).note(from);
+                }
+                for m in msgs {
+                    if inbound.send(m).is_err() {
+                        return;
+                    }
+                }
+            }
+            // Timeouts, ICMP port-unreachable (ECONNREFUSED) while no client
+            // listens, interrupted calls: all transient.
+            Err(_) => continue,
+        }
+    }
+}
+
+/// Serialise `msg` as a MAVLink 2 frame from `sysid`/compid 1.
+pub fn encode(sysid: u8, sequence: u8, msg: &MavMessage) -> Vec<u8> {
+    let header = MavHeader {
+        system_id: sysid as u32,
+        component_id: MavId::VEHICLE.component,
+        sequence,
+    };
+    let mut buf = Vec::with_capacity(300);
+    // Writing into a Vec cannot fail.
+    let _ = ::mavlink::write_versioned_msg(&mut buf, MavlinkVersion::V2, header, msg);
+    buf
+}
+
+fn writer_loop(
+    socket: UdpSocket,
+    sysid: u8,
+    peers: Arc<Mutex<Peers>>,
+    counters: Arc<LinkCounters>,
+    rx: Receiver<MavMessage>,
+    stop: Arc<AtomicBool>,
+) {
+    let mut seq: u8 = 0;
+    loop {
+        match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(msg) => {
+                let frame = encode(sysid, seq, &msg);
+                seq = seq.wrapping_add(1);
+                counters.tx_messages.fetch_add(1, Ordering::Relaxed);
+                let targets = lock(&peers).targets();
+                for t in targets {
+                    if socket.send_to(&frame, t).is_err() {
+                        counters.tx_errors.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                if stop.load(Ordering::Relaxed) {
+                    return;
+                }
+            }
+            Err(RecvTimeoutError::Disconnected) => return,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mavlink::dialect::*;
+
+    #[test]
+    fn encode_then_decode_keeps_ids_and_message() {
+        let msg = MavMessage::PING(PING_DATA {
+            time_usec: 42,
+            seq: 7,
+            target_system: 0,
+            target_component: 0,
+        });
+        let mut bytes = encode(3, 9, &msg);
+        // Two frames in one datagram, then garbage.
+        bytes.extend(encode(3, 10, &msg));
+        bytes.extend([0xfd, 1, 2, 3]);
+        let c = LinkCounters::default();
+        let got = decode_datagram(1, &bytes, &c);
+        assert_eq!(got.len(), 2);
+        match &got[0] {
+            Inbound::Msg { link, from, msg: m } => {
+                assert_eq!((*link, *from), (1, MavId::new(3, 1)));
+                assert_eq!(m, &msg);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn random_bytes_never_panic() {
+        let c = LinkCounters::default();
+        let mut x: u64 = 0x9e3779b97f4a7c15;
+        for len in 0..300 {
+            let bytes: Vec<u8> = (0..len)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    // Bias towards the magic bytes so the decoder starts frames.
+                    match x % 7 {
+                        0 => 0xfd,
+                        1 => 0xfe,
+                        _ => (x >> 8) as u8,
+                    }
+                })
+                .collect();
+            let _ = decode_datagram(0, &bytes, &c);
+        }
+    }
+}

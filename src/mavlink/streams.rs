@@ -1,0 +1,672 @@
+//! Telemetry streams: one small function per message, built from a
+//! [`Snapshot`] of the vehicle (local ENU, converted to NED / WGS84 here via
+//! [`super::frames`]), and ONE rate table ([`RATES`]) with PX4's default
+//! rates per link mode (research note section 1.1; PX4
+//! `mavlink_main.cpp configure_streams`, normal mode for the GCS link,
+//! onboard mode for the API link).
+//!
+//! Rates are in sim time (the daemon's `--speed` scales them), but the
+//! daemon caps each stream at [`MAX_WALL_RATE_HZ`] of wall time so that a
+//! fast run does not flood Python clients, and HEARTBEAT leaves at least
+//! once per wall second whatever the speed (MAVSDK drops a system after 3 s
+//! of silence).
+
+use super::dialect::*;
+use super::frames::{self, GeoOrigin};
+use crate::autopilot::{FlightMode, LandedState};
+use crate::model::Vec3;
+
+/// Highest wall-clock rate of any one stream, Hz.
+pub const MAX_WALL_RATE_HZ: f64 = 50.0;
+
+/// The two stream sets PX4 SITL uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LinkMode {
+    /// PX4 `MAVLINK_MODE_NORMAL` (the GCS link, QGC / pymavlink).
+    Normal,
+    /// PX4 `MAVLINK_MODE_ONBOARD` (the API link, MAVSDK / MAVROS).
+    Onboard,
+}
+
+/// The streams the vehicle can send periodically.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stream {
+    Heartbeat,
+    SysStatus,
+    ExtendedSysState,
+    Attitude,
+    AttitudeQuaternion,
+    LocalPositionNed,
+    GlobalPositionInt,
+    GpsRawInt,
+    Altitude,
+    VfrHud,
+    HomePosition,
+    BatteryStatus,
+    MissionCurrent,
+    /// NAMED_VALUE_FLOAT CPS_RATE, CPS_RATE_REF, CPS_UTIL (three messages).
+    CoRegulation,
+}
+
+/// The rate table: stream, message id, default rate in normal mode and in
+/// onboard mode, Hz (0 = off by default).
+pub const RATES: [(Stream, u32, f64, f64); 14] = [
+    (Stream::Heartbeat, 0, 1.0, 1.0),
+    (Stream::SysStatus, 1, 1.0, 5.0),
+    (Stream::ExtendedSysState, 245, 1.0, 5.0),
+    (Stream::Attitude, 30, 15.0, 50.0),
+    (Stream::AttitudeQuaternion, 31, 10.0, 50.0),
+    (Stream::LocalPositionNed, 32, 30.0, 30.0),
+    (Stream::GlobalPositionInt, 33, 5.0, 50.0),
+    (Stream::GpsRawInt, 24, 1.0, 5.0),
+    (Stream::Altitude, 141, 1.0, 10.0),
+    (Stream::VfrHud, 74, 4.0, 10.0),
+    (Stream::HomePosition, 242, 0.5, 0.5),
+    (Stream::BatteryStatus, 147, 0.5, 0.5),
+    (Stream::MissionCurrent, 42, 1.0, 1.0),
+    (Stream::CoRegulation, 251, 2.0, 5.0),
+];
+
+/// Default rate of `stream` in `mode`, Hz.
+pub fn default_rate(stream: Stream, mode: LinkMode) -> f64 {
+    RATES
+        .iter()
+        .find(|r| r.0 == stream)
+        .map(|r| match mode {
+            LinkMode::Normal => r.2,
+            LinkMode::Onboard => r.3,
+        })
+        .unwrap_or(0.0)
+}
+
+/// The stream that sends message `msg_id`, if any.
+pub fn stream_of(msg_id: u32) -> Option<Stream> {
+    RATES.iter().find(|r| r.1 == msg_id).map(|r| r.0)
+}
+
+/// The battery of thesis 2.3: a 3S lithium-polymer pack of 2200 mAh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Battery {
+    /// Capacity, mAh.
+    pub capacity_mah: f64,
+    /// Charge drawn so far, mAh.
+    pub consumed_mah: f64,
+    /// Present current, A.
+    pub current_a: f64,
+}
+
+impl Battery {
+    /// A full 3S 2200 mAh pack.
+    pub fn full_3s_2200() -> Self {
+        Battery {
+            capacity_mah: 2200.0,
+            consumed_mah: 0.0,
+            current_a: 0.0,
+        }
+    }
+
+    /// Remaining fraction, 0..1.
+    pub fn remaining(&self) -> f64 {
+        (1.0 - self.consumed_mah / self.capacity_mah).clamp(0.0, 1.0)
+    }
+
+    /// Pack voltage, V: a linear open-circuit curve per cell from 4.2 V
+    /// (full) to 3.5 V (empty), a simple stand-in for a LiPo discharge curve.
+    pub fn voltage(&self) -> f64 {
+        3.0 * (3.5 + 0.7 * self.remaining())
+    }
+
+    /// Draw `power_w` (propulsion power, the sum of the momentum-theory
+    /// rotor powers, thesis eq. 4.5) for `dt` seconds.
+    pub fn drain(&mut self, power_w: f64, dt: f64) {
+        if !(power_w.is_finite() && dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        let v = self.voltage().max(1.0);
+        self.current_a = power_w.max(0.0) / v;
+        self.consumed_mah += self.current_a * dt / 3.6;
+    }
+}
+
+/// Everything the streams report, in the core's frames (local ENU, FLU
+/// body, ZYX Euler angles), copied out of the flight state once per tick.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    /// Sim time, s.
+    pub t: f64,
+    /// Position, m (ENU).
+    pub position: Vec3,
+    /// Velocity, m/s (ENU).
+    pub velocity: Vec3,
+    /// Roll, pitch, yaw (ENU/FLU), rad.
+    pub euler: (f64, f64, f64),
+    /// Euler-angle rates, rad/s (used as body rates: small-angle).
+    pub euler_rates: (f64, f64, f64),
+    /// The local frame's geodetic origin.
+    pub origin: GeoOrigin,
+    /// Home, local ENU.
+    pub home: Vec3,
+    pub armed: bool,
+    pub mode: FlightMode,
+    pub landed: LandedState,
+    /// A failsafe is active (HEARTBEAT system_status CRITICAL).
+    pub failsafe: bool,
+    pub battery: Battery,
+    /// Control rate of the last hold, Hz.
+    pub rate_hz: f64,
+    /// Rate reference, Hz.
+    pub rate_ref_hz: f64,
+    /// Control-task utilisation: execution time over hold period.
+    pub utilisation: f64,
+    /// Collective thrust as a fraction of the maximum (VFR_HUD throttle).
+    pub throttle: f64,
+    /// The vehicle's system id.
+    pub sysid: u8,
+}
+
+impl Snapshot {
+    fn ms(&self) -> u32 {
+        (self.t * 1000.0).clamp(0.0, u32::MAX as f64) as u32
+    }
+    fn us(&self) -> u64 {
+        (self.t * 1e6).max(0.0) as u64
+    }
+    fn ned_euler(&self) -> (f64, f64, f64) {
+        frames::euler_enu_to_ned(self.euler.0, self.euler.1, self.euler.2)
+    }
+    fn body_rates(&self) -> (f64, f64, f64) {
+        frames::body_rates_flu_to_frd(self.euler_rates.0, self.euler_rates.1, self.euler_rates.2)
+    }
+}
+
+/// PX4 custom mode (`main << 16 | sub << 24`, research note 1.2).
+pub fn px4_custom_mode(mode: FlightMode) -> u32 {
+    let (main, sub): (u32, u32) = match mode {
+        FlightMode::Takeoff => (4, 2),
+        FlightMode::Hold => (4, 3),
+        FlightMode::Mission => (4, 4),
+        FlightMode::Rtl => (4, 5),
+        FlightMode::Land => (4, 6),
+        FlightMode::Offboard => (6, 0),
+    };
+    main << 16 | sub << 24
+}
+
+/// The flight mode of a PX4 (main, sub) custom mode pair, if supported.
+pub fn mode_from_px4(main: u32, sub: u32) -> Option<FlightMode> {
+    match (main, sub) {
+        (4, 2) => Some(FlightMode::Takeoff),
+        (4, 3) => Some(FlightMode::Hold),
+        (4, 4) => Some(FlightMode::Mission),
+        (4, 5) => Some(FlightMode::Rtl),
+        (4, 6) => Some(FlightMode::Land),
+        (6, _) => Some(FlightMode::Offboard),
+        _ => None,
+    }
+}
+
+/// HEARTBEAT: quadrotor, PX4, base_mode per PX4's recipe (CUSTOM_MODE_ENABLED
+/// always, AUTO|GUIDED|STABILIZE in auto modes, SAFETY_ARMED when armed).
+pub fn heartbeat(s: &Snapshot) -> MavMessage {
+    let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+    if s.mode != FlightMode::Offboard {
+        base |= MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
+    } else {
+        base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
+    }
+    if s.armed {
+        base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+    }
+    let status = match (s.armed, s.failsafe) {
+        (true, true) => MavState::MAV_STATE_CRITICAL,
+        (true, false) => MavState::MAV_STATE_ACTIVE,
+        _ => MavState::MAV_STATE_STANDBY,
+    };
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: px4_custom_mode(s.mode),
+        mavtype: MavType::MAV_TYPE_QUADROTOR,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
+        base_mode: base,
+        system_status: status,
+        mavlink_version: 3,
+    })
+}
+
+/// The sensors reported present, enabled and healthy: what MAVSDK needs for
+/// `health_all_ok` (research note 1.3).
+pub fn healthy_sensors() -> MavSysStatusSensor {
+    MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
+        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_ACCEL
+        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_MAG
+        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS
+        | MavSysStatusSensor::MAV_SYS_STATUS_AHRS
+        | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_BATTERY
+        | MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK
+}
+
+/// SYS_STATUS: healthy sensors, battery, control-task load.
+pub fn sys_status(s: &Snapshot) -> MavMessage {
+    let sensors = healthy_sensors();
+    MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+        onboard_control_sensors_present: sensors,
+        onboard_control_sensors_enabled: sensors,
+        onboard_control_sensors_health: sensors,
+        load: (s.utilisation * 1000.0).clamp(0.0, 1000.0) as u16,
+        voltage_battery: (s.battery.voltage() * 1000.0) as u16,
+        current_battery: (s.battery.current_a * 100.0).clamp(0.0, i16::MAX as f64) as i16,
+        battery_remaining: (s.battery.remaining() * 100.0).round() as i8,
+        ..Default::default()
+    })
+}
+
+/// EXTENDED_SYS_STATE: landed state (VTOL state undefined for a quad).
+pub fn extended_sys_state(s: &Snapshot) -> MavMessage {
+    MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+        vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+        landed_state: match s.landed {
+            LandedState::OnGround => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+            LandedState::Takeoff => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+            LandedState::InAir => MavLandedState::MAV_LANDED_STATE_IN_AIR,
+            LandedState::Landing => MavLandedState::MAV_LANDED_STATE_LANDING,
+        },
+    })
+}
+
+/// ATTITUDE (NED/FRD).
+pub fn attitude(s: &Snapshot) -> MavMessage {
+    let (r, p, y) = s.ned_euler();
+    let (rr, pr, yr) = s.body_rates();
+    MavMessage::ATTITUDE(ATTITUDE_DATA {
+        time_boot_ms: s.ms(),
+        roll: r as f32,
+        pitch: p as f32,
+        yaw: y as f32,
+        rollspeed: rr as f32,
+        pitchspeed: pr as f32,
+        yawspeed: yr as f32,
+    })
+}
+
+/// ATTITUDE_QUATERNION (NED/FRD, w x y z).
+pub fn attitude_quaternion(s: &Snapshot) -> MavMessage {
+    let (r, p, y) = s.ned_euler();
+    let q = frames::quaternion_from_euler(r, p, y);
+    let (rr, pr, yr) = s.body_rates();
+    MavMessage::ATTITUDE_QUATERNION(ATTITUDE_QUATERNION_DATA {
+        time_boot_ms: s.ms(),
+        q1: q[0] as f32,
+        q2: q[1] as f32,
+        q3: q[2] as f32,
+        q4: q[3] as f32,
+        rollspeed: rr as f32,
+        pitchspeed: pr as f32,
+        yawspeed: yr as f32,
+        repr_offset_q: [0.0; 4],
+    })
+}
+
+/// LOCAL_POSITION_NED from the local origin (home at boot).
+pub fn local_position_ned(s: &Snapshot) -> MavMessage {
+    let p = frames::enu_to_ned(&s.position);
+    let v = frames::enu_to_ned(&s.velocity);
+    MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+        time_boot_ms: s.ms(),
+        x: p.x as f32,
+        y: p.y as f32,
+        z: p.z as f32,
+        vx: v.x as f32,
+        vy: v.y as f32,
+        vz: v.z as f32,
+    })
+}
+
+fn e7(deg: f64) -> i32 {
+    (deg * 1e7).round().clamp(i32::MIN as f64, i32::MAX as f64) as i32
+}
+
+/// GLOBAL_POSITION_INT: lat/lon 1e7 deg, altitude mm AMSL and above home,
+/// velocity cm/s NED, heading cdeg.
+pub fn global_position_int(s: &Snapshot) -> MavMessage {
+    let (lat, lon, alt) = s.origin.to_global(&s.position);
+    let v = frames::enu_to_ned(&s.velocity);
+    let (_, _, yaw) = s.ned_euler();
+    MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+        time_boot_ms: s.ms(),
+        lat: e7(lat),
+        lon: e7(lon),
+        alt: (alt * 1000.0).round() as i32,
+        relative_alt: ((s.position.z - s.home.z) * 1000.0).round() as i32,
+        vx: (v.x * 100.0).round().clamp(-32767.0, 32767.0) as i16,
+        vy: (v.y * 100.0).round().clamp(-32767.0, 32767.0) as i16,
+        vz: (v.z * 100.0).round().clamp(-32767.0, 32767.0) as i16,
+        hdg: (frames::heading_deg(yaw) * 100.0).round() as u16 % 36000,
+    })
+}
+
+/// GPS_RAW_INT: a 3D fix with 12 satellites and 0.5 m / 0.8 m accuracy
+/// (a simulated receiver; the position is exact).
+pub fn gps_raw_int(s: &Snapshot) -> MavMessage {
+    let (lat, lon, alt) = s.origin.to_global(&s.position);
+    let speed = s.velocity.xy().norm();
+    MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+        time_usec: s.us(),
+        lat: e7(lat),
+        lon: e7(lon),
+        alt: (alt * 1000.0).round() as i32,
+        eph: 50,
+        epv: 80,
+        vel: (speed * 100.0).round().min(65534.0) as u16,
+        cog: frames::course_deg(&s.velocity)
+            .map(|c| (c * 100.0).round() as u16 % 36000)
+            .unwrap_or(u16::MAX),
+        fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+        satellites_visible: 12,
+        alt_ellipsoid: (alt * 1000.0).round() as i32,
+        h_acc: 500,
+        v_acc: 800,
+        vel_acc: 100,
+        hdg_acc: 0,
+        yaw: 0,
+    })
+}
+
+/// ALTITUDE: AMSL, local (up) and above home.
+pub fn altitude(s: &Snapshot) -> MavMessage {
+    let amsl = s.origin.alt_m + s.position.z;
+    MavMessage::ALTITUDE(ALTITUDE_DATA {
+        time_usec: s.us(),
+        altitude_monotonic: s.position.z as f32,
+        altitude_amsl: amsl as f32,
+        altitude_local: s.position.z as f32,
+        altitude_relative: (s.position.z - s.home.z) as f32,
+        altitude_terrain: f32::NAN,
+        bottom_clearance: s.position.z as f32,
+    })
+}
+
+/// VFR_HUD: speeds, heading, throttle, altitude AMSL.
+pub fn vfr_hud(s: &Snapshot) -> MavMessage {
+    let (_, _, yaw) = s.ned_euler();
+    let gs = s.velocity.xy().norm();
+    MavMessage::VFR_HUD(VFR_HUD_DATA {
+        airspeed: gs as f32,
+        groundspeed: gs as f32,
+        alt: (s.origin.alt_m + s.position.z) as f32,
+        climb: s.velocity.z as f32,
+        heading: frames::heading_deg(yaw).round() as i16 % 360,
+        throttle: (s.throttle * 100.0).clamp(0.0, 100.0) as u16,
+    })
+}
+
+/// HOME_POSITION: WGS84 and local NED.
+pub fn home_position(s: &Snapshot) -> MavMessage {
+    let (lat, lon, alt) = s.origin.to_global(&s.home);
+    let h = frames::enu_to_ned(&s.home);
+    MavMessage::HOME_POSITION(HOME_POSITION_DATA {
+        latitude: e7(lat),
+        longitude: e7(lon),
+        altitude: (alt * 1000.0).round() as i32,
+        x: h.x as f32,
+        y: h.y as f32,
+        z: h.z as f32,
+        q: [1.0, 0.0, 0.0, 0.0],
+        approach_x: 0.0,
+        approach_y: 0.0,
+        approach_z: 0.0,
+        time_usec: s.us(),
+    })
+}
+
+/// BATTERY_STATUS: one pack voltage, current, consumption, remaining.
+pub fn battery_status(s: &Snapshot) -> MavMessage {
+    let mut voltages = [u16::MAX; 10];
+    voltages[0] = (s.battery.voltage() * 1000.0) as u16;
+    MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
+        current_consumed: s.battery.consumed_mah.round() as i32,
+        energy_consumed: -1,
+        temperature: i16::MAX,
+        voltages,
+        current_battery: (s.battery.current_a * 100.0).clamp(0.0, i16::MAX as f64) as i16,
+        id: 0,
+        battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
+        mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
+        battery_remaining: (s.battery.remaining() * 100.0).round() as i8,
+        time_remaining: 0,
+        charge_state: MavBatteryChargeState::MAV_BATTERY_CHARGE_STATE_OK,
+        voltages_ext: [0; 4],
+        mode: MavBatteryMode::MAV_BATTERY_MODE_UNKNOWN,
+        fault_bitmask: MavBatteryFault::empty(),
+    })
+}
+
+/// NAMED_VALUE_FLOAT with a name of at most 10 characters.
+pub fn named_value_float(s: &Snapshot, name: &str, value: f64) -> MavMessage {
+    MavMessage::NAMED_VALUE_FLOAT(NAMED_VALUE_FLOAT_DATA {
+        time_boot_ms: s.ms(),
+        value: value as f32,
+        name: super::encode_char_array(name),
+    })
+}
+
+/// The co-regulation state: CPS_RATE (Hz), CPS_RATE_REF (Hz), CPS_UTIL
+/// (control-task execution time / period).
+pub fn coregulation(s: &Snapshot) -> Vec<MavMessage> {
+    vec![
+        named_value_float(s, "CPS_RATE", s.rate_hz),
+        named_value_float(s, "CPS_RATE_REF", s.rate_ref_hz),
+        named_value_float(s, "CPS_UTIL", s.utilisation),
+    ]
+}
+
+/// AUTOPILOT_VERSION with the capabilities implemented: MISSION_FLOAT,
+/// PARAM_FLOAT, MISSION_INT, COMMAND_INT, SET_POSITION_TARGET_LOCAL_NED and
+/// MAVLINK2 (no fence / rally: those mission types are UNSUPPORTED).
+#[allow(deprecated)]
+pub fn autopilot_version(sysid: u8) -> MavMessage {
+    let caps = MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2;
+    MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
+        capabilities: caps,
+        uid: 0xC0_4E_60_00 + sysid as u64,
+        // 0.1.0, type 255 (official release): major<<24 | minor<<16 | patch<<8 | type.
+        flight_sw_version: 1 << 16 | 255,
+        ..Default::default()
+    })
+}
+
+/// The messages of one stream.
+pub fn messages(stream: Stream, s: &Snapshot, mission_current: &MavMessage) -> Vec<MavMessage> {
+    match stream {
+        Stream::Heartbeat => vec![heartbeat(s)],
+        Stream::SysStatus => vec![sys_status(s)],
+        Stream::ExtendedSysState => vec![extended_sys_state(s)],
+        Stream::Attitude => vec![attitude(s)],
+        Stream::AttitudeQuaternion => vec![attitude_quaternion(s)],
+        Stream::LocalPositionNed => vec![local_position_ned(s)],
+        Stream::GlobalPositionInt => vec![global_position_int(s)],
+        Stream::GpsRawInt => vec![gps_raw_int(s)],
+        Stream::Altitude => vec![altitude(s)],
+        Stream::VfrHud => vec![vfr_hud(s)],
+        Stream::HomePosition => vec![home_position(s)],
+        Stream::BatteryStatus => vec![battery_status(s)],
+        Stream::MissionCurrent => vec![mission_current.clone()],
+        Stream::CoRegulation => coregulation(s),
+    }
+}
+
+/// The stream schedule of one link: per stream an interval in sim seconds
+/// (None = off), the sim time it is next due and when it last left (wall).
+#[derive(Clone, Debug)]
+pub struct Schedule {
+    entries: Vec<Entry>,
+}
+
+#[derive(Clone, Debug)]
+struct Entry {
+    stream: Stream,
+    interval: Option<f64>,
+    next_sim: f64,
+    last_wall: f64,
+}
+
+impl Schedule {
+    /// PX4's default rates for `mode`.
+    pub fn new(mode: LinkMode) -> Self {
+        Schedule {
+            entries: RATES
+                .iter()
+                .map(|r| {
+                    let hz = default_rate(r.0, mode);
+                    Entry {
+                        stream: r.0,
+                        interval: (hz > 0.0).then(|| 1.0 / hz),
+                        next_sim: 0.0,
+                        last_wall: f64::NEG_INFINITY,
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    /// SET_MESSAGE_INTERVAL: `interval_us` 0 = default rate, -1 = off, else
+    /// the interval. Returns false for a message this vehicle does not stream.
+    pub fn set_interval(&mut self, msg_id: u32, interval_us: f32, mode: LinkMode) -> bool {
+        let Some(stream) = stream_of(msg_id) else {
+            return false;
+        };
+        if !interval_us.is_finite() {
+            return false;
+        }
+        let Some(e) = self.entries.iter_mut().find(|e| e.stream == stream) else {
+            return false;
+        };
+        e.interval = if interval_us == 0.0 {
+            let hz = default_rate(stream, mode);
+            (hz > 0.0).then(|| 1.0 / hz)
+        } else if interval_us < 0.0 {
+            // HEARTBEAT cannot be switched off: clients depend on it.
+            (stream == Stream::Heartbeat).then_some(1.0)
+        } else {
+            Some((interval_us as f64 * 1e-6).max(1e-3))
+        };
+        true
+    }
+
+    /// Current interval of a message, µs (-1 off, 0 not streamed).
+    pub fn interval_us(&self, msg_id: u32) -> i32 {
+        match stream_of(msg_id).and_then(|s| self.entries.iter().find(|e| e.stream == s)) {
+            Some(Entry {
+                interval: Some(i), ..
+            }) => (i * 1e6) as i32,
+            Some(_) => -1,
+            None => 0,
+        }
+    }
+
+    /// The streams due at sim time `t_sim` and wall time `t_wall` (seconds):
+    /// due in sim time and not faster than [`MAX_WALL_RATE_HZ`] in wall time;
+    /// HEARTBEAT also whenever a wall second has passed.
+    pub fn due(&mut self, t_sim: f64, t_wall: f64) -> Vec<Stream> {
+        let mut out = Vec::new();
+        for e in &mut self.entries {
+            let Some(interval) = e.interval else {
+                continue;
+            };
+            let wall_ok = t_wall - e.last_wall >= 1.0 / MAX_WALL_RATE_HZ;
+            let sim_due = t_sim >= e.next_sim;
+            let heartbeat_overdue = e.stream == Stream::Heartbeat && t_wall - e.last_wall >= 0.95;
+            if (sim_due && wall_ok) || heartbeat_overdue {
+                out.push(e.stream);
+                e.last_wall = t_wall;
+                // Keep the cadence, but never schedule into the past (after a
+                // pause or when capped by the wall rate).
+                e.next_sim = (e.next_sim + interval).max(t_sim);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn custom_modes_match_px4_table() {
+        assert_eq!(px4_custom_mode(FlightMode::Hold), 50593792);
+        assert_eq!(px4_custom_mode(FlightMode::Mission), 67371008);
+        assert_eq!(px4_custom_mode(FlightMode::Rtl), 84148224);
+        assert_eq!(px4_custom_mode(FlightMode::Land), 100925440);
+        assert_eq!(px4_custom_mode(FlightMode::Takeoff), 33816576);
+        assert_eq!(px4_custom_mode(FlightMode::Offboard), 393216);
+        for m in [
+            FlightMode::Hold,
+            FlightMode::Mission,
+            FlightMode::Rtl,
+            FlightMode::Land,
+            FlightMode::Takeoff,
+            FlightMode::Offboard,
+        ] {
+            let c = px4_custom_mode(m);
+            assert_eq!(mode_from_px4((c >> 16) & 0xff, c >> 24), Some(m));
+        }
+    }
+
+    #[test]
+    fn schedule_rates_and_intervals() {
+        let mut s = Schedule::new(LinkMode::Onboard);
+        // 10 s of sim time at 1 kHz ticks, wall time 10x faster than sim
+        // would be needed to see the wall cap; here wall = sim.
+        let mut counts = std::collections::HashMap::new();
+        for i in 0..10_000 {
+            let t = i as f64 * 1e-3;
+            for st in s.due(t, t) {
+                *counts.entry(format!("{st:?}")).or_insert(0) += 1;
+            }
+        }
+        assert_eq!(counts["Heartbeat"], 10);
+        assert_eq!(counts["SysStatus"], 50);
+        // 50 Hz GLOBAL_POSITION_INT is exactly at the wall cap.
+        assert!((495..=500).contains(&counts["GlobalPositionInt"]));
+        assert!(s.set_interval(33, 1e6, LinkMode::Onboard));
+        assert_eq!(s.interval_us(33), 1_000_000);
+        assert!(s.set_interval(33, -1.0, LinkMode::Onboard));
+        assert_eq!(s.interval_us(33), -1);
+        assert!(!s.set_interval(9999, 1e6, LinkMode::Onboard));
+        // Heartbeat cannot be stopped.
+        assert!(s.set_interval(0, -1.0, LinkMode::Onboard));
+        assert_eq!(s.interval_us(0), 1_000_000);
+    }
+
+    #[test]
+    fn heartbeat_leaves_every_wall_second_even_when_sim_stalls() {
+        let mut s = Schedule::new(LinkMode::Normal);
+        let mut n = 0;
+        for i in 0..300 {
+            let wall = i as f64 * 0.01;
+            n += s.due(0.0, wall).iter().filter(|x| **x == Stream::Heartbeat).count();
+        }
+        assert!((3..=4).contains(&n), "{n}");
+    }
+
+    #[test]
+    fn battery_drains_with_power() {
+        let mut b = Battery::full_3s_2200();
+        assert!((b.voltage() - 12.6).abs() < 1e-12);
+        // 100 W for one hour from ~12 V draws about 8 Ah: empty.
+        for _ in 0..3600 {
+            b.drain(100.0, 1.0);
+        }
+        assert_eq!(b.remaining(), 0.0);
+        assert!((b.voltage() - 10.5).abs() < 1e-12);
+        b.drain(f64::NAN, 1.0);
+    }
+}
