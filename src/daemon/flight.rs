@@ -27,7 +27,7 @@ use crate::guidance::ReferenceSource;
 use crate::mavlink::commands::{self, Action, CommandArgs, Context};
 use crate::mavlink::dialect::*;
 use crate::mavlink::frames::GeoOrigin;
-use crate::mavlink::link::Inbound;
+use crate::mavlink::link::{Inbound, Outbound};
 use crate::mavlink::mission_protocol::{
     self as mp, ItemAction, ItemPosition, MissionEvent, MissionLink, MissionStore, SpeedChange,
     UndecodableField,
@@ -153,7 +153,7 @@ impl Stopwatch for Clock {
 /// Per-link protocol state.
 struct LinkState {
     mode: LinkMode,
-    tx: Sender<MavMessage>,
+    tx: Sender<Outbound>,
     mission: MissionLink,
     schedule: Schedule,
     /// Wall time of the last ground-station heartbeat on this link.
@@ -286,7 +286,7 @@ fn mission_state(s: ApMissionState) -> MissionState {
 }
 
 impl Vehicle {
-    pub(super) fn new(cfg: &ServeConfig, senders: Vec<Sender<MavMessage>>) -> anyhow::Result<Self> {
+    pub(super) fn new(cfg: &ServeConfig, senders: Vec<Sender<Outbound>>) -> anyhow::Result<Self> {
         let params = cfg.params.clone();
         let Some(cyber) = params.cyber.clone() else {
             anyhow::bail!("the parameter file has no [cyber] section: co-regulation needs one");
@@ -388,13 +388,19 @@ impl Vehicle {
 
     fn send_link(&self, link: usize, msg: MavMessage) {
         if let Some(l) = self.links.get(link) {
-            let _ = l.tx.send(msg);
+            let _ = l.tx.send(Outbound::Msg(msg));
+        }
+    }
+
+    fn send_raw(&self, link: usize, msg_id: u32, payload: Vec<u8>) {
+        if let Some(l) = self.links.get(link) {
+            let _ = l.tx.send(Outbound::Raw { msg_id, payload });
         }
     }
 
     fn broadcast(&self, msg: MavMessage) {
         for l in &self.links {
-            let _ = l.tx.send(msg.clone());
+            let _ = l.tx.send(Outbound::Msg(msg.clone()));
         }
     }
 
@@ -657,8 +663,31 @@ impl Vehicle {
 
     fn dispatch(&mut self, inbound: Inbound) {
         match inbound {
-            Inbound::Undecodable { link, from, msg_id } => {
+            Inbound::Undecodable {
+                link,
+                from,
+                msg_id,
+                payload,
+            } => {
                 self.stats.undecodable += 1;
+                // COMMAND_INT (75) / COMMAND_LONG (76) with a MAV_CMD the
+                // dialect does not know: still exactly one ACK, UNSUPPORTED.
+                // Both put command (u16) at byte 28 and the targets at 30, 31.
+                if msg_id == 75 || msg_id == 76 {
+                    let mut p = payload.clone();
+                    p.resize(32, 0);
+                    let command = u16::from_le_bytes([p[28], p[29]]);
+                    if self.for_us(p[30], p[31]) {
+                        self.stats.commands += 1;
+                        let [lo, hi] = command.to_le_bytes();
+                        let result = MavResult::MAV_RESULT_UNSUPPORTED as u8;
+                        self.send_raw(
+                            link,
+                            77,
+                            vec![lo, hi, result, 0, 0, 0, 0, 0, from.system, from.component],
+                        );
+                    }
+                }
                 if msg_id == 39 || msg_id == 73 {
                     let out = self.links[link]
                         .mission

@@ -53,7 +53,57 @@ pub enum Inbound {
         from: MavId,
         /// Message id.
         msg_id: u32,
+        /// The payload as received (MAVLink 2 trailing zeros restored by the
+        /// reader of the fields).
+        payload: Vec<u8>,
     },
+}
+
+/// Something the flight thread asks a link to send.
+#[derive(Debug, Clone)]
+pub enum Outbound {
+    /// A message of the dialect.
+    Msg(MavMessage),
+    /// A payload the dialect cannot represent (a COMMAND_ACK for a MAV_CMD
+    /// rust-mavlink does not know), framed as MAVLink 2 with the message's
+    /// CRC_EXTRA.
+    Raw {
+        /// Message id.
+        msg_id: u32,
+        /// Payload bytes in wire order.
+        payload: Vec<u8>,
+    },
+}
+
+impl From<MavMessage> for Outbound {
+    fn from(m: MavMessage) -> Self {
+        Outbound::Msg(m)
+    }
+}
+
+/// A MAVLink 2 frame around a raw payload (no signing).
+pub fn encode_raw(sysid: u8, sequence: u8, msg_id: u32, payload: &[u8]) -> Vec<u8> {
+    let mut p = payload.to_vec();
+    p.truncate(255);
+    while p.len() > 1 && p.last() == Some(&0) {
+        p.pop();
+    }
+    let mut f = vec![
+        0xfd,
+        p.len() as u8,
+        0,
+        0,
+        sequence,
+        sysid,
+        MavId::VEHICLE.component,
+        (msg_id & 0xff) as u8,
+        ((msg_id >> 8) & 0xff) as u8,
+        ((msg_id >> 16) & 0xff) as u8,
+    ];
+    f.extend_from_slice(&p);
+    let crc = ::mavlink::calculate_crc(&f[1..], MavMessage::extra_crc(msg_id));
+    f.extend_from_slice(&crc.to_le_bytes());
+    f
 }
 
 /// Counters of one link, readable from any thread.
@@ -125,7 +175,7 @@ pub struct Link {
     /// Counters.
     pub counters: Arc<LinkCounters>,
     /// Messages to send from the vehicle on this link.
-    pub tx: Sender<MavMessage>,
+    pub tx: Sender<Outbound>,
     threads: Vec<JoinHandle<()>>,
 }
 
@@ -153,7 +203,7 @@ impl Link {
             seen: Vec::new(),
         }));
         let counters = Arc::new(LinkCounters::default());
-        let (tx, rx) = std::sync::mpsc::channel::<MavMessage>();
+        let (tx, rx) = std::sync::mpsc::channel::<Outbound>();
 
         let reader = {
             let peers = peers.clone();
@@ -215,6 +265,7 @@ pub fn decode_datagram(link: usize, bytes: &[u8], counters: &LinkCounters) -> Ve
                             link,
                             from,
                             msg_id: raw.message_id(),
+                            payload: raw.payload().to_vec(),
                         });
                     }
                 }
@@ -281,14 +332,17 @@ fn writer_loop(
     sysid: u8,
     peers: Arc<Mutex<Peers>>,
     counters: Arc<LinkCounters>,
-    rx: Receiver<MavMessage>,
+    rx: Receiver<Outbound>,
     stop: Arc<AtomicBool>,
 ) {
     let mut seq: u8 = 0;
     loop {
         match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(msg) => {
-                let frame = encode(sysid, seq, &msg);
+            Ok(out) => {
+                let frame = match &out {
+                    Outbound::Msg(msg) => encode(sysid, seq, msg),
+                    Outbound::Raw { msg_id, payload } => encode_raw(sysid, seq, *msg_id, payload),
+                };
                 seq = seq.wrapping_add(1);
                 counters.tx_messages.fetch_add(1, Ordering::Relaxed);
                 let targets = lock(&peers).targets();
@@ -333,6 +387,25 @@ mod tests {
                 assert_eq!((*link, *from), (1, MavId::new(3, 1)));
                 assert_eq!(m, &msg);
             }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn raw_frames_decode_like_generated_ones() {
+        // A COMMAND_ACK built by hand equals the generated one.
+        let ack = MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command: MavCmd::MAV_CMD_NAV_LAND,
+            result: MavResult::MAV_RESULT_DENIED,
+            progress: 0,
+            result_param2: 0,
+            target_system: 255,
+            target_component: 0,
+        });
+        let raw = encode_raw(1, 5, 77, &[21, 0, 2, 0, 0, 0, 0, 0, 255, 0]);
+        let c = LinkCounters::default();
+        match &decode_datagram(0, &raw, &c)[..] {
+            [Inbound::Msg { msg, .. }] => assert_eq!(msg, &ack),
             other => panic!("{other:?}"),
         }
     }
