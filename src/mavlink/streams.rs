@@ -44,7 +44,7 @@ pub enum Stream {
     HomePosition,
     BatteryStatus,
     MissionCurrent,
-    /// NAMED_VALUE_FLOAT CPS_RATE, CPS_RATE_REF, CPS_UTIL (three messages).
+    /// NAMED_VALUE_FLOAT CPS_RATE, CPS_RREF, CPS_UTIL (three messages).
     CoRegulation,
 }
 
@@ -452,12 +452,14 @@ pub fn named_value_float(s: &Snapshot, name: &str, value: f64) -> MavMessage {
     })
 }
 
-/// The co-regulation state: CPS_RATE (Hz), CPS_RATE_REF (Hz), CPS_UTIL
-/// (control-task execution time / period).
+/// The co-regulation state: `CPS_RATE` (Hz), `CPS_RREF` (the rate
+/// reference, Hz; the parameter is `CPS_RATE_REF`, but NAMED_VALUE_FLOAT
+/// names hold at most 10 characters), `CPS_UTIL` (control-task execution
+/// time / hold period).
 pub fn coregulation(s: &Snapshot) -> Vec<MavMessage> {
     vec![
         named_value_float(s, "CPS_RATE", s.rate_hz),
-        named_value_float(s, "CPS_RATE_REF", s.rate_ref_hz),
+        named_value_float(s, "CPS_RREF", s.rate_ref_hz),
         named_value_float(s, "CPS_UTIL", s.utilisation),
     ]
 }

@@ -161,5 +161,5 @@ def test_refusals_and_rate_reference(serve):
     assert v.param_value == 100.0
     m.mav.command_long_send(m.target_system, 0, 31010, 0, 5000, 0, 0, 0, 0, 0, 0)
     assert wait(m, ["COMMAND_ACK"], lambda a: a.command == 31010).result == mavutil.mavlink.MAV_RESULT_DENIED
-    x = wait(m, ["NAMED_VALUE_FLOAT"], lambda x: x.name == "CPS_RATE_REF", timeout=5)
+    x = wait(m, ["NAMED_VALUE_FLOAT"], lambda x: x.name == "CPS_RREF", timeout=5)
     assert x.value == 100.0
