@@ -38,8 +38,7 @@ use crate::mavlink::{statustext, Dest, MavId, Outgoing};
 use crate::model::rotors::{propulsion_power, Actuation, SaturationMode};
 use crate::model::{idx, Input, Params, PhysState, Vec3};
 use crate::sim::{
-    Command as CtlCommand, ControlCounters, Controller, EngineConfig, Ground, Simulation,
-    Stopwatch,
+    Command as CtlCommand, ControlCounters, Controller, EngineConfig, Ground, Simulation, Stopwatch,
 };
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -326,7 +325,10 @@ impl Vehicle {
             hover: params.vehicle.mass * params.vehicle.gravity,
         };
         if rate_ref.1 {
-            ctl.dlqr = Some((rate_ref.0, Box::new(FixedRateDlqr::design(&params, 1.0 / rate_ref.0)?)));
+            ctl.dlqr = Some((
+                rate_ref.0,
+                Box::new(FixedRateDlqr::design(&params, 1.0 / rate_ref.0)?),
+            ));
             ctl.fixed = true;
         }
         let engine = EngineConfig {
@@ -484,7 +486,9 @@ impl Vehicle {
                     .is_some_and(|h| h.elapsed().as_secs_f64() < 1.5);
                 if alive {
                     let x = *self.sim.state();
-                    let _ = self.ap.handle(t, &x, Command::GroundStationHeartbeat(i as u8));
+                    let _ = self
+                        .ap
+                        .handle(t, &x, Command::GroundStationHeartbeat(i as u8));
                 }
             }
         }
@@ -502,7 +506,10 @@ impl Vehicle {
             MissionEvent::MissionReplaced { items, .. } => {
                 let converted = self.convert_mission(&items);
                 if let Err(reason) = self.ap.replace_mission(converted) {
-                    self.text(MavSeverity::MAV_SEVERITY_WARNING, &format!("Mission refused: {reason}"));
+                    self.text(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        &format!("Mission refused: {reason}"),
+                    );
                 }
                 self.sync_mission_current(true);
             }
@@ -512,13 +519,19 @@ impl Vehicle {
             }
             MissionEvent::SetCurrent { seq, .. } => {
                 let x = *self.sim.state();
-                if let Err(r) = self.ap.handle(self.sim.time(), &x, Command::SetCurrentItem(seq)) {
+                if let Err(r) = self
+                    .ap
+                    .handle(self.sim.time(), &x, Command::SetCurrentItem(seq))
+                {
                     self.text(MavSeverity::MAV_SEVERITY_WARNING, &r.reason);
                 }
                 self.sync_mission_current(true);
             }
             MissionEvent::UploadFailed { reason, .. } => {
-                self.text(MavSeverity::MAV_SEVERITY_WARNING, &format!("Mission upload failed: {reason}"));
+                self.text(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    &format!("Mission upload failed: {reason}"),
+                );
             }
             MissionEvent::Notice(n) => self.text(MavSeverity::MAV_SEVERITY_NOTICE, &n),
         }
@@ -582,7 +595,11 @@ impl Vehicle {
                 ItemAction::Takeoff { target, .. } => {
                     let z = local(&target).z - home.z;
                     NavItem::Takeoff {
-                        altitude: if z.is_finite() && z > 0.0 { z } else { f64::NAN },
+                        altitude: if z.is_finite() && z > 0.0 {
+                            z
+                        } else {
+                            f64::NAN
+                        },
                     }
                 }
                 ItemAction::Land { target, .. } => NavItem::Land {
@@ -590,7 +607,11 @@ impl Vehicle {
                 },
                 ItemAction::ReturnToLaunch => NavItem::ReturnToLaunch,
                 ItemAction::Delay { seconds } => NavItem::Delay {
-                    seconds: if seconds.is_finite() { seconds.max(0.0) as f64 } else { 0.0 },
+                    seconds: if seconds.is_finite() {
+                        seconds.max(0.0) as f64
+                    } else {
+                        0.0
+                    },
                 },
                 ItemAction::ChangeSpeed { speed, .. } => match speed {
                     SpeedChange::Keep => continue,
@@ -643,9 +664,9 @@ impl Vehicle {
         for e in events {
             match e.kind {
                 EventKind::ItemReached(seq) => {
-                    self.broadcast(MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA {
-                        seq,
-                    }));
+                    self.broadcast(MavMessage::MISSION_ITEM_REACHED(
+                        MISSION_ITEM_REACHED_DATA { seq },
+                    ));
                 }
                 EventKind::CurrentItemChanged(_) | EventKind::MissionFinished => {
                     self.sync_mission_current(false);
@@ -712,19 +733,25 @@ impl Vehicle {
         let wall = self.wall();
         // Mission protocol (also MISSION_SET_CURRENT).
         let mut store = std::mem::take(&mut self.store);
-        let out = self.links[link].mission.handle(wall, from, &msg, &mut store);
+        let out = self.links[link]
+            .mission
+            .handle(wall, from, &msg, &mut store);
         self.store = store;
         if !out.send.is_empty() || !out.events.is_empty() {
             self.handle_mission_output(link, out);
         }
         match &msg {
             MavMessage::HEARTBEAT(h) => {
-                if h.mavtype == MavType::MAV_TYPE_GCS || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID {
+                if h.mavtype == MavType::MAV_TYPE_GCS
+                    || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID
+                {
                     self.links[link].last_gcs_heartbeat = Some(Instant::now());
                     let x = *self.sim.state();
-                    let _ = self
-                        .ap
-                        .handle(self.sim.time(), &x, Command::GroundStationHeartbeat(link as u8));
+                    let _ = self.ap.handle(
+                        self.sim.time(),
+                        &x,
+                        Command::GroundStationHeartbeat(link as u8),
+                    );
                 }
             }
             MavMessage::PARAM_REQUEST_LIST(_)
@@ -798,7 +825,10 @@ impl Vehicle {
             Action::RequestMessage(id) => match self.requested_message(id) {
                 Some(msgs) => {
                     // ACK first, then the message (MAVSDK accepts either order).
-                    self.send_link(link, commands::ack(cmd, MavResult::MAV_RESULT_ACCEPTED, from));
+                    self.send_link(
+                        link,
+                        commands::ack(cmd, MavResult::MAV_RESULT_ACCEPTED, from),
+                    );
                     for m in msgs {
                         self.send_link(link, m);
                     }
@@ -811,7 +841,10 @@ impl Vehicle {
                 interval_us,
             } => {
                 let mode = self.links[link].mode;
-                if self.links[link].schedule.set_interval(msg_id, interval_us, mode) {
+                if self.links[link]
+                    .schedule
+                    .set_interval(msg_id, interval_us, mode)
+                {
                     (MavResult::MAV_RESULT_ACCEPTED, None)
                 } else {
                     (MavResult::MAV_RESULT_UNSUPPORTED, None)
@@ -824,7 +857,9 @@ impl Vehicle {
                 if result == MavResult::MAV_RESULT_ACCEPTED {
                     let seq = self.store.current_seq();
                     let x = *self.sim.state();
-                    let _ = self.ap.handle(self.sim.time(), &x, Command::SetCurrentItem(seq));
+                    let _ = self
+                        .ap
+                        .handle(self.sim.time(), &x, Command::SetCurrentItem(seq));
                 }
                 self.send_out(link, o.send);
                 (result, reason)
@@ -868,12 +903,19 @@ impl Vehicle {
         }
         let stream = streams::stream_of(id)?;
         let snap = self.snapshot();
-        Some(streams::messages(stream, &snap, &self.store.mission_current()))
+        Some(streams::messages(
+            stream,
+            &snap,
+            &self.store.mission_current(),
+        ))
     }
 
     /// Keep CPS_RATE_REF / CPS_MODE in step with a MAV_CMD_USER_1.
     fn mirror_rate_params(&mut self, hz: f64, fixed: bool) {
-        for (name, v) in [("CPS_RATE_REF", hz as f32), ("CPS_MODE", if fixed { 1.0 } else { 0.0 })] {
+        for (name, v) in [
+            ("CPS_RATE_REF", hz as f32),
+            ("CPS_MODE", if fixed { 1.0 } else { 0.0 }),
+        ] {
             if let Some(i) = self.table.index_of(name) {
                 if self.table.get_index(i) != Some(v) && self.table.set_index(i, v).is_ok() {
                     if let Some(m) = self.table.param_value(i) {
@@ -890,7 +932,10 @@ impl Vehicle {
         match self.ap.set_params(new.clone()) {
             Ok(()) => self.ap_params = new,
             Err(e) => {
-                self.text(MavSeverity::MAV_SEVERITY_WARNING, &format!("{}: {e}", c.name));
+                self.text(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    &format!("{}: {e}", c.name),
+                );
             }
         }
         if c.name == "CPS_RATE_REF" || c.name == "CPS_MODE" {
@@ -944,7 +989,8 @@ impl Vehicle {
         } else {
             if self.ctl.fixed {
                 if let Some(c) = &self.params.cyber {
-                    self.ctl.coreg.cyber = CyberController::new(c, self.rate_hz.clamp(c.rate_min, c.rate_max));
+                    self.ctl.coreg.cyber =
+                        CyberController::new(c, self.rate_hz.clamp(c.rate_min, c.rate_max));
                 }
             }
             self.ctl.coreg.rate_ref = hz;
@@ -956,7 +1002,11 @@ impl Vehicle {
             MavSeverity::MAV_SEVERITY_INFO,
             &format!(
                 "Control rate: {} at {hz} Hz",
-                if fixed { "fixed-rate DLQR" } else { "co-regulated, reference" }
+                if fixed {
+                    "fixed-rate DLQR"
+                } else {
+                    "co-regulated, reference"
+                }
             ),
         );
     }
@@ -992,7 +1042,11 @@ impl Vehicle {
                 };
                 self.battery.drain(power, period);
                 let total: f64 = r.hold.thrusts.iter().sum();
-                self.throttle = if flying { total / (2.0 * self.ctl.hover) } else { 0.0 };
+                self.throttle = if flying {
+                    total / (2.0 * self.ctl.hover)
+                } else {
+                    0.0
+                };
             }
             None => {
                 // Lost control (ground impact, non-finite state): announce,
@@ -1000,8 +1054,16 @@ impl Vehicle {
                 let reason = format!("{:?}", self.sim.outcome());
                 let x = *self.sim.state();
                 let mut rest = PhysState::zeros();
-                rest[idx::X] = if x[idx::X].is_finite() { x[idx::X] } else { 0.0 };
-                rest[idx::Y] = if x[idx::Y].is_finite() { x[idx::Y] } else { 0.0 };
+                rest[idx::X] = if x[idx::X].is_finite() {
+                    x[idx::X]
+                } else {
+                    0.0
+                };
+                rest[idx::Y] = if x[idx::Y].is_finite() {
+                    x[idx::Y]
+                } else {
+                    0.0
+                };
                 let _ = self.ap.handle(t, &rest, Command::Disarm { force: true });
                 self.sim.set_state(rest);
                 self.ctl.reset_integrators();
@@ -1012,9 +1074,12 @@ impl Vehicle {
                 // The sim does not advance on a failed step: advance the
                 // clock by one idle hold so time keeps moving.
                 self.ctl.motors = MotorCommand::Off;
-                let _ = self
-                    .sim
-                    .step(&mut self.ctl, &mut Held(Reference::hold(Vec3::zeros())), None, None);
+                let _ = self.sim.step(
+                    &mut self.ctl,
+                    &mut Held(Reference::hold(Vec3::zeros())),
+                    None,
+                    None,
+                );
             }
         }
         self.sim.time()
@@ -1062,4 +1127,3 @@ impl Vehicle {
         self.stats
     }
 }
-

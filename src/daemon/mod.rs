@@ -152,7 +152,13 @@ pub fn spawn(config: ServeConfig) -> anyhow::Result<Daemon> {
     let (in_tx, in_rx) = std::sync::mpsc::channel();
     let mut links = Vec::new();
     for (i, (spec, _)) in config.links.iter().enumerate() {
-        links.push(Link::open(i, spec.clone(), config.sysid, in_tx.clone(), stop.clone())?);
+        links.push(Link::open(
+            i,
+            spec.clone(),
+            config.sysid,
+            in_tx.clone(),
+            stop.clone(),
+        )?);
     }
     drop(in_tx);
     let local_addrs = links.iter().map(|l| l.local).collect();

@@ -344,7 +344,9 @@ mod tests {
         );
         assert_eq!(
             decode(&long(22, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 5.0]), &c),
-            Action::Autopilot(Command::Takeoff { altitude: Some(5.0) })
+            Action::Autopilot(Command::Takeoff {
+                altitude: Some(5.0)
+            })
         );
     }
 
@@ -376,7 +378,10 @@ mod tests {
         );
         // NaN mode keeps the current one.
         assert_eq!(
-            decode(&long(31010, [50.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
+            decode(
+                &long(31010, [50.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                &ctx()
+            ),
             Action::Autopilot(Command::SetRateReference {
                 hz: 50.0,
                 fixed_rate: false

@@ -47,7 +47,11 @@ impl GeoOrigin {
             ));
         }
         let mut v = [0.0; 3];
-        for (i, (p, name)) in parts.iter().zip(["latitude", "longitude", "altitude"]).enumerate() {
+        for (i, (p, name)) in parts
+            .iter()
+            .zip(["latitude", "longitude", "altitude"])
+            .enumerate()
+        {
             v[i] = p
                 .parse::<f64>()
                 .map_err(|_| format!("home {text:?}: {name} {p:?} is not a number"))?;
@@ -181,7 +185,10 @@ mod tests {
         assert_eq!(ned_to_enu(&enu_to_ned(&v)), v);
         // East x North = Up in ENU maps to North x East = Down in NED.
         let (e, n) = (Vec3::x(), Vec3::y());
-        assert_eq!(enu_to_ned(&e.cross(&n)), enu_to_ned(&n).cross(&enu_to_ned(&e)));
+        assert_eq!(
+            enu_to_ned(&e.cross(&n)),
+            enu_to_ned(&n).cross(&enu_to_ned(&e))
+        );
     }
 
     #[test]
@@ -237,9 +244,13 @@ mod tests {
                 alt_m: 400.0
             }
         );
-        assert!(GeoOrigin::parse("47,8").unwrap_err().contains("LAT,LON,ALT"));
+        assert!(GeoOrigin::parse("47,8")
+            .unwrap_err()
+            .contains("LAT,LON,ALT"));
         assert!(GeoOrigin::parse("x,8,1").unwrap_err().contains("latitude"));
         assert!(GeoOrigin::parse("91,8,1").unwrap_err().contains("latitude"));
-        assert!(GeoOrigin::parse("1,8,NaN").unwrap_err().contains("altitude"));
+        assert!(GeoOrigin::parse("1,8,NaN")
+            .unwrap_err()
+            .contains("altitude"));
     }
 }

@@ -654,7 +654,11 @@ mod tests {
         let mut n = 0;
         for i in 0..300 {
             let wall = i as f64 * 0.01;
-            n += s.due(0.0, wall).iter().filter(|x| **x == Stream::Heartbeat).count();
+            n += s
+                .due(0.0, wall)
+                .iter()
+                .filter(|x| **x == Stream::Heartbeat)
+                .count();
         }
         assert!((3..=4).contains(&n), "{n}");
     }

@@ -1,0 +1,429 @@
+//! `coreg serve` in-process on loopback at a high speed, driven by a ground
+//! station written with the `mavlink` crate: parameters, mission upload /
+//! download / flight / landing, commands and their refusals, MAVLink 1 input.
+//! Each test binds its own ground socket on a free port, so they run in
+//! parallel.
+
+// MISSION_REQUEST and the *_INT frames are deprecated in the XML but are what
+// PX4 and MAVSDK still speak.
+#![allow(deprecated)]
+
+use coreg::daemon::{self, Daemon, ServeConfig};
+use coreg::mavlink::dialect::*;
+use coreg::mavlink::link::{decode_datagram, Inbound, LinkCounters};
+use coreg::mavlink::MavId;
+use coreg::model::Params;
+use mavlink::{MavHeader, MavlinkVersion};
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+struct Gcs {
+    sock: UdpSocket,
+    vehicle: std::net::SocketAddr,
+    seq: u8,
+    version: MavlinkVersion,
+    _daemon: Daemon,
+}
+
+impl Gcs {
+    fn start(speed: f64) -> Gcs {
+        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+        sock.set_read_timeout(Some(Duration::from_millis(50)))
+            .unwrap();
+        let port = sock.local_addr().unwrap().port();
+        let mut cfg = ServeConfig::loopback(Params::hummingbird(), port, 1);
+        cfg.speed = speed;
+        let d = daemon::spawn(cfg).unwrap();
+        let vehicle = d.local_addrs[0];
+        let mut g = Gcs {
+            sock,
+            vehicle,
+            seq: 0,
+            version: MavlinkVersion::V2,
+            _daemon: d,
+        };
+        // The vehicle speaks first.
+        g.wait(5.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
+            .expect("heartbeat");
+        g
+    }
+
+    fn send(&mut self, msg: &MavMessage) {
+        let mut buf = Vec::new();
+        let h = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        mavlink::write_versioned_msg(&mut buf, self.version, h, msg).unwrap();
+        self.sock.send_to(&buf, self.vehicle).unwrap();
+    }
+
+    fn recv(&mut self) -> Vec<MavMessage> {
+        let mut buf = [0u8; 65536];
+        match self.sock.recv_from(&mut buf) {
+            Ok((n, _)) => decode_datagram(0, &buf[..n], &LinkCounters::default())
+                .into_iter()
+                .filter_map(|i| match i {
+                    Inbound::Msg { from, msg, .. } => {
+                        assert_eq!(from, MavId::VEHICLE, "vehicle sends as 1/1");
+                        Some(msg)
+                    }
+                    _ => None,
+                })
+                .collect(),
+            Err(_) => Vec::new(),
+        }
+    }
+
+    /// Wait up to `secs` wall seconds for a message matching `f`.
+    fn wait(&mut self, secs: f64, mut f: impl FnMut(&MavMessage) -> bool) -> Option<MavMessage> {
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        while Instant::now() < end {
+            for m in self.recv() {
+                if f(&m) {
+                    return Some(m);
+                }
+            }
+        }
+        None
+    }
+
+    fn command(&mut self, cmd: MavCmd, p: [f32; 7]) -> MavResult {
+        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command: cmd,
+            target_system: 1,
+            target_component: 1,
+            confirmation: 0,
+        }));
+        match self.wait(
+            3.0,
+            |m| matches!(m, MavMessage::COMMAND_ACK(a) if a.command == cmd),
+        ) {
+            Some(MavMessage::COMMAND_ACK(a)) => {
+                assert_eq!((a.target_system, a.target_component), (255, 190));
+                a.result
+            }
+            _ => panic!("no COMMAND_ACK for {cmd:?}"),
+        }
+    }
+}
+
+fn param_id(name: &str) -> mavlink::types::CharArray<16> {
+    coreg::mavlink::encode_char_array(name)
+}
+
+#[test]
+fn param_list_set_read() {
+    let mut g = Gcs::start(5.0);
+    g.send(&MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+        target_system: 1,
+        target_component: 1,
+    }));
+    let mut seen = std::collections::BTreeSet::new();
+    let mut count = 0;
+    g.wait(3.0, |m| {
+        if let MavMessage::PARAM_VALUE(v) = m {
+            assert_eq!(v.param_type, MavParamType::MAV_PARAM_TYPE_REAL32);
+            seen.insert(v.param_index);
+            count = v.param_count;
+        }
+        count > 0 && seen.len() == count as usize
+    })
+    .expect("every parameter");
+    g.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
+        param_value: 4.5,
+        target_system: 1,
+        target_component: 1,
+        param_id: param_id("MPC_XY_CRUISE"),
+        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+    }));
+    let echo = g
+        .wait(3.0, |m| matches!(m, MavMessage::PARAM_VALUE(v) if *v.param_id == *param_id("MPC_XY_CRUISE")))
+        .unwrap();
+    let MavMessage::PARAM_VALUE(v) = echo else {
+        unreachable!()
+    };
+    assert_eq!(v.param_value.to_bits(), 4.5f32.to_bits());
+    // Unknown name: PARAM_ERROR (or STATUSTEXT), no PARAM_VALUE.
+    g.send(&MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+        param_index: -1,
+        target_system: 1,
+        target_component: 1,
+        param_id: param_id("NO_SUCH_PARAM"),
+    }));
+    assert!(g
+        .wait(3.0, |m| matches!(
+            m,
+            MavMessage::STATUSTEXT(_) | MavMessage::PARAM_ERROR(_)
+        ))
+        .is_some());
+}
+
+fn wp_int(seq: u16, north: f64, east: f64, alt: f32) -> MavMessage {
+    let (lat0, lon0) = (47.397742f64, 8.545594f64);
+    let lat = lat0 + (north / 6378137.0).to_degrees();
+    let lon = lon0 + (east / (6378137.0 * lat0.to_radians().cos())).to_degrees();
+    MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+        param1: 0.0,
+        param2: 0.5,
+        param3: 0.0,
+        param4: f32::NAN,
+        x: (lat * 1e7).round() as i32,
+        y: (lon * 1e7).round() as i32,
+        z: alt,
+        seq,
+        command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+        target_system: 1,
+        target_component: 1,
+        frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        current: (seq == 0) as u8,
+        autocontinue: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+    })
+}
+
+#[test]
+fn upload_download_fly_land_disarm() {
+    let mut g = Gcs::start(10.0);
+    let items = [
+        wp_int(0, 0.0, 0.0, 3.0),
+        wp_int(1, 3.0, 0.0, 3.0),
+        wp_int(2, 3.0, 3.0, 3.0),
+    ];
+    g.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 3,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    // The vehicle asks PX4-style with MISSION_REQUEST; answering with the INT
+    // item switches it to MISSION_REQUEST_INT.
+    let mut acked = None;
+    let end = Instant::now() + Duration::from_secs(5);
+    while acked.is_none() && Instant::now() < end {
+        for m in g.recv() {
+            match m {
+                MavMessage::MISSION_REQUEST(r) => g.send(&items[r.seq as usize]),
+                MavMessage::MISSION_REQUEST_INT(r) => g.send(&items[r.seq as usize]),
+                MavMessage::MISSION_ACK(a) => acked = Some(a.mavtype),
+                _ => {}
+            }
+        }
+    }
+    assert_eq!(acked, Some(MavMissionResult::MAV_MISSION_ACCEPTED));
+    // Download and compare.
+    g.send(&MavMessage::MISSION_REQUEST_LIST(
+        MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        },
+    ));
+    let count = match g.wait(3.0, |m| matches!(m, MavMessage::MISSION_COUNT(_))) {
+        Some(MavMessage::MISSION_COUNT(c)) => c.count,
+        _ => panic!("no MISSION_COUNT"),
+    };
+    assert_eq!(count, 3);
+    for s in 0..3u16 {
+        g.send(&MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq: s,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        }));
+        let got = g
+            .wait(
+                3.0,
+                |m| matches!(m, MavMessage::MISSION_ITEM_INT(i) if i.seq == s),
+            )
+            .unwrap();
+        let (MavMessage::MISSION_ITEM_INT(a), MavMessage::MISSION_ITEM_INT(b)) =
+            (&got, &items[s as usize])
+        else {
+            unreachable!()
+        };
+        assert_eq!(
+            (a.x, a.y, a.z, a.command, a.frame),
+            (b.x, b.y, b.z, b.command, b.frame)
+        );
+    }
+    g.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+        target_system: 1,
+        target_component: 1,
+        mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    let n = f32::NAN;
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    // Arming again is idempotent: ACCEPTED again.
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    // MAVSDK's start_mission: DO_SET_MODE MISSION.
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 4.0, n, n, n, n]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let mut reached = Vec::new();
+    let done = g.wait(40.0, |m| {
+        if let MavMessage::MISSION_ITEM_REACHED(r) = m {
+            if !reached.contains(&r.seq) {
+                reached.push(r.seq);
+            }
+        }
+        matches!(m, MavMessage::MISSION_CURRENT(c) if c.mission_state == MissionState::MISSION_STATE_COMPLETE)
+    });
+    assert!(
+        done.is_some(),
+        "mission did not complete; reached {reached:?}"
+    );
+    assert_eq!(reached, vec![0, 1, 2]);
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_LAND, [n; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let landed = g.wait(40.0, |m| {
+        matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_ON_GROUND)
+    });
+    assert!(landed.is_some());
+    let disarmed = g.wait(20.0, |m| {
+        matches!(m, MavMessage::HEARTBEAT(h) if !h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))
+    });
+    assert!(disarmed.is_some(), "auto-disarm after touchdown");
+}
+
+#[test]
+fn refusals_get_one_ack_and_a_reason() {
+    let mut g = Gcs::start(5.0);
+    let z = [0.0f32; 7];
+    // Take-off while disarmed.
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, z),
+        MavResult::MAV_RESULT_DENIED
+    );
+    assert!(g
+        .wait(2.0, |m| matches!(m, MavMessage::STATUSTEXT(_)))
+        .is_some());
+    // Mission start without a mission.
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_MISSION_START, z),
+        MavResult::MAV_RESULT_DENIED
+    );
+    // A rate reference out of range.
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_USER_1,
+            [2000.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_DENIED
+    );
+    // A rate reference in range, fixed-rate DLQR at 200 Hz; then back.
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_USER_1,
+            [200.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    // Known to the dialect but not implemented here.
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_DO_SET_SERVO, z),
+        MavResult::MAV_RESULT_UNSUPPORTED
+    );
+    // REQUEST_MESSAGE AUTOPILOT_VERSION: ACK and the message, with MISSION_INT.
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            [148.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let v = g
+        .wait(2.0, |m| matches!(m, MavMessage::AUTOPILOT_VERSION(_)))
+        .unwrap();
+    let MavMessage::AUTOPILOT_VERSION(v) = v else {
+        unreachable!()
+    };
+    assert!(v
+        .capabilities
+        .contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT));
+    // Exactly one ACK per command: none arrives after the first.
+    let extra = g.wait(0.5, |m| matches!(m, MavMessage::COMMAND_ACK(_)));
+    assert!(extra.is_none(), "{extra:?}");
+    // MAVLink 1 input is understood, replies are MAVLink 2.
+    g.version = MavlinkVersion::V1;
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, z),
+        MavResult::MAV_RESULT_DENIED
+    );
+}
+
+#[test]
+fn hostile_frames_do_not_stop_the_vehicle() {
+    let mut g = Gcs::start(5.0);
+    let mut x: u64 = 0x2545F4914F6CDD1D;
+    for len in [0usize, 1, 7, 40, 280, 600] {
+        let bytes: Vec<u8> = (0..len)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                if x % 5 == 0 {
+                    0xfd
+                } else {
+                    (x >> 11) as u8
+                }
+            })
+            .collect();
+        g.sock.send_to(&bytes, g.vehicle).unwrap();
+    }
+    // NaN everywhere and a huge mission count.
+    let n = f32::NAN;
+    let _ = g.command(MavCmd::MAV_CMD_DO_REPOSITION, [n; 7]);
+    g.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 60000,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    let ack = g
+        .wait(3.0, |m| matches!(m, MavMessage::MISSION_ACK(_)))
+        .unwrap();
+    let MavMessage::MISSION_ACK(a) = ack else {
+        unreachable!()
+    };
+    assert_eq!(a.mavtype, MavMissionResult::MAV_MISSION_NO_SPACE);
+    // Still alive and answering.
+    assert!(g
+        .wait(3.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
+        .is_some());
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+}
