@@ -42,7 +42,7 @@ use crate::sim::{
 };
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, TryRecvError};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -741,18 +741,18 @@ impl Vehicle {
             self.handle_mission_output(link, out);
         }
         match &msg {
-            MavMessage::HEARTBEAT(h) => {
+            // A ground station's heartbeat (MAVSDK: type GCS, autopilot INVALID).
+            MavMessage::HEARTBEAT(h)
                 if h.mavtype == MavType::MAV_TYPE_GCS
-                    || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID
-                {
-                    self.links[link].last_gcs_heartbeat = Some(Instant::now());
-                    let x = *self.sim.state();
-                    let _ = self.ap.handle(
-                        self.sim.time(),
-                        &x,
-                        Command::GroundStationHeartbeat(link as u8),
-                    );
-                }
+                    || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID =>
+            {
+                self.links[link].last_gcs_heartbeat = Some(Instant::now());
+                let x = *self.sim.state();
+                let _ = self.ap.handle(
+                    self.sim.time(),
+                    &x,
+                    Command::GroundStationHeartbeat(link as u8),
+                );
             }
             MavMessage::PARAM_REQUEST_LIST(_)
             | MavMessage::PARAM_REQUEST_READ(_)
@@ -1110,11 +1110,8 @@ impl Vehicle {
                 self.service();
             }
             // Behind schedule (or a short hold): still drain what arrived.
-            loop {
-                match inbound.try_recv() {
-                    Ok(m) => self.dispatch(m),
-                    Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => break,
-                }
+            while let Ok(m) = inbound.try_recv() {
+                self.dispatch(m);
             }
             self.service();
             spin_until(deadline);

@@ -287,6 +287,7 @@ pub fn ack(command: MavCmd, result: MavResult, to: super::MavId) -> MavMessage {
 }
 
 #[cfg(test)]
+#[allow(deprecated)]
 mod tests {
     use super::*;
 

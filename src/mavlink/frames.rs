@@ -71,19 +71,19 @@ impl GeoOrigin {
     /// Check the ranges: |lat| < 85 (the flat-earth scale 1/cos(lat) stays
     /// sane), |lon| <= 180, |alt| < 10 km.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.lat_deg.abs() < 85.0) {
+        if self.lat_deg.is_nan() || self.lat_deg.abs() >= 85.0 {
             return Err(format!(
                 "home latitude {} must lie in (-85, 85) degrees",
                 self.lat_deg
             ));
         }
-        if !(self.lon_deg.abs() <= 180.0) {
+        if self.lon_deg.is_nan() || self.lon_deg.abs() > 180.0 {
             return Err(format!(
                 "home longitude {} must lie in [-180, 180] degrees",
                 self.lon_deg
             ));
         }
-        if !(self.alt_m.abs() < 10_000.0) {
+        if self.alt_m.is_nan() || self.alt_m.abs() >= 10_000.0 {
             return Err(format!("home altitude {} m is out of range", self.alt_m));
         }
         Ok(())
@@ -183,12 +183,15 @@ mod tests {
         let v = Vec3::new(1.0, 2.0, 3.0);
         assert_eq!(enu_to_ned(&v), Vec3::new(2.0, 1.0, -3.0));
         assert_eq!(ned_to_enu(&enu_to_ned(&v)), v);
-        // East x North = Up in ENU maps to North x East = Down in NED.
+        // The swap is a proper rotation (both frames are right-handed):
+        // it commutes with the cross product, East x North = Up maps to
+        // East x North = -Down in NED.
         let (e, n) = (Vec3::x(), Vec3::y());
         assert_eq!(
             enu_to_ned(&e.cross(&n)),
-            enu_to_ned(&n).cross(&enu_to_ned(&e))
+            enu_to_ned(&e).cross(&enu_to_ned(&n))
         );
+        assert_eq!(enu_to_ned(&e.cross(&n)), Vec3::new(0.0, 0.0, -1.0));
     }
 
     #[test]

@@ -31,7 +31,9 @@ pub const PEER_IDLE_S: f64 = 30.0;
 /// the list without bound.
 pub const MAX_PEERS: usize = 16;
 
-/// Something a link received.
+/// Something a link received. (Messages travel unboxed: the channel is
+/// short-lived and a box per message would be an allocation per frame.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Inbound {
     /// A decoded message.
@@ -60,6 +62,7 @@ pub enum Inbound {
 }
 
 /// Something the flight thread asks a link to send.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Outbound {
     /// A message of the dialect.
@@ -363,6 +366,7 @@ fn writer_loop(
 }
 
 #[cfg(test)]
+#[allow(deprecated)]
 mod tests {
     use super::*;
     use crate::mavlink::dialect::*;

@@ -582,15 +582,20 @@ impl Schedule {
             let Some(interval) = e.interval else {
                 continue;
             };
-            let wall_ok = t_wall - e.last_wall >= 1.0 / MAX_WALL_RATE_HZ;
+            // 10 % slack so a stream at exactly the cap does not slip a tick.
+            let wall_ok = t_wall - e.last_wall >= 0.9 / MAX_WALL_RATE_HZ;
             let sim_due = t_sim >= e.next_sim;
-            let heartbeat_overdue = e.stream == Stream::Heartbeat && t_wall - e.last_wall >= 0.95;
+            let heartbeat_overdue = e.stream == Stream::Heartbeat && t_wall - e.last_wall >= 1.0;
             if (sim_due && wall_ok) || heartbeat_overdue {
                 out.push(e.stream);
                 e.last_wall = t_wall;
                 // Keep the cadence, but never schedule into the past (after a
                 // pause or when capped by the wall rate).
-                e.next_sim = (e.next_sim + interval).max(t_sim);
+                e.next_sim = if sim_due {
+                    (e.next_sim + interval).max(t_sim)
+                } else {
+                    t_sim + interval
+                };
             }
         }
         out
