@@ -9,7 +9,7 @@
 use std::time::{Duration, Instant};
 
 /// Spin (busy-wait) this long before each deadline instead of sleeping.
-pub const SPIN: Duration = Duration::from_micros(400);
+pub const SPIN: Duration = Duration::from_micros(1200);
 /// Falling further behind than this rebases the schedule (a stall, a
 /// debugger, a slow machine) instead of racing to catch up.
 pub const MAX_LAG_S: f64 = 0.25;

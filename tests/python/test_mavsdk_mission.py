@@ -26,9 +26,13 @@ async def fly(port: int, grpc_port: int):
     async for state in drone.core.connection_state():
         if state.is_connected:
             break
+    # "Health all OK" as MAVSDK computes it (research note 1.3), plus armable.
     async for h in drone.telemetry.health():
-        if h.is_global_position_ok and h.is_home_position_ok and h.is_local_position_ok:
+        if all([h.is_gyrometer_calibration_ok, h.is_accelerometer_calibration_ok,
+                h.is_magnetometer_calibration_ok, h.is_local_position_ok,
+                h.is_global_position_ok, h.is_home_position_ok, h.is_armable]):
             break
+    assert await drone.telemetry.health_all_ok().__anext__()
     await drone.param.set_param_float("MIS_TAKEOFF_ALT", 3.0)
     assert await drone.param.get_param_float("MIS_TAKEOFF_ALT") == 3.0
     d = 4e-5
