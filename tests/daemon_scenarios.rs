@@ -22,7 +22,7 @@ struct Gcs {
     vehicle: std::net::SocketAddr,
     seq: u8,
     version: MavlinkVersion,
-    _daemon: Daemon,
+    _daemon: Option<Daemon>,
 }
 
 impl Gcs {
@@ -40,7 +40,7 @@ impl Gcs {
             vehicle,
             seq: 0,
             version: MavlinkVersion::V2,
-            _daemon: d,
+            _daemon: Some(d),
         };
         // The vehicle speaks first.
         g.wait(5.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
@@ -425,5 +425,199 @@ fn hostile_frames_do_not_stop_the_vehicle() {
             [1.0, n, n, n, n, n, n]
         ),
         MavResult::MAV_RESULT_ACCEPTED
+    );
+}
+
+/// A ground station on an existing socket talking to `vehicle`.
+fn gcs_on(sock: UdpSocket, vehicle: std::net::SocketAddr, daemon: Option<Daemon>) -> Gcs {
+    sock.set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    Gcs {
+        sock,
+        vehicle,
+        seq: 0,
+        version: MavlinkVersion::V2,
+        _daemon: daemon,
+    }
+}
+
+/// Upload `items` the way MAVSDK does (INT items, 0.5 s retries): the
+/// result, or None after `secs` without one.
+fn upload(g: &mut Gcs, items: &[MavMessage], secs: f64) -> Option<MavMissionResult> {
+    let count = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: items.len() as u16,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    });
+    g.send(&count);
+    let end = Instant::now() + Duration::from_secs_f64(secs);
+    let mut last_tx = Instant::now();
+    let mut last_sent: Option<usize> = None;
+    while Instant::now() < end {
+        for m in g.recv() {
+            let seq = match m {
+                MavMessage::MISSION_REQUEST(r) => r.seq,
+                MavMessage::MISSION_REQUEST_INT(r) => r.seq,
+                MavMessage::MISSION_ACK(a) => return Some(a.mavtype),
+                _ => continue,
+            } as usize;
+            if let Some(it) = items.get(seq) {
+                g.send(it);
+                last_sent = Some(seq);
+                last_tx = Instant::now();
+            }
+        }
+        if last_tx.elapsed() > Duration::from_millis(500) {
+            match last_sent {
+                None => g.send(&count),
+                Some(s) => g.send(&items[s]),
+            }
+            last_tx = Instant::now();
+        }
+    }
+    None
+}
+
+fn download(g: &mut Gcs) -> Vec<(i32, i32, u32)> {
+    // Drain what queued up while this socket was not read (a full receive
+    // buffer drops the answer), then ask, retrying like MAVSDK (0.5 s).
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_millis(100) && !g.recv().is_empty() {}
+    let mut n = None;
+    for _ in 0..6 {
+        g.send(&MavMessage::MISSION_REQUEST_LIST(
+            MISSION_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            },
+        ));
+        if let Some(MavMessage::MISSION_COUNT(c)) =
+            g.wait(0.5, |m| matches!(m, MavMessage::MISSION_COUNT(_)))
+        {
+            n = Some(c.count);
+            break;
+        }
+    }
+    let n = n.expect("no MISSION_COUNT");
+    let mut out = Vec::new();
+    for s in 0..n {
+        g.send(&MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq: s,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        }));
+        match g.wait(
+            3.0,
+            |m| matches!(m, MavMessage::MISSION_ITEM_INT(i) if i.seq == s),
+        ) {
+            Some(MavMessage::MISSION_ITEM_INT(i)) => out.push((i.x, i.y, i.z.to_bits())),
+            other => panic!("no item {s}: {other:?}"),
+        }
+    }
+    out
+}
+
+fn key(items: &[MavMessage]) -> Vec<(i32, i32, u32)> {
+    items
+        .iter()
+        .map(|m| match m {
+            MavMessage::MISSION_ITEM_INT(i) => (i.x, i.y, i.z.to_bits()),
+            _ => unreachable!(),
+        })
+        .collect()
+}
+
+/// A UDP proxy between the ground and the vehicle's GCS link that drops 20 %
+/// of the datagrams each way (deterministic xorshift). An upload through it
+/// either completes with exactly the uploaded items or fails with a result
+/// (or no answer), and then the previous mission is intact, checked over the
+/// loss-free API link.
+#[test]
+fn lossy_link_upload_is_all_or_nothing() {
+    let proxy = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let api_sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let ground = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut cfg = ServeConfig::loopback(
+        Params::hummingbird(),
+        proxy.local_addr().unwrap().port(),
+        api_sock.local_addr().unwrap().port(),
+    );
+    cfg.speed = 5.0;
+    let d = daemon::spawn(cfg).unwrap();
+    let vehicle_gcs = d.local_addrs[0];
+    let vehicle_api = d.local_addrs[1];
+    let ground_addr = ground.local_addr().unwrap();
+    let proxy_addr = proxy.local_addr().unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let (mut dropped, mut passed) = (0u32, 0u32);
+    let proxy_thread = std::thread::spawn(move || {
+        proxy
+            .set_read_timeout(Some(Duration::from_millis(20)))
+            .unwrap();
+        let mut x: u64 = 0x9E3779B97F4A7C15;
+        let mut buf = [0u8; 65536];
+        while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+            if let Ok((n, from)) = proxy.recv_from(&mut buf) {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                if x % 5 == 0 {
+                    dropped += 1;
+                    continue;
+                }
+                passed += 1;
+                let to = if from == vehicle_gcs {
+                    ground_addr
+                } else {
+                    vehicle_gcs
+                };
+                let _ = proxy.send_to(&buf[..n], to);
+            }
+        }
+        (dropped, passed)
+    });
+    let mut direct = gcs_on(api_sock, vehicle_api, Some(d));
+    let mut lossy = gcs_on(ground, proxy_addr, None);
+    let old: Vec<MavMessage> = (0..3).map(|i| wp_int(i, i as f64, 0.0, 3.0)).collect();
+    assert_eq!(
+        upload(&mut direct, &old, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
+    let mut current = key(&old);
+    let mut outcomes = Vec::new();
+    for round in 0..3u16 {
+        let new: Vec<MavMessage> = (0..10)
+            .map(|i| wp_int(i, i as f64 * 0.5, round as f64, 3.0 + round as f32))
+            .collect();
+        let r = upload(&mut lossy, &new, 8.0);
+        // Let a transfer the vehicle still has open time out (5 s) so the
+        // download below is not refused as busy on another link.
+        std::thread::sleep(Duration::from_millis(200));
+        let got = download(&mut direct);
+        if r == Some(MavMissionResult::MAV_MISSION_ACCEPTED) {
+            current = key(&new);
+        }
+        // Whatever the lossy side saw, the vehicle holds either the complete
+        // new mission (its ACK may have been lost) or the previous one.
+        assert!(
+            got == key(&new) || got == current,
+            "round {round}: {r:?}, {} items",
+            got.len()
+        );
+        current = got;
+        outcomes.push(r);
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let (dropped, passed) = proxy_thread.join().unwrap();
+    eprintln!("lossy uploads: {outcomes:?}; proxy dropped {dropped}, passed {passed}");
+    assert!(dropped > 0);
+    assert!(
+        outcomes.contains(&Some(MavMissionResult::MAV_MISSION_ACCEPTED)),
+        "no upload completed through a 20 % lossy link: {outcomes:?}"
     );
 }
