@@ -621,3 +621,67 @@ fn lossy_link_upload_is_all_or_nothing() {
         "no upload completed through a 20 % lossy link: {outcomes:?}"
     );
 }
+
+/// OFFBOARD follows SET_POSITION_TARGET_LOCAL_NED (NED in, ENU inside): take
+/// off, stream a setpoint 2 m north, 1 m east, 3 m up, switch to OFFBOARD
+/// (PX4 custom main mode 6), and see LOCAL_POSITION_NED arrive there.
+#[test]
+fn offboard_follows_local_ned_setpoints() {
+    let mut g = Gcs::start(5.0);
+    let n = f32::NAN;
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, [n; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert!(g
+        .wait(20.0, |m| matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_IN_AIR))
+        .is_some());
+    let sp = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+        time_boot_ms: 0,
+        x: 2.0,
+        y: 1.0,
+        z: -3.0,
+        // Position only: ignore velocity, acceleration, yaw and yaw rate.
+        type_mask: PositionTargetTypemask::from_bits_truncate(0b1101_1111_1000),
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+        ..Default::default()
+    });
+    g.send(&sp);
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let end = Instant::now() + Duration::from_secs(20);
+    let mut last = None;
+    let mut arrived = false;
+    while Instant::now() < end && !arrived {
+        g.send(&sp);
+        for m in g.recv() {
+            if let MavMessage::LOCAL_POSITION_NED(p) = m {
+                last = Some((p.x, p.y, p.z));
+                arrived =
+                    (p.x - 2.0).abs() < 0.2 && (p.y - 1.0).abs() < 0.2 && (p.z + 3.0).abs() < 0.2;
+            }
+        }
+    }
+    assert!(arrived, "last LOCAL_POSITION_NED {last:?}");
+    let hb = g
+        .wait(2.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
+        .unwrap();
+    let MavMessage::HEARTBEAT(h) = hb else {
+        unreachable!()
+    };
+    assert_eq!(h.custom_mode, 6 << 16, "OFFBOARD in the heartbeat");
+}

@@ -269,11 +269,6 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
     }
 }
 
-/// The flight mode a DO_SET_MODE would select, for logs.
-pub fn mode_name(m: FlightMode) -> &'static str {
-    m.name()
-}
-
 /// COMMAND_ACK from the vehicle for `command`, targeted to the sender.
 pub fn ack(command: MavCmd, result: MavResult, to: super::MavId) -> MavMessage {
     MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
