@@ -10,7 +10,7 @@ use super::dialect::*;
 use super::frames::GeoOrigin;
 use super::mission_protocol::{parse_control_rate, ControlRateMode};
 use super::streams::mode_from_px4;
-use crate::autopilot::{Command, FlightMode};
+use crate::autopilot::Command;
 use crate::model::Vec3;
 
 /// MAV_CMD_USER_1 (31010): the project's control-rate reference command.
@@ -285,6 +285,7 @@ pub fn ack(command: MavCmd, result: MavResult, to: super::MavId) -> MavMessage {
 #[allow(deprecated)]
 mod tests {
     use super::*;
+    use crate::autopilot::FlightMode;
 
     fn ctx() -> Context {
         Context {
