@@ -73,5 +73,5 @@ async def fly(port: int, grpc_port: int):
 
 
 def test_mavsdk_mission_rtl_takeoff_land(serve):
-    d = serve(21, speed=4.0)
+    d = serve(21, speed=float(__import__("os").environ.get("COREG_MAVSDK_SPEED", "4.0")))
     asyncio.run(asyncio.wait_for(fly(d.api_port, 50071), timeout=150))
