@@ -685,3 +685,135 @@ fn offboard_follows_local_ned_setpoints() {
     };
     assert_eq!(h.custom_mode, 6 << 16, "OFFBOARD in the heartbeat");
 }
+
+/// Hostile but well-formed traffic while a mission flies: commands for other
+/// vehicles, NaN and infinite parameters, unknown MAV_CMDs, huge and
+/// out-of-order mission transfers, unknown parameter names, NaN setpoints.
+/// The vehicle must keep answering and the mission must still complete.
+#[test]
+fn hostile_messages_while_a_mission_flies() {
+    let mut g = Gcs::start(8.0);
+    let items: Vec<MavMessage> = (0..3)
+        .map(|i| wp_int(i, 2.0 * i as f64, 1.0, 3.0))
+        .collect();
+    assert_eq!(
+        upload(&mut g, &items, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
+    let n = f32::NAN;
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let mut x: u64 = 0xDEADBEEFCAFEF00D;
+    let mut rnd = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    let weird = [
+        f32::NAN,
+        f32::INFINITY,
+        -f32::INFINITY,
+        f32::MAX,
+        -1e30,
+        0.0,
+        -1.0,
+        1e9,
+    ];
+    let cmds = [
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        MavCmd::MAV_CMD_NAV_LAND,
+        MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        MavCmd::MAV_CMD_DO_REPOSITION,
+        MavCmd::MAV_CMD_DO_SET_HOME,
+    ];
+    let end = Instant::now() + Duration::from_secs(3);
+    let mut sent = 0;
+    while Instant::now() < end {
+        let r = rnd();
+        let w = |k: u64| weird[(k % weird.len() as u64) as usize];
+        let msg = match r % 6 {
+            // A flight command for another system: must be ignored.
+            0 => MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: w(r >> 8),
+                param2: w(r >> 12),
+                param7: w(r >> 16),
+                command: cmds[((r >> 20) % cmds.len() as u64) as usize],
+                target_system: 2 + (r >> 24) as u8 % 200,
+                target_component: 1,
+                ..Default::default()
+            }),
+            // Harmless commands for us with hostile values.
+            1 => MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: w(r >> 8),
+                param2: w(r >> 12),
+                command: [
+                    MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                    MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                    MavCmd::MAV_CMD_DO_SET_SERVO,
+                    MavCmd::MAV_CMD_DO_CHANGE_SPEED,
+                ][((r >> 20) % 4) as usize],
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+            2 => MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count: 2001 + (r >> 8) as u16 % 60000,
+                target_system: 1,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                opaque_id: 0,
+            }),
+            3 => MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                seq: (r >> 8) as u16,
+                x: (r >> 16) as i32,
+                z: w(r >> 40),
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+            4 => MavMessage::PARAM_SET(PARAM_SET_DATA {
+                param_value: w(r >> 8),
+                target_system: 1,
+                target_component: 1,
+                param_id: param_id(
+                    ["NOPE", "MIS_TAKEOFF_ALT", "CPS_RATE_REF", ""][((r >> 16) % 4) as usize],
+                ),
+                param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+            }),
+            _ => MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+                x: w(r >> 8),
+                y: w(r >> 12),
+                z: w(r >> 16),
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+        };
+        g.send(&msg);
+        sent += 1;
+        let _ = g.recv();
+    }
+    assert!(sent > 100);
+    let done = g.wait(40.0, |m| {
+        matches!(m, MavMessage::MISSION_CURRENT(c) if c.mission_state == MissionState::MISSION_STATE_COMPLETE)
+    });
+    assert!(
+        done.is_some(),
+        "the mission did not complete under hostile traffic"
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_LAND, [n; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+}
