@@ -56,6 +56,11 @@ pub struct ServeArgs {
     /// Write the pacing figures as JSON here on exit.
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
+    /// MAVLink 2 signing key file: 32 raw bytes or 64 hex digits. The GCS
+    /// link then signs its output and refuses unsigned input; the API link
+    /// signs and accepts unsigned input (MAVSDK cannot sign).
+    #[arg(long)]
+    pub signing_key: Option<PathBuf>,
     /// Exit after this many wall seconds (for benchmarks and scripts).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -94,6 +99,9 @@ pub fn run(args: ServeArgs) -> Result<()> {
             .clone()
             .or_else(|| ServeConfig::default_state_dir(args.instance))
     };
+    if let Some(p) = &args.signing_key {
+        cfg.signing_key = Some(read_key(p)?);
+    }
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0) {
             bail!("--duration {d}: must be a positive number of seconds");
@@ -145,4 +153,29 @@ pub fn run(args: ServeArgs) -> Result<()> {
             .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
+}
+
+/// A 32-byte signing key from a file: raw bytes, or 64 hex digits (with
+/// optional surrounding whitespace). The error never shows the key.
+fn read_key(path: &std::path::Path) -> Result<[u8; 32]> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    if bytes.len() == 32 {
+        let mut k = [0u8; 32];
+        k.copy_from_slice(&bytes);
+        return Ok(k);
+    }
+    let text = String::from_utf8_lossy(&bytes);
+    let hex = text.trim();
+    if hex.len() == 64 && hex.chars().all(|c| c.is_ascii_hexdigit()) {
+        let mut k = [0u8; 32];
+        for (i, b) in k.iter_mut().enumerate() {
+            *b = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16)?;
+        }
+        return Ok(k);
+    }
+    bail!(
+        "{}: a signing key is 32 raw bytes or 64 hex digits ({} bytes found)",
+        path.display(),
+        bytes.len()
+    )
 }

@@ -44,6 +44,10 @@ pub struct ServeConfig {
     pub state_dir: Option<PathBuf>,
     /// Print events (mode changes, refusals) to stderr.
     pub verbose: bool,
+    /// MAVLink 2 signing key (issue 5 item 9): with a key both links sign
+    /// their output; the GCS link refuses unsigned or badly signed input,
+    /// the API link accepts unsigned input (MAVSDK cannot sign).
+    pub signing_key: Option<[u8; 32]>,
 }
 
 impl ServeConfig {
@@ -79,6 +83,7 @@ impl ServeConfig {
             origin: GeoOrigin::PX4_DEFAULT,
             state_dir: None,
             verbose: false,
+            signing_key: None,
         }
     }
 
@@ -152,12 +157,20 @@ pub fn spawn(config: ServeConfig) -> anyhow::Result<Daemon> {
     let (in_tx, in_rx) = std::sync::mpsc::channel();
     let mut links = Vec::new();
     for (i, (spec, _)) in config.links.iter().enumerate() {
+        let signing = config.signing_key.map(|key| {
+            // Link ids 0 (GCS) and 1 (API); only the API link takes unsigned input.
+            let allow_unsigned = i != 0;
+            Arc::new(mavlink::SigningData::from_config(
+                mavlink::SigningConfig::new(key, i as u8, true, allow_unsigned),
+            ))
+        });
         links.push(Link::open(
             i,
             spec.clone(),
             config.sysid,
             in_tx.clone(),
             stop.clone(),
+            signing,
         )?);
     }
     drop(in_tx);

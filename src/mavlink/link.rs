@@ -15,7 +15,7 @@
 
 use super::dialect::MavMessage;
 use super::MavId;
-use ::mavlink::{MavHeader, MavlinkVersion, Message};
+use ::mavlink::{MavHeader, MavlinkVersion, Message, SigningData};
 use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -84,6 +84,18 @@ impl From<MavMessage> for Outbound {
     }
 }
 
+/// Serialise `msg` as a signed MAVLink 2 frame from `sysid`/compid 1.
+pub fn encode_signed(sysid: u8, sequence: u8, msg: &MavMessage, signing: &SigningData) -> Vec<u8> {
+    let header = MavHeader {
+        system_id: sysid as u32,
+        component_id: MavId::VEHICLE.component,
+        sequence,
+    };
+    let mut buf = Vec::with_capacity(300);
+    let _ = ::mavlink::write_v2_msg_signed(&mut buf, header, msg, Some(signing));
+    buf
+}
+
 /// A MAVLink 2 frame around a raw payload (no signing).
 pub fn encode_raw(sysid: u8, sequence: u8, msg_id: u32, payload: &[u8]) -> Vec<u8> {
     let mut p = payload.to_vec();
@@ -123,6 +135,9 @@ pub struct LinkCounters {
     pub tx_messages: AtomicU64,
     /// Send errors (e.g. a peer's port closed).
     pub tx_errors: AtomicU64,
+    /// Frames refused by MAVLink 2 signing (unsigned where signing is
+    /// required, bad signature, replayed timestamp).
+    pub rx_signature_rejected: AtomicU64,
 }
 
 /// Where a link binds and whom it talks to by default.
@@ -191,6 +206,7 @@ impl Link {
         sysid: u8,
         inbound: Sender<Inbound>,
         stop: Arc<AtomicBool>,
+        signing: Option<Arc<SigningData>>,
     ) -> std::io::Result<Link> {
         let socket = UdpSocket::bind(spec.bind).map_err(|e| {
             std::io::Error::new(
@@ -212,15 +228,26 @@ impl Link {
             let peers = peers.clone();
             let counters = counters.clone();
             let stop = stop.clone();
+            let signing = signing.clone();
             std::thread::Builder::new()
                 .name(format!("link-{}-rx", spec.name))
-                .spawn(move || reader_loop(index, reader_socket, peers, counters, inbound, stop))?
+                .spawn(move || {
+                    reader_loop(
+                        index,
+                        reader_socket,
+                        peers,
+                        counters,
+                        inbound,
+                        stop,
+                        signing,
+                    )
+                })?
         };
         let writer = {
             let counters = counters.clone();
             std::thread::Builder::new()
                 .name(format!("link-{}-tx", spec.name))
-                .spawn(move || writer_loop(socket, sysid, peers, counters, rx, stop))?
+                .spawn(move || writer_loop(socket, sysid, peers, counters, rx, stop, signing))?
         };
         Ok(Link {
             spec,
@@ -248,13 +275,41 @@ fn lock(p: &Mutex<Peers>) -> std::sync::MutexGuard<'_, Peers> {
 
 /// Decode every frame in one datagram. Never panics on hostile input.
 pub fn decode_datagram(link: usize, bytes: &[u8], counters: &LinkCounters) -> Vec<Inbound> {
+    decode_datagram_signed(link, bytes, counters, None)
+}
+
+fn count_frames(bytes: &[u8]) -> usize {
+    let mut reader = ::mavlink::MavlinkReader::new(bytes);
+    let mut n = 0;
+    while n < 512 && reader.read_any_raw_message::<MavMessage>().is_ok() {
+        n += 1;
+    }
+    n
+}
+
+/// [`decode_datagram`] with MAVLink 2 signing: frames that fail the
+/// signature check (or are unsigned where the link requires signatures) are
+/// dropped and counted in `rx_signature_rejected`.
+pub fn decode_datagram_signed(
+    link: usize,
+    bytes: &[u8],
+    counters: &LinkCounters,
+    signing: Option<&SigningData>,
+) -> Vec<Inbound> {
     let mut out = Vec::new();
+    let total = if signing.is_some() {
+        count_frames(bytes)
+    } else {
+        0
+    };
+    let mut accepted = 0;
     let mut reader = ::mavlink::MavlinkReader::new(bytes);
     // A datagram holds at most a few hundred frames; the bound guards
     // against a decoder that would not advance.
     for _ in 0..512 {
-        match reader.read_any_raw_message::<MavMessage>() {
+        match reader.read_any_raw_message_signed::<MavMessage>(signing) {
             Ok(raw) => {
+                accepted += 1;
                 let from = MavId::new(raw.system_id().min(255) as u8, raw.component_id());
                 let version = raw.version();
                 match MavMessage::parse(version, raw.message_id(), raw.payload()) {
@@ -284,6 +339,11 @@ pub fn decode_datagram(link: usize, bytes: &[u8], counters: &LinkCounters) -> Ve
             }
         }
     }
+    if total > accepted {
+        counters
+            .rx_signature_rejected
+            .fetch_add((total - accepted) as u64, Ordering::Relaxed);
+    }
     out
 }
 
@@ -294,13 +354,14 @@ fn reader_loop(
     counters: Arc<LinkCounters>,
     inbound: Sender<Inbound>,
     stop: Arc<AtomicBool>,
+    signing: Option<Arc<SigningData>>,
 ) {
     let mut buf = vec![0u8; 65536];
     while !stop.load(Ordering::Relaxed) {
         match socket.recv_from(&mut buf) {
             Ok((n, from)) => {
                 counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
-                let msgs = decode_datagram(index, &buf[..n], &counters);
+                let msgs = decode_datagram_signed(index, &buf[..n], &counters, signing.as_deref());
                 if !msgs.is_empty() {
                     lock(&peers).note(from);
                 }
@@ -337,13 +398,18 @@ fn writer_loop(
     counters: Arc<LinkCounters>,
     rx: Receiver<Outbound>,
     stop: Arc<AtomicBool>,
+    signing: Option<Arc<SigningData>>,
 ) {
     let mut seq: u8 = 0;
     loop {
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(out) => {
                 let frame = match &out {
-                    Outbound::Msg(msg) => encode(sysid, seq, msg),
+                    Outbound::Msg(msg) => match &signing {
+                        Some(sd) => encode_signed(sysid, seq, msg, sd),
+                        None => encode(sysid, seq, msg),
+                    },
+                    // Raw payloads (ACKs for unknown MAV_CMDs) go out unsigned.
                     Outbound::Raw { msg_id, payload } => encode_raw(sysid, seq, *msg_id, payload),
                 };
                 seq = seq.wrapping_add(1);
@@ -412,6 +478,32 @@ mod tests {
             [Inbound::Msg { msg, .. }] => assert_eq!(msg, &ack),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn signing_accepts_signed_and_refuses_unsigned_frames() {
+        let key = [7u8; 32];
+        let strict = SigningData::from_config(::mavlink::SigningConfig::new(key, 0, true, false));
+        let sender = SigningData::from_config(::mavlink::SigningConfig::new(key, 3, true, false));
+        let other =
+            SigningData::from_config(::mavlink::SigningConfig::new([8u8; 32], 3, true, false));
+        let msg = MavMessage::HEARTBEAT(HEARTBEAT_DATA::default());
+        let c = LinkCounters::default();
+        assert_eq!(
+            decode_datagram_signed(0, &encode_signed(9, 0, &msg, &sender), &c, Some(&strict)).len(),
+            1
+        );
+        assert!(decode_datagram_signed(0, &encode(9, 1, &msg), &c, Some(&strict)).is_empty());
+        assert!(
+            decode_datagram_signed(0, &encode_signed(9, 2, &msg, &other), &c, Some(&strict))
+                .is_empty()
+        );
+        assert_eq!(c.rx_signature_rejected.load(Ordering::Relaxed), 2);
+        // Without a key every frame is taken, signed or not.
+        assert_eq!(
+            decode_datagram(0, &encode_signed(9, 3, &msg, &sender), &c).len(),
+            1
+        );
     }
 
     #[test]
