@@ -4,6 +4,7 @@ connect on udpin, wait for health, upload, arm, start, wait for the mission
 to finish, set a parameter, land / return to launch."""
 
 import asyncio
+import os
 
 import pytest
 
@@ -72,6 +73,15 @@ async def fly(port: int, grpc_port: int):
     drone._stop_mavsdk_server()
 
 
-def test_mavsdk_mission_rtl_takeoff_land(serve):
-    d = serve(21, speed=float(__import__("os").environ.get("COREG_MAVSDK_SPEED", "4.0")))
-    asyncio.run(asyncio.wait_for(fly(d.api_port, 50071), timeout=150))
+@pytest.mark.parametrize("signed", [False, True])
+def test_mavsdk_mission_rtl_takeoff_land(serve, tmp_path, signed):
+    """With --signing-key the API link signs its output and accepts MAVSDK's
+    unsigned input (MAVSDK cannot sign; it does not check signatures)."""
+    extra = []
+    if signed:
+        (tmp_path / "key").write_bytes(bytes(range(32)))
+        extra = ["--signing-key", str(tmp_path / "key")]
+    instance = 22 if signed else 21
+    speed = float(os.environ.get("COREG_MAVSDK_SPEED", "4.0"))
+    d = serve(instance, speed=speed, extra=extra)
+    asyncio.run(asyncio.wait_for(fly(d.api_port, 50071 + instance), timeout=150))
