@@ -1,0 +1,819 @@
+//! `coreg serve` in-process on loopback at a high speed, driven by a ground
+//! station written with the `mavlink` crate: parameters, mission upload /
+//! download / flight / landing, commands and their refusals, MAVLink 1 input.
+//! Each test binds its own ground socket on a free port, so they run in
+//! parallel.
+
+// MISSION_REQUEST and the *_INT frames are deprecated in the XML but are what
+// PX4 and MAVSDK still speak.
+#![allow(deprecated)]
+
+use coreg::daemon::{self, Daemon, ServeConfig};
+use coreg::mavlink::dialect::*;
+use coreg::mavlink::link::{decode_datagram, Inbound, LinkCounters};
+use coreg::mavlink::MavId;
+use coreg::model::Params;
+use mavlink::{MavHeader, MavlinkVersion};
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+struct Gcs {
+    sock: UdpSocket,
+    vehicle: std::net::SocketAddr,
+    seq: u8,
+    version: MavlinkVersion,
+    _daemon: Option<Daemon>,
+}
+
+impl Gcs {
+    fn start(speed: f64) -> Gcs {
+        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+        sock.set_read_timeout(Some(Duration::from_millis(50)))
+            .unwrap();
+        let port = sock.local_addr().unwrap().port();
+        let mut cfg = ServeConfig::loopback(Params::hummingbird(), port, 1);
+        cfg.speed = speed;
+        let d = daemon::spawn(cfg).unwrap();
+        let vehicle = d.local_addrs[0];
+        let mut g = Gcs {
+            sock,
+            vehicle,
+            seq: 0,
+            version: MavlinkVersion::V2,
+            _daemon: Some(d),
+        };
+        // The vehicle speaks first.
+        g.wait(5.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
+            .expect("heartbeat");
+        g
+    }
+
+    fn send(&mut self, msg: &MavMessage) {
+        let mut buf = Vec::new();
+        let h = MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: self.seq,
+        };
+        self.seq = self.seq.wrapping_add(1);
+        mavlink::write_versioned_msg(&mut buf, self.version, h, msg).unwrap();
+        self.sock.send_to(&buf, self.vehicle).unwrap();
+    }
+
+    fn recv(&mut self) -> Vec<MavMessage> {
+        let mut buf = [0u8; 65536];
+        match self.sock.recv_from(&mut buf) {
+            Ok((n, _)) => decode_datagram(0, &buf[..n], &LinkCounters::default())
+                .into_iter()
+                .filter_map(|i| match i {
+                    Inbound::Msg { from, msg, .. } => {
+                        assert_eq!(from, MavId::VEHICLE, "vehicle sends as 1/1");
+                        Some(msg)
+                    }
+                    _ => None,
+                })
+                .collect(),
+            Err(_) => Vec::new(),
+        }
+    }
+
+    /// Wait up to `secs` wall seconds for a message matching `f`.
+    fn wait(&mut self, secs: f64, mut f: impl FnMut(&MavMessage) -> bool) -> Option<MavMessage> {
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        while Instant::now() < end {
+            for m in self.recv() {
+                if f(&m) {
+                    return Some(m);
+                }
+            }
+        }
+        None
+    }
+
+    fn command(&mut self, cmd: MavCmd, p: [f32; 7]) -> MavResult {
+        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command: cmd,
+            target_system: 1,
+            target_component: 1,
+            confirmation: 0,
+        }));
+        match self.wait(
+            3.0,
+            |m| matches!(m, MavMessage::COMMAND_ACK(a) if a.command == cmd),
+        ) {
+            Some(MavMessage::COMMAND_ACK(a)) => {
+                assert_eq!((a.target_system, a.target_component), (255, 190));
+                a.result
+            }
+            _ => panic!("no COMMAND_ACK for {cmd:?}"),
+        }
+    }
+}
+
+fn param_id(name: &str) -> mavlink::types::CharArray<16> {
+    coreg::mavlink::encode_char_array(name)
+}
+
+#[test]
+fn param_list_set_read() {
+    let mut g = Gcs::start(5.0);
+    g.send(&MavMessage::PARAM_REQUEST_LIST(PARAM_REQUEST_LIST_DATA {
+        target_system: 1,
+        target_component: 1,
+    }));
+    let mut seen = std::collections::BTreeSet::new();
+    let mut count = 0;
+    g.wait(3.0, |m| {
+        if let MavMessage::PARAM_VALUE(v) = m {
+            assert_eq!(v.param_type, MavParamType::MAV_PARAM_TYPE_REAL32);
+            seen.insert(v.param_index);
+            count = v.param_count;
+        }
+        count > 0 && seen.len() == count as usize
+    })
+    .expect("every parameter");
+    g.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
+        param_value: 4.5,
+        target_system: 1,
+        target_component: 1,
+        param_id: param_id("MPC_XY_CRUISE"),
+        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+    }));
+    let echo = g
+        .wait(3.0, |m| matches!(m, MavMessage::PARAM_VALUE(v) if *v.param_id == *param_id("MPC_XY_CRUISE")))
+        .unwrap();
+    let MavMessage::PARAM_VALUE(v) = echo else {
+        unreachable!()
+    };
+    assert_eq!(v.param_value.to_bits(), 4.5f32.to_bits());
+    // Unknown name: PARAM_ERROR (or STATUSTEXT), no PARAM_VALUE.
+    g.send(&MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+        param_index: -1,
+        target_system: 1,
+        target_component: 1,
+        param_id: param_id("NO_SUCH_PARAM"),
+    }));
+    assert!(g
+        .wait(3.0, |m| matches!(
+            m,
+            MavMessage::STATUSTEXT(_) | MavMessage::PARAM_ERROR(_)
+        ))
+        .is_some());
+}
+
+fn wp_int(seq: u16, north: f64, east: f64, alt: f32) -> MavMessage {
+    let (lat0, lon0) = (47.397742f64, 8.545594f64);
+    let lat = lat0 + (north / 6378137.0).to_degrees();
+    let lon = lon0 + (east / (6378137.0 * lat0.to_radians().cos())).to_degrees();
+    MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+        param1: 0.0,
+        param2: 0.5,
+        param3: 0.0,
+        param4: f32::NAN,
+        x: (lat * 1e7).round() as i32,
+        y: (lon * 1e7).round() as i32,
+        z: alt,
+        seq,
+        command: MavCmd::MAV_CMD_NAV_WAYPOINT,
+        target_system: 1,
+        target_component: 1,
+        frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        current: (seq == 0) as u8,
+        autocontinue: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+    })
+}
+
+#[test]
+fn upload_download_fly_land_disarm() {
+    let mut g = Gcs::start(10.0);
+    let items = [
+        wp_int(0, 0.0, 0.0, 3.0),
+        wp_int(1, 3.0, 0.0, 3.0),
+        wp_int(2, 3.0, 3.0, 3.0),
+    ];
+    g.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 3,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    // The vehicle asks PX4-style with MISSION_REQUEST; answering with the INT
+    // item switches it to MISSION_REQUEST_INT.
+    let mut acked = None;
+    let end = Instant::now() + Duration::from_secs(5);
+    while acked.is_none() && Instant::now() < end {
+        for m in g.recv() {
+            match m {
+                MavMessage::MISSION_REQUEST(r) => g.send(&items[r.seq as usize]),
+                MavMessage::MISSION_REQUEST_INT(r) => g.send(&items[r.seq as usize]),
+                MavMessage::MISSION_ACK(a) => acked = Some(a.mavtype),
+                _ => {}
+            }
+        }
+    }
+    assert_eq!(acked, Some(MavMissionResult::MAV_MISSION_ACCEPTED));
+    // Download and compare.
+    g.send(&MavMessage::MISSION_REQUEST_LIST(
+        MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        },
+    ));
+    let count = match g.wait(3.0, |m| matches!(m, MavMessage::MISSION_COUNT(_))) {
+        Some(MavMessage::MISSION_COUNT(c)) => c.count,
+        _ => panic!("no MISSION_COUNT"),
+    };
+    assert_eq!(count, 3);
+    for s in 0..3u16 {
+        g.send(&MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq: s,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        }));
+        let got = g
+            .wait(
+                3.0,
+                |m| matches!(m, MavMessage::MISSION_ITEM_INT(i) if i.seq == s),
+            )
+            .unwrap();
+        let (MavMessage::MISSION_ITEM_INT(a), MavMessage::MISSION_ITEM_INT(b)) =
+            (&got, &items[s as usize])
+        else {
+            unreachable!()
+        };
+        assert_eq!(
+            (a.x, a.y, a.z, a.command, a.frame),
+            (b.x, b.y, b.z, b.command, b.frame)
+        );
+    }
+    g.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+        target_system: 1,
+        target_component: 1,
+        mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    let n = f32::NAN;
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    // Arming again is idempotent: ACCEPTED again.
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    // MAVSDK's start_mission: DO_SET_MODE MISSION.
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 4.0, n, n, n, n]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let mut reached = Vec::new();
+    let done = g.wait(40.0, |m| {
+        if let MavMessage::MISSION_ITEM_REACHED(r) = m {
+            if !reached.contains(&r.seq) {
+                reached.push(r.seq);
+            }
+        }
+        matches!(m, MavMessage::MISSION_CURRENT(c) if c.mission_state == MissionState::MISSION_STATE_COMPLETE)
+    });
+    assert!(
+        done.is_some(),
+        "mission did not complete; reached {reached:?}"
+    );
+    assert_eq!(reached, vec![0, 1, 2]);
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_LAND, [n; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let landed = g.wait(40.0, |m| {
+        matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_ON_GROUND)
+    });
+    assert!(landed.is_some());
+    let disarmed = g.wait(20.0, |m| {
+        matches!(m, MavMessage::HEARTBEAT(h) if !h.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))
+    });
+    assert!(disarmed.is_some(), "auto-disarm after touchdown");
+}
+
+#[test]
+fn refusals_get_one_ack_and_a_reason() {
+    let mut g = Gcs::start(5.0);
+    let z = [0.0f32; 7];
+    // Take-off while disarmed.
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, z),
+        MavResult::MAV_RESULT_DENIED
+    );
+    assert!(g
+        .wait(2.0, |m| matches!(m, MavMessage::STATUSTEXT(_)))
+        .is_some());
+    // Mission start without a mission.
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_MISSION_START, z),
+        MavResult::MAV_RESULT_DENIED
+    );
+    // A rate reference out of range.
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_USER_1,
+            [2000.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_DENIED
+    );
+    // A rate reference in range, fixed-rate DLQR at 200 Hz; then back.
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_USER_1,
+            [200.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    // Known to the dialect but not implemented here.
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_DO_SET_SERVO, z),
+        MavResult::MAV_RESULT_UNSUPPORTED
+    );
+    // REQUEST_MESSAGE AUTOPILOT_VERSION: ACK and the message, with MISSION_INT.
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            [148.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let v = g
+        .wait(2.0, |m| matches!(m, MavMessage::AUTOPILOT_VERSION(_)))
+        .unwrap();
+    let MavMessage::AUTOPILOT_VERSION(v) = v else {
+        unreachable!()
+    };
+    assert!(v
+        .capabilities
+        .contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT));
+    // Exactly one ACK per command: none arrives after the first.
+    let extra = g.wait(0.5, |m| matches!(m, MavMessage::COMMAND_ACK(_)));
+    assert!(extra.is_none(), "{extra:?}");
+    // MAVLink 1 input is understood, replies are MAVLink 2.
+    g.version = MavlinkVersion::V1;
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, z),
+        MavResult::MAV_RESULT_DENIED
+    );
+}
+
+#[test]
+fn hostile_frames_do_not_stop_the_vehicle() {
+    let mut g = Gcs::start(5.0);
+    let mut x: u64 = 0x2545F4914F6CDD1D;
+    for len in [0usize, 1, 7, 40, 280, 600] {
+        let bytes: Vec<u8> = (0..len)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                if x % 5 == 0 {
+                    0xfd
+                } else {
+                    (x >> 11) as u8
+                }
+            })
+            .collect();
+        g.sock.send_to(&bytes, g.vehicle).unwrap();
+    }
+    // NaN everywhere and a huge mission count.
+    let n = f32::NAN;
+    let _ = g.command(MavCmd::MAV_CMD_DO_REPOSITION, [n; 7]);
+    g.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 60000,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    }));
+    let ack = g
+        .wait(3.0, |m| matches!(m, MavMessage::MISSION_ACK(_)))
+        .unwrap();
+    let MavMessage::MISSION_ACK(a) = ack else {
+        unreachable!()
+    };
+    assert_eq!(a.mavtype, MavMissionResult::MAV_MISSION_NO_SPACE);
+    // Still alive and answering.
+    assert!(g
+        .wait(3.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
+        .is_some());
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+}
+
+/// A ground station on an existing socket talking to `vehicle`.
+fn gcs_on(sock: UdpSocket, vehicle: std::net::SocketAddr, daemon: Option<Daemon>) -> Gcs {
+    sock.set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    Gcs {
+        sock,
+        vehicle,
+        seq: 0,
+        version: MavlinkVersion::V2,
+        _daemon: daemon,
+    }
+}
+
+/// Upload `items` the way MAVSDK does (INT items, 0.5 s retries): the
+/// result, or None after `secs` without one.
+fn upload(g: &mut Gcs, items: &[MavMessage], secs: f64) -> Option<MavMissionResult> {
+    let count = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: items.len() as u16,
+        target_system: 1,
+        target_component: 1,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    });
+    g.send(&count);
+    let end = Instant::now() + Duration::from_secs_f64(secs);
+    let mut last_tx = Instant::now();
+    let mut last_sent: Option<usize> = None;
+    while Instant::now() < end {
+        for m in g.recv() {
+            let seq = match m {
+                MavMessage::MISSION_REQUEST(r) => r.seq,
+                MavMessage::MISSION_REQUEST_INT(r) => r.seq,
+                MavMessage::MISSION_ACK(a) => return Some(a.mavtype),
+                _ => continue,
+            } as usize;
+            if let Some(it) = items.get(seq) {
+                g.send(it);
+                last_sent = Some(seq);
+                last_tx = Instant::now();
+            }
+        }
+        if last_tx.elapsed() > Duration::from_millis(500) {
+            match last_sent {
+                None => g.send(&count),
+                Some(s) => g.send(&items[s]),
+            }
+            last_tx = Instant::now();
+        }
+    }
+    None
+}
+
+fn download(g: &mut Gcs) -> Vec<(i32, i32, u32)> {
+    // Drain what queued up while this socket was not read (a full receive
+    // buffer drops the answer), then ask, retrying like MAVSDK (0.5 s).
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_millis(100) && !g.recv().is_empty() {}
+    let mut n = None;
+    for _ in 0..6 {
+        g.send(&MavMessage::MISSION_REQUEST_LIST(
+            MISSION_REQUEST_LIST_DATA {
+                target_system: 1,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            },
+        ));
+        if let Some(MavMessage::MISSION_COUNT(c)) =
+            g.wait(0.5, |m| matches!(m, MavMessage::MISSION_COUNT(_)))
+        {
+            n = Some(c.count);
+            break;
+        }
+    }
+    let n = n.expect("no MISSION_COUNT");
+    let mut out = Vec::new();
+    for s in 0..n {
+        g.send(&MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq: s,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        }));
+        match g.wait(
+            3.0,
+            |m| matches!(m, MavMessage::MISSION_ITEM_INT(i) if i.seq == s),
+        ) {
+            Some(MavMessage::MISSION_ITEM_INT(i)) => out.push((i.x, i.y, i.z.to_bits())),
+            other => panic!("no item {s}: {other:?}"),
+        }
+    }
+    out
+}
+
+fn key(items: &[MavMessage]) -> Vec<(i32, i32, u32)> {
+    items
+        .iter()
+        .map(|m| match m {
+            MavMessage::MISSION_ITEM_INT(i) => (i.x, i.y, i.z.to_bits()),
+            _ => unreachable!(),
+        })
+        .collect()
+}
+
+/// A UDP proxy between the ground and the vehicle's GCS link that drops 20 %
+/// of the datagrams each way (deterministic xorshift). An upload through it
+/// either completes with exactly the uploaded items or fails with a result
+/// (or no answer), and then the previous mission is intact, checked over the
+/// loss-free API link.
+#[test]
+fn lossy_link_upload_is_all_or_nothing() {
+    let proxy = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let api_sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let ground = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut cfg = ServeConfig::loopback(
+        Params::hummingbird(),
+        proxy.local_addr().unwrap().port(),
+        api_sock.local_addr().unwrap().port(),
+    );
+    cfg.speed = 5.0;
+    let d = daemon::spawn(cfg).unwrap();
+    let vehicle_gcs = d.local_addrs[0];
+    let vehicle_api = d.local_addrs[1];
+    let ground_addr = ground.local_addr().unwrap();
+    let proxy_addr = proxy.local_addr().unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let (mut dropped, mut passed) = (0u32, 0u32);
+    let proxy_thread = std::thread::spawn(move || {
+        proxy
+            .set_read_timeout(Some(Duration::from_millis(20)))
+            .unwrap();
+        let mut x: u64 = 0x9E3779B97F4A7C15;
+        let mut buf = [0u8; 65536];
+        while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+            if let Ok((n, from)) = proxy.recv_from(&mut buf) {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                if x % 5 == 0 {
+                    dropped += 1;
+                    continue;
+                }
+                passed += 1;
+                let to = if from == vehicle_gcs {
+                    ground_addr
+                } else {
+                    vehicle_gcs
+                };
+                let _ = proxy.send_to(&buf[..n], to);
+            }
+        }
+        (dropped, passed)
+    });
+    let mut direct = gcs_on(api_sock, vehicle_api, Some(d));
+    let mut lossy = gcs_on(ground, proxy_addr, None);
+    let old: Vec<MavMessage> = (0..3).map(|i| wp_int(i, i as f64, 0.0, 3.0)).collect();
+    assert_eq!(
+        upload(&mut direct, &old, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
+    let mut current = key(&old);
+    let mut outcomes = Vec::new();
+    for round in 0..3u16 {
+        let new: Vec<MavMessage> = (0..10)
+            .map(|i| wp_int(i, i as f64 * 0.5, round as f64, 3.0 + round as f32))
+            .collect();
+        let r = upload(&mut lossy, &new, 8.0);
+        // Let a transfer the vehicle still has open time out (5 s) so the
+        // download below is not refused as busy on another link.
+        std::thread::sleep(Duration::from_millis(200));
+        let got = download(&mut direct);
+        if r == Some(MavMissionResult::MAV_MISSION_ACCEPTED) {
+            current = key(&new);
+        }
+        // Whatever the lossy side saw, the vehicle holds either the complete
+        // new mission (its ACK may have been lost) or the previous one.
+        assert!(
+            got == key(&new) || got == current,
+            "round {round}: {r:?}, {} items",
+            got.len()
+        );
+        current = got;
+        outcomes.push(r);
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let (dropped, passed) = proxy_thread.join().unwrap();
+    eprintln!("lossy uploads: {outcomes:?}; proxy dropped {dropped}, passed {passed}");
+    assert!(dropped > 0);
+    assert!(
+        outcomes.contains(&Some(MavMissionResult::MAV_MISSION_ACCEPTED)),
+        "no upload completed through a 20 % lossy link: {outcomes:?}"
+    );
+}
+
+/// OFFBOARD follows SET_POSITION_TARGET_LOCAL_NED (NED in, ENU inside): take
+/// off, stream a setpoint 2 m north, 1 m east, 3 m up, switch to OFFBOARD
+/// (PX4 custom main mode 6), and see LOCAL_POSITION_NED arrive there.
+#[test]
+fn offboard_follows_local_ned_setpoints() {
+    let mut g = Gcs::start(5.0);
+    let n = f32::NAN;
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, [n; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert!(g
+        .wait(20.0, |m| matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_IN_AIR))
+        .is_some());
+    let sp = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+        time_boot_ms: 0,
+        x: 2.0,
+        y: 1.0,
+        z: -3.0,
+        // Position only: ignore velocity, acceleration, yaw and yaw rate.
+        type_mask: PositionTargetTypemask::from_bits_truncate(0b1101_1111_1000),
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+        ..Default::default()
+    });
+    g.send(&sp);
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let end = Instant::now() + Duration::from_secs(20);
+    let mut last = None;
+    let mut arrived = false;
+    while Instant::now() < end && !arrived {
+        g.send(&sp);
+        for m in g.recv() {
+            if let MavMessage::LOCAL_POSITION_NED(p) = m {
+                last = Some((p.x, p.y, p.z));
+                arrived =
+                    (p.x - 2.0).abs() < 0.2 && (p.y - 1.0).abs() < 0.2 && (p.z + 3.0).abs() < 0.2;
+            }
+        }
+    }
+    assert!(arrived, "last LOCAL_POSITION_NED {last:?}");
+    let hb = g
+        .wait(2.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
+        .unwrap();
+    let MavMessage::HEARTBEAT(h) = hb else {
+        unreachable!()
+    };
+    assert_eq!(h.custom_mode, 6 << 16, "OFFBOARD in the heartbeat");
+}
+
+/// Hostile but well-formed traffic while a mission flies: commands for other
+/// vehicles, NaN and infinite parameters, unknown MAV_CMDs, huge and
+/// out-of-order mission transfers, unknown parameter names, NaN setpoints.
+/// The vehicle must keep answering and the mission must still complete.
+#[test]
+fn hostile_messages_while_a_mission_flies() {
+    let mut g = Gcs::start(8.0);
+    let items: Vec<MavMessage> = (0..3)
+        .map(|i| wp_int(i, 2.0 * i as f64, 1.0, 3.0))
+        .collect();
+    assert_eq!(
+        upload(&mut g, &items, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
+    let n = f32::NAN;
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let mut x: u64 = 0xDEADBEEFCAFEF00D;
+    let mut rnd = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    let weird = [
+        f32::NAN,
+        f32::INFINITY,
+        -f32::INFINITY,
+        f32::MAX,
+        -1e30,
+        0.0,
+        -1.0,
+        1e9,
+    ];
+    let cmds = [
+        MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        MavCmd::MAV_CMD_NAV_LAND,
+        MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        MavCmd::MAV_CMD_DO_REPOSITION,
+        MavCmd::MAV_CMD_DO_SET_HOME,
+    ];
+    let end = Instant::now() + Duration::from_secs(3);
+    let mut sent = 0;
+    while Instant::now() < end {
+        let r = rnd();
+        let w = |k: u64| weird[(k % weird.len() as u64) as usize];
+        let msg = match r % 6 {
+            // A flight command for another system: must be ignored.
+            0 => MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: w(r >> 8),
+                param2: w(r >> 12),
+                param7: w(r >> 16),
+                command: cmds[((r >> 20) % cmds.len() as u64) as usize],
+                target_system: 2 + (r >> 24) as u8 % 200,
+                target_component: 1,
+                ..Default::default()
+            }),
+            // Harmless commands for us with hostile values.
+            1 => MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: w(r >> 8),
+                param2: w(r >> 12),
+                command: [
+                    MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                    MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                    MavCmd::MAV_CMD_DO_SET_SERVO,
+                    MavCmd::MAV_CMD_DO_CHANGE_SPEED,
+                ][((r >> 20) % 4) as usize],
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+            2 => MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count: 2001 + (r >> 8) as u16 % 60000,
+                target_system: 1,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                opaque_id: 0,
+            }),
+            3 => MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                seq: (r >> 8) as u16,
+                x: (r >> 16) as i32,
+                z: w(r >> 40),
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+            4 => MavMessage::PARAM_SET(PARAM_SET_DATA {
+                param_value: w(r >> 8),
+                target_system: 1,
+                target_component: 1,
+                param_id: param_id(
+                    ["NOPE", "MIS_TAKEOFF_ALT", "CPS_RATE_REF", ""][((r >> 16) % 4) as usize],
+                ),
+                param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+            }),
+            _ => MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+                x: w(r >> 8),
+                y: w(r >> 12),
+                z: w(r >> 16),
+                target_system: 1,
+                target_component: 1,
+                ..Default::default()
+            }),
+        };
+        g.send(&msg);
+        sent += 1;
+        let _ = g.recv();
+    }
+    assert!(sent > 100);
+    let done = g.wait(40.0, |m| {
+        matches!(m, MavMessage::MISSION_CURRENT(c) if c.mission_state == MissionState::MISSION_STATE_COMPLETE)
+    });
+    assert!(
+        done.is_some(),
+        "the mission did not complete under hostile traffic"
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_NAV_LAND, [n; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+}
