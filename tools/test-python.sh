@@ -16,4 +16,4 @@ for r in tests/python/requirements*.txt; do reqs+=(-r "$r"); done
 cargo build --release --locked --bin coreg
 export COREG_BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release/coreg"
 # CI=1: the Rerun CLI does not ask about analytics.
-CI=1 exec "$VENV/bin/python" -m pytest -q -p no:cacheprovider tests/python "$@"
+CI=1 exec "$VENV/bin/python" -m pytest -q -p no:cacheprovider --timeout 300 tests/python "$@"

@@ -10,6 +10,7 @@ mod cli_bad_input;
 mod control_fixtures;
 mod coregulation;
 mod coregulation_claims;
+mod daemon_scenarios;
 mod engine;
 mod lspb_properties;
 mod mavlink_mission_proptest;
