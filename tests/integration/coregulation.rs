@@ -82,22 +82,28 @@ fn thirty_hz_reference_keeps_cr_in_band_and_converges_everywhere() {
         let (_, cr) = end_position(name, GainSourceKind::Schedule);
         assert!((0.02..=0.05).contains(&cr), "{name}: CR {cr}");
     }
-    for name in [
-        "step",
-        "five_waypoint",
-        "circle",
-        "square",
-        "spiral",
-        "hover",
-    ] {
+    // Every mission file, timed waypoints, the last waypoint held 7 s more
+    // (the Chapter 5 missions' own leg times are LSPB-short).
+    let mut names: Vec<String> = std::fs::read_dir(&c.missions_dir)
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.unwrap().path();
+            (p.extension()? == "toml")
+                .then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
+        })
+        .collect();
+    names.sort();
+    assert!(names.len() >= 10, "{names:?}");
+    for name in &names {
         let m = c.mission(name).unwrap();
-        let s = c.settings(
+        let mut s = c.settings(
             &m,
             ControllerSpec::Coreg {
                 rate_ref_hz: 30.0,
                 gains: GainSourceKind::Schedule,
             },
         );
+        s.duration = m.duration() + 7.0;
         let f = fly(&c.params, &m, &s, false).unwrap();
         assert!(
             f.record.outcome.completed(),
