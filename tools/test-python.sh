@@ -13,7 +13,9 @@ fi
 reqs=()
 for r in tests/python/requirements*.txt; do reqs+=(-r "$r"); done
 "$VENV/bin/pip" install -q "${reqs[@]}"
-cargo build --release --locked --bin coreg
+# Same targets as tools/test-all.sh, so that after it this is a no-op (a
+# --bin-only build unifies features differently and rebuilds the tree).
+cargo build --release --locked --all-targets
 export COREG_BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release/coreg"
 # CI=1: the Rerun CLI does not ask about analytics.
 CI=1 exec "$VENV/bin/python" -m pytest -q -p no:cacheprovider --timeout 300 tests/python "$@"
