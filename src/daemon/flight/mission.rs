@@ -1,0 +1,222 @@
+//! Mission transfers and execution as the flight thread sees them: protocol
+//! events, conversion to autopilot items, MISSION_CURRENT and autopilot events.
+
+use crate::autopilot::{
+    Command, Event, EventKind, MissionItem as ApItem, MissionMode as ApMissionMode,
+    MissionState as ApMissionState, NavItem, Severity,
+};
+use crate::mavlink::dialect::*;
+use crate::mavlink::mission_protocol::{
+    self as mp, ItemAction, ItemPosition, MissionEvent, SpeedChange,
+};
+use crate::model::Vec3;
+
+use super::Vehicle;
+
+pub(super) fn severity(s: Severity) -> MavSeverity {
+    match s {
+        Severity::Emergency => MavSeverity::MAV_SEVERITY_EMERGENCY,
+        Severity::Critical => MavSeverity::MAV_SEVERITY_CRITICAL,
+        Severity::Warning => MavSeverity::MAV_SEVERITY_WARNING,
+        Severity::Notice => MavSeverity::MAV_SEVERITY_NOTICE,
+        Severity::Info => MavSeverity::MAV_SEVERITY_INFO,
+    }
+}
+
+pub(super) fn mission_state(s: ApMissionState) -> MissionState {
+    match s {
+        ApMissionState::NoMission => MissionState::MISSION_STATE_NO_MISSION,
+        ApMissionState::NotStarted => MissionState::MISSION_STATE_NOT_STARTED,
+        ApMissionState::Active => MissionState::MISSION_STATE_ACTIVE,
+        ApMissionState::Paused => MissionState::MISSION_STATE_PAUSED,
+        ApMissionState::Complete => MissionState::MISSION_STATE_COMPLETE,
+    }
+}
+
+impl Vehicle {
+    pub(super) fn handle_mission_output(&mut self, link: usize, out: mp::MissionOutput) {
+        self.send_out(link, out.send);
+        for e in out.events {
+            self.mission_event(e);
+        }
+    }
+
+    pub(super) fn mission_event(&mut self, e: MissionEvent) {
+        match e {
+            MissionEvent::MissionReplaced { items, .. } => {
+                let converted = self.convert_mission(&items);
+                if let Err(reason) = self.ap.replace_mission(converted) {
+                    self.text(
+                        MavSeverity::MAV_SEVERITY_WARNING,
+                        &format!("Mission refused: {reason}"),
+                    );
+                }
+                self.sync_mission_current(true);
+            }
+            MissionEvent::Cleared => {
+                self.ap.clear_mission();
+                self.sync_mission_current(true);
+            }
+            MissionEvent::SetCurrent { seq, .. } => {
+                let x = *self.sim.state();
+                if let Err(r) = self
+                    .ap
+                    .handle(self.sim.time(), &x, Command::SetCurrentItem(seq))
+                {
+                    self.text(MavSeverity::MAV_SEVERITY_WARNING, &r.reason);
+                }
+                self.sync_mission_current(true);
+            }
+            MissionEvent::UploadFailed { reason, .. } => {
+                self.text(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    &format!("Mission upload failed: {reason}"),
+                );
+            }
+            MissionEvent::Notice(n) => self.text(MavSeverity::MAV_SEVERITY_NOTICE, &n),
+        }
+    }
+
+    /// Convert validated MAVLink items to the autopilot's local ENU items
+    /// (flat-earth around home, [`GeoOrigin::to_local`]). Items that do
+    /// nothing for this vehicle (a DO_CHANGE_SPEED that keeps the speed)
+    /// are left out; the seqs of the others are kept.
+    pub(super) fn convert_mission(&self, items: &[mp::MissionItem]) -> Vec<ApItem> {
+        let home = self.ap.home();
+        let local = |p: &ItemPosition| -> Vec3 {
+            match *p {
+                ItemPosition::Global {
+                    lat_deg,
+                    lon_deg,
+                    alt_m,
+                    relative_to_home,
+                } => {
+                    let mut v = self.origin.to_local(lat_deg, lon_deg, self.origin.alt_m);
+                    v.z = if relative_to_home {
+                        home.z + alt_m
+                    } else {
+                        alt_m - self.origin.alt_m
+                    };
+                    v
+                }
+                ItemPosition::LocalNed {
+                    north_m,
+                    east_m,
+                    down_m,
+                } => Vec3::new(east_m, north_m, -down_m),
+                ItemPosition::LocalEnu {
+                    east_m,
+                    north_m,
+                    up_m,
+                } => Vec3::new(east_m, north_m, up_m),
+            }
+        };
+        let is_here = |p: &ItemPosition| match *p {
+            ItemPosition::Global {
+                lat_deg, lon_deg, ..
+            } => (lat_deg == 0.0 && lon_deg == 0.0) || lat_deg.is_nan() || lon_deg.is_nan(),
+            _ => false,
+        };
+        let mut out = Vec::new();
+        for it in items {
+            let Some(action) = it.action() else { continue };
+            let item = match action {
+                ItemAction::Waypoint {
+                    target,
+                    hold_s,
+                    acceptance_radius_m,
+                    yaw_deg,
+                } => NavItem::Waypoint {
+                    position: local(&target),
+                    hold_s: hold_s.max(0.0) as f64,
+                    acceptance_radius: acceptance_radius_m.map(f64::from).unwrap_or(f64::NAN),
+                    yaw: yaw_deg.map(|y| std::f64::consts::FRAC_PI_2 - (y as f64).to_radians()),
+                },
+                ItemAction::Takeoff { target, .. } => {
+                    let z = local(&target).z - home.z;
+                    NavItem::Takeoff {
+                        altitude: if z.is_finite() && z > 0.0 {
+                            z
+                        } else {
+                            f64::NAN
+                        },
+                    }
+                }
+                ItemAction::Land { target, .. } => NavItem::Land {
+                    position: (!is_here(&target)).then(|| local(&target)),
+                },
+                ItemAction::ReturnToLaunch => NavItem::ReturnToLaunch,
+                ItemAction::Delay { seconds } => NavItem::Delay {
+                    seconds: if seconds.is_finite() {
+                        seconds.max(0.0) as f64
+                    } else {
+                        0.0
+                    },
+                },
+                ItemAction::ChangeSpeed { speed, .. } => match speed {
+                    SpeedChange::Keep => continue,
+                    SpeedChange::Default => NavItem::ChangeSpeed { speed: f64::NAN },
+                    SpeedChange::Set(v) => NavItem::ChangeSpeed { speed: v as f64 },
+                },
+                ItemAction::SetCurrent { seq, .. } => match seq {
+                    Some(seq) => NavItem::SetCurrent { seq },
+                    None => continue,
+                },
+                ItemAction::ControlRate(req) => NavItem::SetRateReference {
+                    hz: req.rate_ref_hz.map(f64::from).unwrap_or(self.rate_ref.0),
+                    fixed_rate: req
+                        .mode
+                        .map(|m| m == mp::ControlRateMode::FixedRate)
+                        .unwrap_or(self.rate_ref.1),
+                },
+            };
+            out.push(ApItem { seq: it.seq, item });
+        }
+        out
+    }
+
+    /// Copy the autopilot's mission progress into the store; send
+    /// MISSION_CURRENT when it changed (or when `force`).
+    pub(super) fn sync_mission_current(&mut self, force: bool) {
+        let st = self.ap.mission_status();
+        if !self.store.is_empty() {
+            let _ = self.store.set_current_seq(st.current_seq);
+        }
+        let mode = match st.mode {
+            ApMissionMode::Unknown => 0,
+            ApMissionMode::InMission => 1,
+            ApMissionMode::Suspended => 2,
+        };
+        let state = if self.store.is_empty() {
+            MissionState::MISSION_STATE_NO_MISSION
+        } else {
+            mission_state(st.state)
+        };
+        self.store.set_progress(state, mode);
+        let key = (self.store.current_seq(), state, mode);
+        if force || self.last_mission_current != Some(key) {
+            self.last_mission_current = Some(key);
+            self.broadcast(self.store.mission_current());
+        }
+    }
+
+    pub(super) fn autopilot_events(&mut self, events: Vec<Event>) {
+        for e in events {
+            match e.kind {
+                EventKind::ItemReached(seq) => {
+                    self.broadcast(MavMessage::MISSION_ITEM_REACHED(
+                        MISSION_ITEM_REACHED_DATA { seq },
+                    ));
+                }
+                EventKind::CurrentItemChanged(_) | EventKind::MissionFinished => {
+                    self.sync_mission_current(false);
+                }
+                _ => {}
+            }
+            // Refusals are announced with the command's ACK.
+            if e.kind != EventKind::Refused {
+                self.text(severity(e.severity), &e.text);
+            }
+        }
+    }
+}

@@ -1,0 +1,428 @@
+//! The flight thread: owns the simulation, the controllers, the autopilot
+//! and the MAVLink protocol state (mission store and per-link transfers,
+//! parameter table, stream schedules). It receives decoded messages from the
+//! links' reader threads and hands messages to their writer threads, both
+//! through channels; nothing else is shared.
+//!
+//! Clocks: the autopilot, the failsafes and the stream rates run in sim
+//! time; the mission protocol's retries and timeouts run in wall time
+//! (they talk to clients whose own timeouts are in wall time, e.g. MAVSDK's
+//! 0.5 s), and so does link liveness: a link whose ground station sent a
+//! heartbeat within the last 1.5 wall seconds is refreshed to the autopilot
+//! every 0.5 s of sim time, so `COM_DL_LOSS_T` measures sim time without a
+//! fast `--speed` turning a 1 Hz ground heartbeat into a "lost link".
+
+mod controller;
+mod dispatch;
+mod mission;
+mod params;
+
+use super::pacing::{spin_until, Pacer, Percentiles, Ring, SPIN};
+use super::ServeConfig;
+use crate::autopilot::{Autopilot, AutopilotParams, Command, MotorCommand, Reference};
+use crate::control::coregulated::CoRegulated;
+use crate::control::gains::GainSourceKind;
+use crate::control::physical::FixedRateDlqr;
+use crate::mavlink::commands::Context;
+use crate::mavlink::dialect::*;
+use crate::mavlink::frames::GeoOrigin;
+use crate::mavlink::link::{Inbound, Outbound};
+use crate::mavlink::mission_protocol::{MissionLink, MissionStore};
+use crate::mavlink::params_protocol::ParamTable;
+use crate::mavlink::streams::{self, Battery, LinkMode, Schedule, Snapshot};
+use crate::mavlink::{statustext, Dest, MavId, Outgoing};
+use crate::model::rotors::{propulsion_power, SaturationMode};
+use crate::model::{idx, Params, PhysState, Vec3};
+use crate::sim::{EngineConfig, Ground, Simulation};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Pacing and work figures of one daemon run (returned by `Daemon::stop`).
+use controller::{Clock, Gated, Held};
+use params::{bind_params, param_table};
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct FlightStats {
+    /// Control instants flown.
+    pub steps: u64,
+    /// Sim time reached, s.
+    pub sim_time: f64,
+    /// Wake-up minus deadline per control instant, s.
+    pub period_error: Percentiles,
+    /// Control-step execution time (controller command + actuation), s.
+    pub exec_time: Percentiles,
+    /// Times the schedule fell more than 0.25 s behind and was rebased.
+    pub rebases: u64,
+    /// Commands answered.
+    pub commands: u64,
+    /// Frames that could not be decoded.
+    pub undecodable: u64,
+}
+
+/// Per-link protocol state.
+struct LinkState {
+    mode: LinkMode,
+    tx: Sender<Outbound>,
+    mission: MissionLink,
+    schedule: Schedule,
+    /// Wall time of the last ground-station heartbeat on this link.
+    last_gcs_heartbeat: Option<Instant>,
+}
+
+/// The vehicle: everything the flight thread owns.
+pub(super) struct Vehicle {
+    params: Params,
+    sysid: u8,
+    origin: GeoOrigin,
+    speed: f64,
+    sim: Simulation,
+    ctl: Gated,
+    ap: Autopilot,
+    ap_params: AutopilotParams,
+    store: MissionStore,
+    table: ParamTable,
+    links: Vec<LinkState>,
+    battery: Battery,
+    state_dir: Option<PathBuf>,
+    verbose: bool,
+    wall0: Instant,
+    statustext_id: u16,
+    last_mission_current: Option<(u16, MissionState, u8)>,
+    last_link_refresh: f64,
+    // Figures of the last hold.
+    rate_hz: f64,
+    utilisation: f64,
+    throttle: f64,
+    rate_ref: (f64, bool),
+    exec: Ring,
+    stats: FlightStats,
+}
+
+impl Vehicle {
+    pub(super) fn new(cfg: &ServeConfig, senders: Vec<Sender<Outbound>>) -> anyhow::Result<Self> {
+        let params = cfg.params.clone();
+        let Some(cyber) = params.cyber.clone() else {
+            anyhow::bail!("the parameter file has no [cyber] section: co-regulation needs one");
+        };
+        let vehicle_id = MavId::new(cfg.sysid, 1);
+        let base = AutopilotParams::with_cyber(&cyber);
+        let mut table = param_table(vehicle_id, &base, cyber.k_c);
+        if let Some(dir) = &cfg.state_dir {
+            match crate::daemon::state::read(dir) {
+                Ok(Some(text)) => match table.apply_state_str(&text) {
+                    Ok(warnings) => {
+                        for w in warnings {
+                            eprintln!("coreg serve: parameter state: {w}");
+                        }
+                    }
+                    Err(e) => eprintln!(
+                        "coreg serve: ignoring parameter state {}: {e}",
+                        crate::daemon::state::params_path(dir).display()
+                    ),
+                },
+                Ok(None) => {}
+                Err(e) => eprintln!("coreg serve: {e}"),
+            }
+        }
+        let mut ap_params = bind_params(&table, &base);
+        if ap_params.validate().is_err() {
+            ap_params = base.clone();
+        }
+        let ap = Autopilot::new(ap_params.clone(), Vec3::zeros()).map_err(anyhow::Error::msg)?;
+        let rate_ref = ap.rate_reference();
+        let coreg = CoRegulated::new(&params, &cyber, rate_ref.0, GainSourceKind::Schedule)?;
+        let mut ctl = Gated {
+            coreg: Box::new(coreg),
+            dlqr: None,
+            fixed: false,
+            motors: MotorCommand::Off,
+            hover: params.vehicle.mass * params.vehicle.gravity,
+        };
+        if rate_ref.1 {
+            ctl.dlqr = Some((
+                rate_ref.0,
+                Box::new(FixedRateDlqr::design(&params, 1.0 / rate_ref.0)?),
+            ));
+            ctl.fixed = true;
+        }
+        let engine = EngineConfig {
+            t_stop: f64::INFINITY,
+            sample_dt: 0.01,
+            ground: Ground::Plane {
+                z: 0.0,
+                crash_speed: 3.0,
+            },
+            saturation: SaturationMode::Rotor,
+            ..Default::default()
+        };
+        let sim = Simulation::new(&params.vehicle, engine, PhysState::zeros(), false);
+        let links = cfg
+            .links
+            .iter()
+            .zip(senders)
+            .map(|((_, mode), tx)| LinkState {
+                mode: *mode,
+                tx,
+                mission: MissionLink::new(vehicle_id),
+                schedule: Schedule::new(*mode),
+                last_gcs_heartbeat: None,
+            })
+            .collect();
+        Ok(Vehicle {
+            params,
+            sysid: cfg.sysid,
+            origin: cfg.origin,
+            speed: cfg.speed,
+            sim,
+            ctl,
+            ap,
+            ap_params,
+            store: MissionStore::default(),
+            table,
+            links,
+            battery: Battery::full_3s_2200(),
+            state_dir: cfg.state_dir.clone(),
+            verbose: cfg.verbose,
+            wall0: Instant::now(),
+            statustext_id: 0,
+            last_mission_current: None,
+            last_link_refresh: 0.0,
+            rate_hz: 1.0 / 0.02,
+            utilisation: 0.0,
+            throttle: 0.0,
+            rate_ref,
+            exec: Ring::default(),
+            stats: FlightStats::default(),
+        })
+    }
+
+    fn wall(&self) -> f64 {
+        self.wall0.elapsed().as_secs_f64()
+    }
+
+    // ------------------------------------------------------------ sending
+
+    fn send_link(&self, link: usize, msg: MavMessage) {
+        if let Some(l) = self.links.get(link) {
+            let _ = l.tx.send(Outbound::Msg(msg));
+        }
+    }
+
+    fn send_raw(&self, link: usize, msg_id: u32, payload: Vec<u8>) {
+        if let Some(l) = self.links.get(link) {
+            let _ = l.tx.send(Outbound::Raw { msg_id, payload });
+        }
+    }
+
+    fn broadcast(&self, msg: MavMessage) {
+        for l in &self.links {
+            let _ = l.tx.send(Outbound::Msg(msg.clone()));
+        }
+    }
+
+    fn send_out(&self, link: usize, out: Vec<Outgoing>) {
+        for o in out {
+            match o.dest {
+                Dest::Peer(_) => self.send_link(link, o.msg),
+                Dest::Broadcast => self.broadcast(o.msg),
+            }
+        }
+    }
+
+    fn text(&mut self, sev: MavSeverity, text: &str) {
+        if self.verbose {
+            eprintln!("[{:9.3}] {text}", self.sim.time());
+        }
+        self.statustext_id = self.statustext_id.wrapping_add(1).max(1);
+        for m in statustext(sev, text, self.statustext_id) {
+            self.broadcast(m);
+        }
+    }
+
+    // ----------------------------------------------------------- snapshot
+
+    fn snapshot(&self) -> Snapshot {
+        let x = self.sim.state();
+        Snapshot {
+            t: self.sim.time(),
+            position: Vec3::new(x[idx::X], x[idx::Y], x[idx::Z]),
+            velocity: Vec3::new(x[idx::VX], x[idx::VY], x[idx::VZ]),
+            euler: (x[idx::PHI], x[idx::THETA], x[idx::PSI]),
+            euler_rates: (x[idx::PHI_DOT], x[idx::THETA_DOT], x[idx::PSI_DOT]),
+            origin: self.origin,
+            home: self.ap.home(),
+            armed: self.ap.armed(),
+            mode: self.ap.mode(),
+            landed: self.ap.landed_state(),
+            failsafe: self.ap.data_link_lost(),
+            battery: self.battery,
+            rate_hz: self.rate_hz,
+            rate_ref_hz: self.rate_ref.0,
+            utilisation: self.utilisation,
+            throttle: self.throttle,
+            sysid: self.sysid,
+        }
+    }
+
+    fn context(&self) -> Context {
+        let x = self.sim.state();
+        Context {
+            origin: self.origin,
+            home: self.ap.home(),
+            position: Vec3::new(x[idx::X], x[idx::Y], x[idx::Z]),
+            rate_ref: self.ap.rate_reference(),
+        }
+    }
+
+    // ------------------------------------------------------------ service
+
+    /// Streams, mission retries, link liveness: called between and during holds.
+    fn service(&mut self) {
+        let wall = self.wall();
+        let t = self.sim.time();
+        let snap = self.snapshot();
+        let mc = self.store.mission_current();
+        for i in 0..self.links.len() {
+            let due = self.links[i].schedule.due(t, wall);
+            for s in due {
+                for m in streams::messages(s, &snap, &mc) {
+                    self.send_link(i, m);
+                }
+            }
+            let out = self.links[i].mission.poll(wall);
+            self.handle_mission_output(i, out);
+        }
+        if t - self.last_link_refresh >= 0.5 {
+            self.last_link_refresh = t;
+            for i in 0..self.links.len() {
+                let alive = self.links[i]
+                    .last_gcs_heartbeat
+                    .is_some_and(|h| h.elapsed().as_secs_f64() < 1.5);
+                if alive {
+                    let x = *self.sim.state();
+                    let _ = self
+                        .ap
+                        .handle(t, &x, Command::GroundStationHeartbeat(i as u8));
+                }
+            }
+        }
+    }
+}
+
+impl Vehicle {
+    /// One control instant: autopilot, controller, one hold of the plant.
+    /// Returns the sim time at the end of the hold.
+    fn step(&mut self) -> f64 {
+        let t = self.sim.time();
+        let x = *self.sim.state();
+        let out = self.ap.update(t, &x);
+        self.autopilot_events(out.events);
+        self.sync_mission_current(false);
+        self.apply_rate_ref(out.rate_ref);
+        self.ctl.motors = out.motors;
+        let mut reference = out.reference;
+        reference.rate_ref = Some(self.rate_ref.0);
+        let mut clock = Clock(Instant::now());
+        let report = self
+            .sim
+            .step(&mut self.ctl, &mut Held(reference), Some(&mut clock), None);
+        self.stats.steps += 1;
+        match report {
+            Some(r) => {
+                let period = r.hold.period;
+                self.exec.push(r.hold.exec_time);
+                self.rate_hz = 1.0 / period;
+                self.utilisation = r.hold.exec_time / period;
+                let flying = out.motors == MotorCommand::Flying;
+                let power = if flying {
+                    propulsion_power(&self.params.vehicle, &r.hold.thrusts)
+                } else {
+                    0.0
+                };
+                self.battery.drain(power, period);
+                let total: f64 = r.hold.thrusts.iter().sum();
+                self.throttle = if flying {
+                    total / (2.0 * self.ctl.hover)
+                } else {
+                    0.0
+                };
+            }
+            None => {
+                // Lost control (ground impact, non-finite state): announce,
+                // disarm, and put the vehicle back on the ground where it is.
+                let reason = format!("{:?}", self.sim.outcome());
+                let x = *self.sim.state();
+                let mut rest = PhysState::zeros();
+                rest[idx::X] = if x[idx::X].is_finite() {
+                    x[idx::X]
+                } else {
+                    0.0
+                };
+                rest[idx::Y] = if x[idx::Y].is_finite() {
+                    x[idx::Y]
+                } else {
+                    0.0
+                };
+                let _ = self.ap.handle(t, &rest, Command::Disarm { force: true });
+                self.sim.set_state(rest);
+                self.ctl.reset_integrators();
+                self.text(
+                    MavSeverity::MAV_SEVERITY_CRITICAL,
+                    &format!("Crash: {reason}; disarmed and reset on the ground"),
+                );
+                // The sim does not advance on a failed step: advance the
+                // clock by one idle hold so time keeps moving.
+                self.ctl.motors = MotorCommand::Off;
+                let _ = self.sim.step(
+                    &mut self.ctl,
+                    &mut Held(Reference::hold(Vec3::zeros())),
+                    None,
+                    None,
+                );
+            }
+        }
+        self.sim.time()
+    }
+
+    /// The flight thread's main loop.
+    pub(super) fn run(mut self, inbound: Receiver<Inbound>, stop: Arc<AtomicBool>) -> FlightStats {
+        let mut pacer = Pacer::new(self.speed, self.sim.time());
+        // The vehicle speaks first.
+        self.service();
+        while !stop.load(Ordering::Relaxed) {
+            let t_next = self.step();
+            let deadline = pacer.deadline(t_next);
+            // Serve messages and streams until just before the deadline.
+            loop {
+                let now = Instant::now();
+                if now + SPIN >= deadline {
+                    break;
+                }
+                let wait = (deadline - now - SPIN).min(Duration::from_millis(5));
+                match inbound.recv_timeout(wait) {
+                    Ok(m) => self.dispatch(m),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => {
+                        std::thread::sleep(wait);
+                    }
+                }
+                self.service();
+            }
+            // Behind schedule (or a short hold): still drain what arrived.
+            while let Ok(m) = inbound.try_recv() {
+                self.dispatch(m);
+            }
+            self.service();
+            spin_until(deadline);
+            pacer.woke(t_next);
+        }
+        self.stats.sim_time = self.sim.time();
+        self.stats.period_error = Percentiles::of(pacer.period_error.samples());
+        self.stats.exec_time = Percentiles::of(self.exec.samples());
+        self.stats.rebases = pacer.rebases;
+        self.stats
+    }
+}
