@@ -44,7 +44,7 @@ impl Carrot {
     }
 
     /// Largest speed along `d` (a non-zero vector) that respects the per-axis limits.
-    fn speed_limit(d: &Vec3, lim: &Limits) -> f64 {
+    pub fn speed_limit(d: &Vec3, lim: &Limits) -> f64 {
         let n = d.norm();
         let h = d.xy().norm();
         let mut v = f64::INFINITY;

@@ -2,9 +2,12 @@
 //! `mod.rs` for the behaviour it implements.
 
 use super::carrot::{Carrot, Limits};
-use super::params::{AutopilotParams, FenceAction, LinkLossAction};
+use super::params::{AutopilotParams, FenceAction, LinkLossAction, MissionExecution};
 use super::types::*;
-use crate::guidance::Reference;
+use crate::guidance::lspb::{self, LspbTrajectory, MissionTiming};
+use crate::guidance::mission::{Mission, Waypoint};
+use crate::guidance::trajectory::TrajectoryReference;
+use crate::guidance::{Reference, ReferenceSource};
 use crate::model::{idx, position, tilt, PhysState, Vec3};
 
 /// A touchdown needs the vehicle stopped this long while commanded lower, s.
@@ -21,6 +24,11 @@ const OFFBOARD_LIFTOFF: f64 = 0.2;
 const OFFBOARD_IN_AIR: f64 = 0.5;
 /// An impact is only looked for while descending faster than this, m/s.
 const IMPACT_MIN_SPEED: f64 = 1.0;
+/// Trajectory mode gives up (and flies the rest in reach mode) when the
+/// vehicle is further than this many `carrot_lead`s from the trajectory point.
+const TRAJECTORY_MAX_ERROR_LEADS: f64 = 2.0;
+/// Trajectory mode starts a segment only from a reference at rest, m/s.
+const TRAJECTORY_START_SPEED: f64 = 1e-3;
 
 /// One motion primitive; every mode is a sequence of these.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,6 +57,35 @@ enum Task {
     },
     /// Follow the offboard setpoint.
     Offboard,
+    /// Follow the planned trajectory segment (`Autopilot::run`).
+    Trajectory,
+}
+
+/// One trajectory segment of a mission flown in trajectory mode: the LSPB
+/// trajectory through a run of consecutive waypoints (see `plan_run`).
+#[derive(Debug, Clone)]
+struct TrajectoryRun {
+    reference: TrajectoryReference,
+    /// Sim time at which the trajectory starts, s.
+    t0: f64,
+    /// Mission index of each waypoint it flies through, in order, and the
+    /// trajectory time at which it passes it, s.
+    items: Vec<(usize, f64)>,
+}
+
+impl TrajectoryRun {
+    fn covers(&self, i: usize) -> bool {
+        self.items.iter().any(|&(k, _)| k == i)
+    }
+    fn is_last(&self, i: usize) -> bool {
+        self.items.last().is_some_and(|&(k, _)| k == i)
+    }
+    fn pass_time(&self, i: usize) -> Option<f64> {
+        self.items.iter().find(|&&(k, _)| k == i).map(|&(_, t)| t)
+    }
+    fn end(&self) -> Vec3 {
+        self.reference.trajectory().sample(f64::INFINITY).0
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,6 +117,17 @@ pub struct Autopilot {
     in_radius_since: Option<f64>,
     item_t0: f64,
     mission_takeoff: bool,
+    /// How the waypoints of the running mission are flown (latched at start).
+    exec: MissionExecution,
+    /// Timed mode: when the current waypoint's leg time ends (sim time, s).
+    timed_until: f64,
+    /// Trajectory mode: the segment being flown.
+    run: Option<TrajectoryRun>,
+    /// Trajectory mode: waypoints up to this mission index fly in reach mode
+    /// (a segment that could not be planned, or tracking was lost).
+    reach_until: Option<usize>,
+    /// Feed-forward acceleration of the reference, m/s^2 (trajectory mode).
+    ff_accel: Vec3,
     // Motion.
     task: Task,
     carrot: Carrot,
@@ -123,6 +171,7 @@ impl Autopilot {
         }
         Ok(Autopilot {
             rate_ref: (params.cps_rate_ref, params.cps_fixed_rate),
+            exec: params.cps_mis_mode,
             p: params,
             mode: FlightMode::Hold,
             armed: false,
@@ -137,6 +186,10 @@ impl Autopilot {
             in_radius_since: None,
             item_t0: 0.0,
             mission_takeoff: false,
+            timed_until: 0.0,
+            run: None,
+            reach_until: None,
+            ff_accel: Vec3::zeros(),
             task: Task::Idle,
             carrot: Carrot::at(home),
             leg_start: home,
@@ -194,11 +247,30 @@ impl Autopilot {
         self.dl_lost
     }
 
+    /// How the waypoints of the running (or last started) mission are flown.
+    pub fn mission_execution(&self) -> MissionExecution {
+        self.exec
+    }
+
     /// Replace the parameters (a PARAM_SET); refused, leaving the old ones,
     /// if invalid. The rate reference in force is kept unless it now lies
-    /// outside the limits, in which case it is clamped into them.
+    /// outside the limits, in which case it is clamped into them. A new
+    /// `CPS_MIS_MODE` applies at the next mission start; while a mission
+    /// flies, a notice says so.
     pub fn set_params(&mut self, params: AutopilotParams) -> Result<(), String> {
         params.validate()?;
+        if params.cps_mis_mode != self.p.cps_mis_mode
+            && self.mode == FlightMode::Mission
+            && !self.finished
+        {
+            let text = format!(
+                "CPS_MIS_MODE {} ({}) applies at the next mission start; this mission continues in {} mode",
+                params.cps_mis_mode.param(),
+                params.cps_mis_mode.name(),
+                self.exec.name()
+            );
+            self.emit(EventKind::Info, Severity::Notice, text);
+        }
         self.rate_ref.0 = self
             .rate_ref
             .0
@@ -376,6 +448,20 @@ impl Autopilot {
         self.started = false;
         self.in_radius_since = None;
         self.mission_takeoff = false;
+        self.end_run();
+        self.reach_until = None;
+    }
+
+    /// Stop following a trajectory segment (the reference stays where it is,
+    /// with its velocity, so that whatever follows brakes smoothly).
+    fn end_run(&mut self) {
+        self.run = None;
+        self.ff_accel = Vec3::zeros();
+        if self.task == Task::Trajectory {
+            self.task = Task::Fly {
+                target: self.stop_point(),
+            };
+        }
     }
 
     fn index_of(&self, seq: u16) -> Option<usize> {
@@ -409,6 +495,7 @@ impl Autopilot {
         if from == FlightMode::Mission && to != FlightMode::Mission {
             self.begun = None;
             self.mission_takeoff = false;
+            self.end_run();
         }
         self.mode = to;
         if from != to {
@@ -633,6 +720,7 @@ impl Autopilot {
                 self.begun = None;
                 self.finished = false;
                 self.in_radius_since = None;
+                self.end_run();
                 self.emit(
                     EventKind::CurrentItemChanged(seq),
                     Severity::Info,
@@ -663,10 +751,15 @@ impl Autopilot {
                     ));
                 }
                 self.speed = Some(v);
+                let when = if self.run.is_some() {
+                    " (from the next trajectory segment)"
+                } else {
+                    ""
+                };
                 self.emit(
                     EventKind::Info,
                     Severity::Info,
-                    format!("Speed set to {v} m/s"),
+                    format!("Speed set to {v} m/s{when}"),
                 );
                 done
             }
@@ -757,6 +850,7 @@ impl Autopilot {
             self.cur = i;
             self.begun = None;
             self.finished = false;
+            self.end_run();
         } else if self.mode == FlightMode::Mission && !self.finished {
             return Ok(Accepted { changed: false });
         }
@@ -766,6 +860,14 @@ impl Autopilot {
         }
         self.set_mode(FlightMode::Mission);
         self.begun = None;
+        self.end_run();
+        self.reach_until = None;
+        self.exec = self.p.cps_mis_mode;
+        self.emit(
+            EventKind::Info,
+            Severity::Info,
+            format!("Mission: waypoints in {} mode", self.exec.name()),
+        );
         Ok(Accepted { changed: true })
     }
 
@@ -837,7 +939,11 @@ impl Autopilot {
             Reference {
                 position: self.carrot.pos,
                 velocity: self.carrot.vel,
-                acceleration: Vec3::zeros(),
+                acceleration: if self.task == Task::Trajectory {
+                    self.ff_accel
+                } else {
+                    Vec3::zeros()
+                },
                 leg_start: self.leg_start,
                 waypoint: self.cur,
                 rate_ref: None,
@@ -1115,6 +1221,10 @@ impl Autopilot {
                 }
                 false
             }
+            Task::Trajectory => {
+                self.follow_trajectory(pos);
+                false
+            }
             Task::Land { xy, descending } => {
                 let c = self.carrot.pos;
                 if !descending {
@@ -1219,10 +1329,24 @@ impl Autopilot {
         self.in_radius_since = None;
         let c = self.carrot.pos;
         match item {
-            NavItem::Waypoint { position, .. } => {
-                self.leg_start = self.waypoint_before(self.cur).unwrap_or(c);
-                self.task = Task::Fly { target: position };
-            }
+            NavItem::Waypoint {
+                position, hold_s, ..
+            } => match self.waypoint_mode() {
+                MissionExecution::Reach => {
+                    self.leg_start = self.waypoint_before(self.cur).unwrap_or(c);
+                    self.task = Task::Fly { target: position };
+                }
+                MissionExecution::Timed => {
+                    self.leg_start = self.waypoint_before(self.cur).unwrap_or(c);
+                    self.task = Task::Fly { target: position };
+                    self.timed_until = t + self.timed_leg_time(&c, &position) + hold_s;
+                }
+                MissionExecution::Trajectory => {
+                    if !self.run.as_ref().is_some_and(|r| r.covers(self.cur)) {
+                        self.begin_run(t);
+                    }
+                }
+            },
             NavItem::Takeoff { altitude } => {
                 let alt = if altitude.is_nan() {
                     self.p.mis_takeoff_alt
@@ -1341,7 +1465,28 @@ impl Autopilot {
         if self.begun != Some(self.cur) {
             self.begin_item(t);
         }
+        if self.begun != Some(self.cur) {
+            return; // a trajectory segment waits for the reference to stop
+        }
+        let waypoint_mode = self.waypoint_mode();
         let reached = match self.mission[self.cur].item {
+            NavItem::Waypoint { .. } if waypoint_mode == MissionExecution::Timed => {
+                t >= self.timed_until
+            }
+            NavItem::Waypoint { .. }
+                if self
+                    .run
+                    .as_ref()
+                    .is_some_and(|r| r.covers(self.cur) && !r.is_last(self.cur)) =>
+            {
+                // Passed by the trajectory (the last waypoint of a segment is
+                // reached as in reach mode once the trajectory has ended).
+                self.run
+                    .as_ref()
+                    .and_then(|r| r.pass_time(self.cur).map(|p| t - r.t0 >= p))
+                    .unwrap_or(false)
+            }
+            NavItem::Waypoint { .. } if self.task == Task::Trajectory => false,
             NavItem::Waypoint {
                 position,
                 hold_s,
@@ -1368,7 +1513,227 @@ impl Autopilot {
             _ => false,
         };
         if reached {
+            let last_of_run = self.run.as_ref().is_some_and(|r| r.is_last(self.cur));
             self.item_reached();
+            if last_of_run {
+                self.end_run();
+            }
         }
+    }
+
+    // ------------------------------------------- timed and trajectory modes
+
+    /// How the current waypoint is flown: the mission's mode, except reach
+    /// for a trajectory segment that could not be planned or tracked.
+    fn waypoint_mode(&self) -> MissionExecution {
+        match (self.exec, self.reach_until) {
+            (MissionExecution::Trajectory, Some(k)) if self.cur <= k => MissionExecution::Reach,
+            (e, _) => e,
+        }
+    }
+
+    /// Timed mode's leg time to `target` from `from`, s: the moving
+    /// reference's own flight time at the speed and acceleration limits
+    /// (the trapezoid `L / v + v / a`, or the triangle `2 sqrt(L / a)` on a
+    /// leg too short to reach `v`). The item's hold time is added by the caller.
+    fn timed_leg_time(&self, from: &Vec3, target: &Vec3) -> f64 {
+        let d = target - from;
+        let len = d.norm();
+        if len < 1e-9 {
+            return 0.0;
+        }
+        let v = Carrot::speed_limit(&d, &self.limits(self.p.mpc_z_vel_max_dn));
+        let a = self.p.carrot_accel;
+        if len >= v * v / a {
+            len / v + v / a
+        } else {
+            2.0 * (len / a).sqrt()
+        }
+    }
+
+    /// The waypoints of the trajectory segment that starts at mission index
+    /// `first` (a waypoint): it and the waypoints after it, across
+    /// control-rate items (which apply as the trajectory passes them), up to
+    /// and including the first waypoint with a hold time (the vehicle stops
+    /// there), and before any other item: take-off, land, RTL, delay, speed
+    /// change and jump items end a segment.
+    fn run_items(&self, first: usize) -> Vec<(usize, Vec3)> {
+        let mut out = Vec::new();
+        for (i, m) in self.mission.iter().enumerate().skip(first) {
+            match m.item {
+                NavItem::Waypoint {
+                    position, hold_s, ..
+                } => {
+                    out.push((i, position));
+                    if hold_s > 0.0 {
+                        break;
+                    }
+                }
+                NavItem::SetRateReference { .. } => {}
+                _ => break,
+            }
+        }
+        out
+    }
+
+    /// Plan and start the trajectory segment beginning at the current item,
+    /// from the reference point once it is at rest (after a take-off it is;
+    /// otherwise it brakes first). A segment that cannot be planned is flown
+    /// in reach mode, announced with the reason.
+    fn begin_run(&mut self, t: f64) {
+        self.end_run();
+        if self.carrot.vel.norm() > TRAJECTORY_START_SPEED {
+            self.task = Task::Fly {
+                target: self.stop_point(),
+            };
+            self.begun = None; // try again next instant
+            return;
+        }
+        let items = self.run_items(self.cur);
+        let Some(&(last, _)) = items.last() else {
+            return;
+        };
+        let first_seq = self.mission[self.cur].seq;
+        let last_seq = self.mission[last].seq;
+        match self.plan_run(&items) {
+            Ok(Some((reference, passes))) => {
+                let traj = reference.trajectory();
+                let text = format!(
+                    "Trajectory: items {first_seq}-{last_seq}, {} waypoint(s), {:.1} s at up to {:.2} m/s",
+                    items.len(),
+                    traj.duration(),
+                    traj.limits().v_max
+                );
+                self.emit(EventKind::Info, Severity::Info, text);
+                self.run = Some(TrajectoryRun {
+                    reference,
+                    t0: t,
+                    items: items.iter().map(|&(i, _)| i).zip(passes).collect(),
+                });
+                self.task = Task::Trajectory;
+            }
+            Ok(None) => {
+                // Every waypoint is where the vehicle already is: reach mode
+                // reaches them at once.
+                self.reach_until = Some(last);
+                self.begin_item(t);
+            }
+            Err(why) => {
+                let text = format!(
+                    "Trajectory refused for items {first_seq}-{last_seq}: {why}; flying them in reach mode"
+                );
+                self.emit(EventKind::Info, Severity::Warning, text);
+                self.reach_until = Some(last);
+                self.begin_item(t);
+            }
+        }
+    }
+
+    /// The LSPB trajectory (thesis eqs. 5.1-5.14, leg times from the speed
+    /// limit, pseudo waypoints of Algorithm 3 so that it passes through
+    /// every interior waypoint) from the reference point through `items`,
+    /// and the time it passes each. Limits: the speed is the largest that
+    /// keeps every leg within the horizontal (`MPC_XY_CRUISE` or the
+    /// DO_CHANGE_SPEED in force), climb and descent limits; the acceleration
+    /// bound is `carrot_accel` on every axis. A plan whose legs still break
+    /// a limit is an error naming the leg, never clamped. `Ok(None)`: nothing
+    /// to fly (every waypoint at the start).
+    #[allow(clippy::type_complexity)]
+    fn plan_run(
+        &self,
+        items: &[(usize, Vec3)],
+    ) -> Result<Option<(TrajectoryReference, Vec<f64>)>, String> {
+        let start = self.carrot.pos;
+        let lim = self.limits(self.p.mpc_z_vel_max_dn);
+        let mut points = vec![start];
+        points.extend(items.iter().map(|&(_, p)| p));
+        let mut v_max = f64::INFINITY;
+        for w in points.windows(2) {
+            let d = w[1] - w[0];
+            if d.norm() > 1e-9 {
+                v_max = v_max.min(Carrot::speed_limit(&d, &lim));
+            }
+        }
+        if !v_max.is_finite() {
+            return Ok(None);
+        }
+        let a = self.p.carrot_accel;
+        let limits = lspb::Limits::new(v_max, Vec3::new(a, a, a)).map_err(|e| e.to_string())?;
+        let distinct = points
+            .windows(2)
+            .filter(|w| (w[1] - w[0]).norm() > 1e-9 * (1.0 + w[0].norm()))
+            .count();
+        let pseudo = distinct >= 2;
+        let traj = LspbTrajectory::plan(&points, &limits, &MissionTiming::Speed, pseudo)
+            .map_err(|e| e.to_string())?;
+        for (j, v) in traj.leg_velocities().iter().enumerate() {
+            let slack = 1.0 + 1e-6;
+            if v.xy().norm() > lim.horizontal * slack
+                || v.z > lim.up * slack
+                || -v.z > lim.down * slack
+            {
+                return Err(format!(
+                    "leg {j} needs ({:.2}, {:.2}, {:.2}) m/s, beyond the speed limits ({} m/s horizontal, {} up, {} down)",
+                    v.x, v.y, v.z, lim.horizontal, lim.up, lim.down
+                ));
+            }
+        }
+        let mission = Mission {
+            name: "trajectory segment".into(),
+            description: String::new(),
+            start,
+            waypoints: items.iter().map(|&(_, p)| Waypoint::at(p, 0.0)).collect(),
+        };
+        let reference = TrajectoryReference::from_trajectory(traj, &mission);
+        let passes = reference.arrivals().to_vec();
+        Ok(Some((reference, passes)))
+    }
+
+    /// Trajectory task: the reference is the trajectory point at this
+    /// instant (position, velocity, feed-forward acceleration); the moving
+    /// reference point follows it, so that a mode change brakes from the
+    /// trajectory's velocity. At the end: hold the last point. A vehicle
+    /// too far from the trajectory point abandons it for reach mode.
+    fn follow_trajectory(&mut self, pos: &Vec3) {
+        let Some(run) = self.run.as_mut() else {
+            self.task = Task::Fly {
+                target: self.stop_point(),
+            };
+            return;
+        };
+        let tau = self.t - run.t0;
+        let r = run.reference.at(tau, &PhysState::zeros());
+        let duration = run.reference.trajectory().duration();
+        let end = run.end();
+        let last = run.items.last().map_or(self.cur, |&(i, _)| i);
+        let error = (r.position - pos).norm();
+        let max_error = TRAJECTORY_MAX_ERROR_LEADS * self.p.carrot_lead;
+        if error > max_error {
+            let text = format!(
+                "Trajectory abandoned: vehicle {error:.2} m from it (limit {max_error:.2} m); reach mode up to the segment's end"
+            );
+            self.emit(EventKind::Info, Severity::Warning, text);
+            self.reach_until = Some(last);
+            self.run = None;
+            self.ff_accel = Vec3::zeros();
+            self.carrot = Carrot::at(*pos);
+            self.task = Task::Fly {
+                target: self.stop_point(),
+            };
+            self.begun = None;
+            return;
+        }
+        if tau >= duration {
+            self.carrot = Carrot::at(end);
+            self.ff_accel = Vec3::zeros();
+            self.task = Task::Fly { target: end };
+            return;
+        }
+        self.carrot = Carrot {
+            pos: r.position,
+            vel: r.velocity,
+        };
+        self.ff_accel = r.acceleration;
+        self.leg_start = r.leg_start;
     }
 }

@@ -32,6 +32,23 @@
 //!   once; after the last item `MissionFinished`, state Complete, HOLD.
 //!   Started while armed on the ground, it takes off to `MIS_TAKEOFF_ALT` first.
 //!   A completed mission restarts from its first item.
+//! - Mission execution modes (`CPS_MIS_MODE`, [`MissionExecution`], latched
+//!   at each mission start): `reach` as above; `timed` (thesis 3.6.2): each
+//!   waypoint is the target for a fixed leg time, the moving reference's own
+//!   flight time over the leg at the limits (trapezoid `L / v + v / a`, or
+//!   `2 sqrt(L / a)`) plus the hold time, reached when it ends, wherever the
+//!   vehicle is; `trajectory` (thesis Chapter 5): from the reference point
+//!   at rest, the LSPB trajectory with pseudo waypoints through a run of
+//!   consecutive waypoints, speed the largest within the horizontal, climb and
+//!   descent limits, acceleration `carrot_accel` per axis, reference
+//!   position, velocity and (window-averaged) acceleration feed-forward. A
+//!   run ends after a waypoint with a hold time and before any non-waypoint
+//!   item except the rate reference (which applies as the trajectory passes
+//!   the waypoint before it). Interior waypoints are reached at the time the
+//!   trajectory passes them; the last one like a `reach` waypoint once the
+//!   trajectory has ended. A run that cannot be planned, or whose tracking
+//!   error exceeds `2 carrot_lead`, is flown in `reach` mode, announced with
+//!   the reason (never a silent clamp).
 //! - RTL climbs to `RTL_RETURN_ALT` above home (or stays higher), flies home at
 //!   cruise speed, lands. LAND descends at `MPC_LAND_SPEED`; touchdown is the
 //!   vehicle stopped (|vz| < 0.1 m/s, horizontal < 0.3 m/s) for 0.5 s while the
@@ -67,16 +84,17 @@
 //! While `motors` is [`MotorCommand::Off`], apply zero thrust instead of the
 //! controller's input, reset its position integrators and skip its
 //! `applied` step (the vehicle rests on the ground; integrating the error
-//! there would wind up). tests/autopilot_scenarios.rs has such a wrapper.
+//! there would wind up): [`gate::MotorGate`] does this.
 //! - The reference carries no yaw (the controller holds psi = 0); waypoint
 //!   yaw is accepted and ignored.
 
 pub mod carrot;
+pub mod gate;
 mod machine;
 pub mod params;
 pub mod types;
 
 pub use crate::guidance::Reference;
 pub use machine::Autopilot;
-pub use params::{AutopilotParams, FenceAction, LinkLossAction};
+pub use params::{AutopilotParams, FenceAction, LinkLossAction, MissionExecution};
 pub use types::*;

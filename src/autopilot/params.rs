@@ -66,6 +66,53 @@ impl FenceAction {
     }
 }
 
+/// How MISSION mode flies the mission's waypoints (`CPS_MIS_MODE`, the
+/// reference modes of DESIGN.md section 3). Items other than NAV_WAYPOINT
+/// (take-off, land, RTL, delay, DO items) behave the same in every mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum MissionExecution {
+    /// 0: PX4's behaviour: the moving reference flies to each waypoint, which
+    /// is reached inside its acceptance radius once its hold time is over.
+    Reach,
+    /// 1: the thesis's time-switched waypoints (3.6.2): each waypoint is the
+    /// target for a fixed leg time, reached or not; the moving reference
+    /// carries the reference there (module docs of `machine`).
+    Timed,
+    /// 2: the Chapter 5 LSPB trajectory through consecutive waypoints,
+    /// tracked with velocity and acceleration feed-forward.
+    Trajectory,
+}
+
+impl MissionExecution {
+    /// From the `CPS_MIS_MODE` value; `None` for an unknown one.
+    pub fn from_param(v: i32) -> Option<Self> {
+        match v {
+            0 => Some(Self::Reach),
+            1 => Some(Self::Timed),
+            2 => Some(Self::Trajectory),
+            _ => None,
+        }
+    }
+
+    /// The `CPS_MIS_MODE` value.
+    pub fn param(self) -> f32 {
+        match self {
+            Self::Reach => 0.0,
+            Self::Timed => 1.0,
+            Self::Trajectory => 2.0,
+        }
+    }
+
+    /// Lower-case name, as STATUSTEXT and the README print it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Reach => "reach",
+            Self::Timed => "timed",
+            Self::Trajectory => "trajectory",
+        }
+    }
+}
+
 /// Tunables of the autopilot state machine (SI units; heights relative to home).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AutopilotParams {
@@ -90,6 +137,9 @@ pub struct AutopilotParams {
     pub mpc_land_speed: f64,
     /// Acceleration of the moving reference point ("carrot"), m/s^2. PX4's
     /// `MPC_ACC_HOR` is 3; 1 here, for the same reason as the cruise speed.
+    /// Also the per-axis acceleration bound of trajectory mode (the `a_max`
+    /// of thesis eq. 5.2), well inside the Hummingbird's thrust-derived
+    /// bound of 7.85 m/s^2 (`lspb::cube_acceleration_bound`).
     pub carrot_accel: f64,
     /// Largest distance the moving reference may lead the vehicle, m (no PX4
     /// equivalent). Keeps every position error the LQR sees well below the
@@ -134,6 +184,10 @@ pub struct AutopilotParams {
     pub cps_rate_min: f64,
     /// `CPS_RATE_MAX`, Hz: highest rate reference accepted.
     pub cps_rate_max: f64,
+    /// `CPS_MIS_MODE`: how missions fly their waypoints. Latched when a
+    /// mission starts (MISSION_START, MISSION mode, a restart or a resume);
+    /// a change while one flies applies at its next start.
+    pub cps_mis_mode: MissionExecution,
 }
 
 impl Default for AutopilotParams {
@@ -164,6 +218,7 @@ impl Default for AutopilotParams {
             cps_fixed_rate: false,
             cps_rate_min: 1.0,
             cps_rate_max: 1000.0,
+            cps_mis_mode: MissionExecution::Reach,
         }
     }
 }
@@ -261,5 +316,13 @@ mod tests {
         assert_eq!(LinkLossAction::from_px4(4), None);
         assert_eq!(FenceAction::from_px4(5), Some(FenceAction::Land));
         assert_eq!(FenceAction::from_px4(9), None);
+        for m in [
+            MissionExecution::Reach,
+            MissionExecution::Timed,
+            MissionExecution::Trajectory,
+        ] {
+            assert_eq!(MissionExecution::from_param(m.param() as i32), Some(m));
+        }
+        assert_eq!(MissionExecution::from_param(3), None);
     }
 }

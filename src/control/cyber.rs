@@ -48,6 +48,29 @@ impl CyberController {
         }
     }
 
+    /// Set the reference gain `k_c`, 1/s (how hard the rate is pulled back
+    /// to `x_c,ref`); refused, keeping the old one, unless finite and >= 0.
+    pub fn set_reference_gain(&mut self, k_c: f64) -> Result<(), String> {
+        if !(k_c.is_finite() && k_c >= 0.0) {
+            return Err(format!("k_c = {k_c} 1/s must be finite and >= 0"));
+        }
+        self.k_c = k_c;
+        Ok(())
+    }
+
+    /// Set the coupling gains on the three position-error components (the
+    /// first three entries of `k_cp`), Hz/(m s): how hard a position error
+    /// pushes the rate up. Refused, keeping the old ones, unless finite and >= 0.
+    pub fn set_position_gains(&mut self, k: f64) -> Result<(), String> {
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(format!(
+                "k_cp (position) = {k} Hz/(m s) must be finite and >= 0"
+            ));
+        }
+        self.k_cp[..3].fill(k);
+        Ok(())
+    }
+
     /// `u_c = k_cp . |X_p - X_p,ref| - k_c (x_c - x_c,ref)`; the state reference
     /// is the reference position and velocity, zeros elsewhere.
     pub fn rate_input(&self, x: &PhysState, r: &Reference, rate_ref: f64) -> f64 {
@@ -131,6 +154,28 @@ mod tests {
         }
         // Equilibrium: k_cp |e| = k_c (x_c - ref) -> x_c = 30 + 10 * 1 / 2 = 35.
         assert!((c.rate - 35.0).abs() < 1e-6, "{}", c.rate);
+    }
+
+    /// Equilibrium `x_c = x_c,ref + k_cp |e| / k_c` (thesis 4.1.1): new gains
+    /// move it, bad ones are refused.
+    #[test]
+    fn gain_setters_move_the_equilibrium_rate() {
+        let settle = |c: &mut CyberController| {
+            let r = Reference::hold(Vec3::new(1.0, 0.0, 0.0));
+            for _ in 0..5000 {
+                c.update(&PhysState::zeros(), &r, 30.0);
+            }
+            c.rate
+        };
+        let mut c = CyberController::new(&params(), 30.0);
+        assert!((settle(&mut c) - 35.0).abs() < 1e-6);
+        c.set_position_gains(40.0).unwrap();
+        assert!((settle(&mut c) - 50.0).abs() < 1e-6, "{}", c.rate);
+        c.set_reference_gain(8.0).unwrap();
+        assert!((settle(&mut c) - 35.0).abs() < 1e-6, "{}", c.rate);
+        assert!(c.set_reference_gain(f64::NAN).is_err());
+        assert!(c.set_position_gains(-1.0).is_err());
+        assert_eq!((c.k_c, c.k_cp[2]), (8.0, 40.0));
     }
 
     #[test]

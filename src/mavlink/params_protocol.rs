@@ -124,12 +124,15 @@ pub fn default_specs() -> Vec<ParamSpec> {
             "Highest control rate x_c,max, Hz (thesis 4.1.1; also the CR normaliser)"),
         ParamSpec::new("CPS_MODE", 0.0, 0.0, 1.0, true,
             "Control-rate mode: 0 co-regulated (thesis 4.1.1), 1 fixed-rate DLQR at CPS_RATE_REF"),
-        // Placeholders: the lead binds these to the tuned gains in params/
-        // (DESIGN.md section 3: the thesis does not print k_c, k_cp).
+        // Defaults replaced by the tuned gains of params/ (DESIGN.md
+        // section 3: the thesis does not print k_c, k_cp); bound to the live
+        // co-regulated controller.
         ParamSpec::new("CPS_K_C", 1.0, 0.0, 1.0e6, false,
-            "Co-regulation gain k_c pulling x_c to x_c,ref, 1/s (placeholder until bound to params/)"),
+            "Co-regulation gain k_c pulling x_c to x_c,ref, 1/s (thesis 4.1.1); applies to the running controller"),
         ParamSpec::new("CPS_K_CP_POS", 1.0, 0.0, 1.0e6, false,
-            "Co-regulation gain k_cp on the position error magnitude, Hz/(m s) (placeholder until bound to params/)"),
+            "Co-regulation gain k_cp on each position-error component |x - x_ref|, |y - y_ref|, |z - z_ref|, Hz/(m s) (thesis 4.1.1); applies to the running controller"),
+        ParamSpec::new("CPS_MIS_MODE", 0.0, 0.0, 2.0, true,
+            "Mission waypoints: 0 reach (PX4: acceptance radius), 1 timed (thesis 3.6.2: fixed leg times), 2 trajectory (thesis Ch. 5 LSPB); latched at mission start"),
     ]
 }
 

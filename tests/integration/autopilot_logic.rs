@@ -537,3 +537,311 @@ fn a_take_off_interrupted_by_hold_counts_as_in_air() {
     assert_eq!(a.landed_state(), LandedState::InAir);
     assert_eq!(a.update(0.52, &at(0.3)).motors, MotorCommand::Flying);
 }
+
+// ------------------------------------------- timed and trajectory missions
+
+fn wp3(seq: u16, x: f64, y: f64, z: f64, hold_s: f64) -> MissionItem {
+    MissionItem {
+        seq,
+        item: NavItem::Waypoint {
+            position: Vec3::new(x, y, z),
+            hold_s,
+            acceptance_radius: f64::NAN,
+            yaw: None,
+        },
+    }
+}
+
+/// The state of a vehicle that flies its reference exactly.
+fn on_reference(r: &Reference) -> PhysState {
+    let mut x = PhysState::zeros();
+    for k in 0..3 {
+        x[idx::X + k] = r.position[k];
+        x[idx::VX + k] = r.velocity[k];
+    }
+    x
+}
+
+/// Airborne in HOLD at (0, 0, 2.5) with `mode` for missions: the
+/// autopilot, its reference and the sim time, s.
+fn hovering(mode: MissionExecution) -> (Autopilot, Reference, f64) {
+    let p = AutopilotParams {
+        cps_mis_mode: mode,
+        ..Default::default()
+    };
+    let mut a = Autopilot::new(p, Vec3::zeros()).unwrap();
+    a.handle(0.0, &at(0.0), Command::Arm).unwrap();
+    a.handle(0.0, &at(0.0), Command::Takeoff { altitude: None })
+        .unwrap();
+    let mut r = a.update(0.0, &at(0.0)).reference;
+    let mut t = 0.0;
+    while a.mode() != FlightMode::Hold {
+        t += 0.02;
+        r = a.update(t, &on_reference(&r)).reference;
+        assert!(t < 20.0, "take-off did not finish");
+    }
+    (a, r, t)
+}
+
+/// Fly a perfect follower at 50 Hz from `t0` until the mission finishes;
+/// returns the (time, reference, events) of every instant.
+fn follow(
+    a: &mut Autopilot,
+    mut r: Reference,
+    t0: f64,
+    t_max: f64,
+) -> Vec<(f64, Reference, Vec<Event>)> {
+    let mut out = Vec::new();
+    let mut t = t0;
+    while t < t0 + t_max {
+        t += 0.02;
+        let o = a.update(t, &on_reference(&r));
+        r = o.reference;
+        let done = o
+            .events
+            .iter()
+            .any(|e| e.kind == EventKind::MissionFinished);
+        out.push((t, r, o.events));
+        if done {
+            break;
+        }
+    }
+    out
+}
+
+fn reached(trace: &[(f64, Reference, Vec<Event>)]) -> Vec<(u16, f64)> {
+    trace
+        .iter()
+        .flat_map(|(t, _, ev)| {
+            ev.iter().filter_map(move |e| match e.kind {
+                EventKind::ItemReached(s) => Some((s, *t)),
+                _ => None,
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn trajectory_mode_flies_a_smooth_lspb_and_passes_items_in_order() {
+    let (mut a, r, t0) = hovering(MissionExecution::Trajectory);
+    a.replace_mission(vec![
+        wp3(0, 4.0, 0.0, 2.5, 0.0),
+        wp3(1, 4.0, 4.0, 3.0, 0.0),
+        MissionItem {
+            seq: 2,
+            item: NavItem::SetRateReference {
+                hz: 60.0,
+                fixed_rate: false,
+            },
+        },
+        wp3(3, 0.0, 4.0, 3.0, 0.0),
+        wp3(4, 0.0, 0.0, 2.5, 0.0),
+    ])
+    .unwrap();
+    a.handle(
+        t0,
+        &on_reference(&r),
+        Command::MissionStart { first_item: None },
+    )
+    .unwrap();
+    let trace = follow(&mut a, r, t0, 60.0);
+    let got = reached(&trace);
+    let seqs: Vec<u16> = got.iter().map(|g| g.0).collect();
+    assert_eq!(seqs, vec![0, 1, 3, 4]);
+    assert_eq!(a.mission_status().state, MissionState::Complete);
+    let planned = trace
+        .iter()
+        .flat_map(|(_, _, ev)| ev.iter())
+        .filter(|e| e.text.starts_with("Trajectory: items 0-4"))
+        .count();
+    assert_eq!(planned, 1, "one trajectory segment through every waypoint");
+    // Smooth: speed within 2 m/s, climb within 1 m/s, accelerations within
+    // 1 m/s^2 per axis, the position moving only as fast as the velocity.
+    let (mut vmax, mut amax, mut jump, mut ff_seen) = (0.0f64, 0.0f64, 0.0f64, false);
+    for w in trace.windows(2) {
+        let (r0, r1) = (&w[0].1, &w[1].1);
+        vmax = vmax.max(r1.velocity.xy().norm());
+        assert!(r1.velocity.z.abs() <= 1.0 + 1e-9);
+        amax = amax.max(r1.acceleration.amax());
+        ff_seen |= r1.acceleration.norm() > 0.1;
+        jump = jump.max((r1.position - r0.position).norm());
+    }
+    assert!(vmax <= 2.0 + 1e-9 && vmax > 1.9, "peak speed {vmax}");
+    assert!(amax <= 1.0 + 1e-9, "feed-forward {amax}");
+    assert!(ff_seen, "no acceleration feed-forward");
+    assert!(jump <= 2.0 * 0.02 + 1e-9, "reference jumped {jump} m");
+    // The rate item applies as the trajectory passes waypoint 1.
+    let t1 = got[1].1;
+    let rate_at = |t: f64| {
+        trace
+            .iter()
+            .find(|(tt, _, _)| *tt >= t)
+            .and_then(|(_, r, _)| r.rate_ref)
+    };
+    assert_eq!(rate_at(t1 - 0.02), Some(30.0));
+    assert_eq!(rate_at(t1 + 0.02), Some(60.0));
+    // Pseudo waypoints: the reference passes through every waypoint.
+    for (k, p) in [
+        Vec3::new(4.0, 0.0, 2.5),
+        Vec3::new(4.0, 4.0, 3.0),
+        Vec3::new(0.0, 4.0, 3.0),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let d = trace
+            .iter()
+            .map(|(_, r, _)| (r.position - p).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 0.05, "waypoint {k} passed {d:.3} m away");
+    }
+}
+
+#[test]
+fn trajectory_segments_end_at_stopping_items() {
+    let (mut a, r, t0) = hovering(MissionExecution::Trajectory);
+    a.replace_mission(vec![
+        wp3(0, 3.0, 0.0, 2.5, 0.0),
+        wp3(1, 3.0, 3.0, 2.5, 1.0), // hold: the vehicle stops here
+        wp3(2, 0.0, 3.0, 2.5, 0.0),
+        MissionItem {
+            seq: 3,
+            item: NavItem::ChangeSpeed { speed: 1.0 },
+        },
+        wp3(4, 0.0, 0.0, 2.5, 0.0),
+        wp3(5, 1.0, 0.0, 2.5, 0.0),
+        MissionItem {
+            seq: 6,
+            item: NavItem::Delay { seconds: 1.0 },
+        },
+        wp3(7, 2.0, 0.0, 2.5, 0.0),
+    ])
+    .unwrap();
+    a.handle(
+        t0,
+        &on_reference(&r),
+        Command::MissionStart { first_item: None },
+    )
+    .unwrap();
+    let trace = follow(&mut a, r, t0, 80.0);
+    let seqs: Vec<u16> = reached(&trace).iter().map(|g| g.0).collect();
+    assert_eq!(seqs, vec![0, 1, 2, 4, 5, 6, 7]);
+    let segments: Vec<String> = trace
+        .iter()
+        .flat_map(|(_, _, ev)| ev.iter())
+        .filter(|e| e.text.starts_with("Trajectory: items"))
+        .map(|e| e.text.clone())
+        .collect();
+    assert_eq!(segments.len(), 4, "{segments:#?}");
+    assert!(segments[0].starts_with("Trajectory: items 0-1"));
+    assert!(segments[1].starts_with("Trajectory: items 2-2"));
+    assert!(segments[2].starts_with("Trajectory: items 4-5") && segments[2].contains("1.00 m/s"));
+    assert!(segments[3].starts_with("Trajectory: items 7-7"));
+}
+
+#[test]
+fn mission_mode_change_in_flight_waits_for_the_next_start() {
+    let (mut a, r, t0) = hovering(MissionExecution::Reach);
+    a.replace_mission(vec![wp3(0, 3.0, 0.0, 2.5, 0.0), wp3(1, 0.0, 0.0, 2.5, 0.0)])
+        .unwrap();
+    a.handle(
+        t0,
+        &on_reference(&r),
+        Command::MissionStart { first_item: None },
+    )
+    .unwrap();
+    let o = a.update(t0 + 0.02, &on_reference(&r));
+    let p = AutopilotParams {
+        cps_mis_mode: MissionExecution::Trajectory,
+        ..a.params().clone()
+    };
+    a.set_params(p).unwrap();
+    let o2 = a.update(t0 + 0.04, &on_reference(&o.reference));
+    assert!(
+        o2.events
+            .iter()
+            .any(|e| e.text.contains("applies at the next mission start")),
+        "{:#?}",
+        o2.events
+    );
+    assert_eq!(a.mission_execution(), MissionExecution::Reach);
+    let trace = follow(&mut a, o2.reference, t0 + 0.04, 40.0);
+    assert_eq!(a.mission_status().state, MissionState::Complete);
+    let r = trace.last().unwrap().1;
+    let t = trace.last().unwrap().0;
+    a.handle(
+        t,
+        &on_reference(&r),
+        Command::MissionStart { first_item: None },
+    )
+    .unwrap();
+    assert_eq!(a.mission_execution(), MissionExecution::Trajectory);
+}
+
+#[test]
+fn trajectory_is_abandoned_for_reach_when_the_vehicle_cannot_follow() {
+    let (mut a, r, t0) = hovering(MissionExecution::Trajectory);
+    a.replace_mission(vec![wp3(0, 8.0, 0.0, 2.5, 0.0), wp3(1, 8.0, 8.0, 2.5, 0.0)])
+        .unwrap();
+    let stuck = on_reference(&r);
+    a.handle(t0, &stuck, Command::MissionStart { first_item: None })
+        .unwrap();
+    let mut warned = None;
+    let mut t = t0;
+    let mut max_gap: f64 = 0.0;
+    for _ in 0..1000 {
+        t += 0.02;
+        let o = a.update(t, &stuck);
+        if let Some(e) = o
+            .events
+            .iter()
+            .find(|e| e.text.starts_with("Trajectory abandoned"))
+        {
+            assert_eq!(e.severity, Severity::Warning);
+            warned = Some(t);
+        }
+        if warned.is_some() {
+            max_gap = max_gap.max((o.reference.position - r.position).norm());
+        }
+    }
+    assert!(warned.is_some(), "no warning");
+    // Reach mode from then on: the moving reference stays within its lead.
+    assert!(
+        max_gap <= 1.0 + 1e-9,
+        "reference {max_gap} m from the vehicle"
+    );
+    assert_eq!(a.mode(), FlightMode::Mission);
+}
+
+#[test]
+fn timed_mode_switches_waypoints_on_the_leg_times() {
+    let (mut a, r, t0) = hovering(MissionExecution::Timed);
+    a.replace_mission(vec![
+        wp3(0, 4.0, 0.0, 2.5, 0.0),
+        wp3(1, 4.0, 1.0, 2.5, 2.0),
+        wp3(2, 4.0, 1.0, 2.5, 0.0),
+    ])
+    .unwrap();
+    a.handle(
+        t0,
+        &on_reference(&r),
+        Command::MissionStart { first_item: None },
+    )
+    .unwrap();
+    let trace = follow(&mut a, r, t0, 30.0);
+    let got = reached(&trace);
+    assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), vec![0, 1, 2]);
+    // Leg times at 2 m/s and 1 m/s^2: 4 m is a trapezoid, 4/2 + 2/1 = 4 s;
+    // 1 m a triangle, 2 sqrt(1/1) = 2 s, plus its 2 s hold; a leg of
+    // length zero lasts 0 s. Each switch lands on the first 20 ms instant.
+    let legs = [4.0, 4.0, 0.0];
+    let mut t = t0;
+    for (k, (leg, (_, at))) in legs.iter().zip(&got).enumerate() {
+        t += leg;
+        assert!(
+            *at >= t - 1e-9 && *at < t + 0.05,
+            "item {k} at {at}, leg ends {t}"
+        );
+        t = *at;
+    }
+}

@@ -1,75 +1,18 @@
 //! The autopilot in closed loop with the real plant (nonlinear model, ground
 //! plane, rotor saturation) and the thesis DLQR at 50 Hz: take-off, a mission
 //! with an implicit take-off, landing and auto-disarm, RTL, data-link loss and
-//! the geofence. The flight thread's motor gating is reproduced by `Gated`.
+//! the geofence. The controller flies behind the flight thread's motor gate
+//! (`coreg::autopilot::gate::MotorGate`).
 
+use coreg::autopilot::gate::MotorGate;
 use coreg::autopilot::*;
 use coreg::control::coregulated::CoRegulated;
 use coreg::control::gains::GainSourceKind;
 use coreg::control::physical::FixedRateDlqr;
+use coreg::guidance::lspb::{Limits, LspbTrajectory, MissionTiming};
 use coreg::guidance::ReferenceSource;
-use coreg::model::rotors::Actuation;
-use coreg::model::{tilt, Input, Params, PhysState, Vec3};
-use coreg::sim::{
-    Command as CtlCommand, ControlCounters, Controller, EngineConfig, Ground, Simulation,
-};
-
-/// The controller under test.
-enum Inner {
-    Dlqr(Box<FixedRateDlqr>),
-    Coreg(CoRegulated),
-}
-
-impl Inner {
-    fn get(&mut self) -> &mut dyn Controller {
-        match self {
-            Inner::Dlqr(c) => c.as_mut(),
-            Inner::Coreg(c) => c,
-        }
-    }
-    fn reset_integrators(&mut self) {
-        match self {
-            Inner::Dlqr(c) => c.law.integrator = Vec3::zeros(),
-            Inner::Coreg(c) => c.law.integrator = Vec3::zeros(),
-        }
-    }
-}
-
-/// The controller, or zero thrust while the motors are off (integrators
-/// reset), as the flight thread will gate it.
-struct Gated {
-    inner: Inner,
-    motors: MotorCommand,
-    hover: f64,
-}
-
-impl Controller for Gated {
-    fn command(&mut self, t: f64, x: &PhysState, r: &Reference) -> CtlCommand {
-        match self.motors {
-            MotorCommand::Flying => self.inner.get().command(t, x, r),
-            MotorCommand::Off => {
-                self.inner.reset_integrators();
-                CtlCommand {
-                    input: Input::new(0.0, 0.0, 0.0, -self.hover),
-                    period: 0.02,
-                    rate_input: 0.0,
-                    rate_ref: 50.0,
-                }
-            }
-        }
-    }
-    fn applied(&mut self, a: &Actuation, x: &PhysState, r: &Reference, period: f64) {
-        if self.motors == MotorCommand::Flying {
-            self.inner.get().applied(a, x, r, period);
-        }
-    }
-    fn counters(&self) -> ControlCounters {
-        ControlCounters::default()
-    }
-    fn label(&self) -> String {
-        "gated".into()
-    }
-}
+use coreg::model::{tilt, Params, PhysState, Vec3};
+use coreg::sim::{EngineConfig, Ground, Simulation};
 
 /// Hands the simulation the autopilot's reference of this control instant.
 struct Held(Reference);
@@ -80,9 +23,20 @@ impl ReferenceSource for Held {
     }
 }
 
+/// The thesis DLQR at 50 Hz behind the motor gate (the gate always carries a
+/// co-regulated controller too; it is not in force).
+pub fn dlqr_50hz(p: &Params) -> MotorGate {
+    let cyber = p.cyber.clone().expect("[cyber] section");
+    let coreg = CoRegulated::new(p, &cyber, 50.0, GainSourceKind::Fprb).expect("co-regulated");
+    let mut gate = MotorGate::new(coreg, p.vehicle.mass * p.vehicle.gravity);
+    gate.set_dlqr(50.0, FixedRateDlqr::design(p, 0.02).expect("DLQR at 50 Hz"));
+    gate.use_fixed_rate(true);
+    gate
+}
+
 struct Rig {
     sim: Simulation,
-    ctl: Gated,
+    ctl: MotorGate,
     ap: Autopilot,
     events: Vec<Event>,
     last_ref: Option<Vec3>,
@@ -90,6 +44,8 @@ struct Rig {
     max_ref_jump: f64,
     /// Largest tilt seen, rad.
     max_tilt: f64,
+    /// Every flying control instant: time, vehicle position, reference.
+    trace: Vec<(f64, Vec3, Reference)>,
 }
 
 impl Rig {
@@ -106,18 +62,13 @@ impl Rig {
         };
         Rig {
             sim: Simulation::new(&p.vehicle, config, PhysState::zeros(), false),
-            ctl: Gated {
-                inner: Inner::Dlqr(Box::new(
-                    FixedRateDlqr::design(&p, 0.02).expect("DLQR at 50 Hz"),
-                )),
-                motors: MotorCommand::Off,
-                hover: p.vehicle.mass * p.vehicle.gravity,
-            },
+            ctl: dlqr_50hz(&p),
             ap: Autopilot::new(params, Vec3::zeros()).expect("valid params"),
             events: Vec::new(),
             last_ref: None,
             max_ref_jump: 0.0,
             max_tilt: 0.0,
+            trace: Vec::new(),
         }
     }
 
@@ -143,6 +94,8 @@ impl Rig {
                 self.max_ref_jump = self.max_ref_jump.max((out.reference.position - r0).norm());
             }
             self.last_ref = Some(out.reference.position);
+            self.trace
+                .push((self.sim.time(), self.pos(), out.reference));
         } else {
             self.last_ref = None;
         }
@@ -639,8 +592,9 @@ fn co_regulated_controller_flies_a_mission_at_its_own_rates() {
     let mut rig = Rig::new(AutopilotParams::default());
     let p = Params::hummingbird();
     let cyber = p.cyber.clone().unwrap();
-    rig.ctl.inner = Inner::Coreg(
+    rig.ctl = MotorGate::new(
         CoRegulated::new(&p, &cyber, 30.0, GainSourceKind::Fprb).expect("co-regulated"),
+        p.vehicle.mass * p.vehicle.gravity,
     );
     rig.ap
         .replace_mission(vec![
@@ -682,4 +636,214 @@ fn co_regulated_controller_flies_a_mission_at_its_own_rates() {
     // period flows through the autopilot's timers without harm.
     assert!(shortest > 1.0 / 1000.0 && longest < 1.0 / 20.0);
     assert!(rig.max_tilt.to_degrees() < 30.0);
+}
+
+// ------------------------------------------- timed and trajectory missions
+
+fn with_mode(mode: MissionExecution) -> AutopilotParams {
+    AutopilotParams {
+        cps_mis_mode: mode,
+        ..Default::default()
+    }
+}
+
+fn reached_seqs(rig: &Rig) -> Vec<u16> {
+    rig.events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::ItemReached(s) => Some(s),
+            _ => None,
+        })
+        .collect()
+}
+
+/// A square-ish loop with a climb: corners of 90 and 135 degrees.
+fn loop_mission() -> Vec<MissionItem> {
+    vec![
+        wp(0, 5.0, 0.0, 2.5),
+        wp(1, 5.0, 5.0, 3.0),
+        wp(2, 0.0, 5.0, 3.0),
+        wp(3, 0.0, 0.0, 2.5),
+    ]
+}
+
+/// Fly `loop_mission` in trajectory mode from an implicit take-off and
+/// return (max |vehicle - reference| while on the trajectory, max |reference
+/// - independently planned LSPB|, trajectory duration).
+fn fly_trajectory_loop(rig: &mut Rig) -> (f64, f64, f64) {
+    rig.ap.replace_mission(loop_mission()).unwrap();
+    rig.cmd(Command::Arm).unwrap();
+    rig.cmd(Command::MissionStart { first_item: None }).unwrap();
+    let ok = rig.run_until(60.0, |r| {
+        r.saw(|k| *k == EventKind::MissionFinished).is_some()
+    });
+    assert!(ok, "events {:#?}", rig.events);
+    assert_eq!(reached_seqs(rig), vec![0, 1, 2, 3]);
+    assert_eq!(rig.ap.mission_status().state, MissionState::Complete);
+    let start_event = rig
+        .events
+        .iter()
+        .find(|e| e.text.starts_with("Trajectory: items 0-3"))
+        .expect("one trajectory segment")
+        .clone();
+    // The same LSPB planned here from the documented limits: 2 m/s
+    // (MPC_XY_CRUISE), 1 m/s^2 per axis, pseudo waypoints, from the point
+    // where the take-off ended.
+    let t0 = start_event.t;
+    let (_, _, r0) = rig
+        .trace
+        .iter()
+        .find(|(t, _, _)| *t >= t0 - 1e-9)
+        .copied()
+        .expect("trace at the start");
+    let mut points = vec![r0.position];
+    points.extend(loop_mission().iter().map(|m| match m.item {
+        NavItem::Waypoint { position, .. } => position,
+        _ => unreachable!(),
+    }));
+    let lim = Limits::new(2.0, Vec3::new(1.0, 1.0, 1.0)).unwrap();
+    let traj = LspbTrajectory::plan(&points, &lim, &MissionTiming::Speed, true).unwrap();
+    let (mut track, mut plan_gap) = (0.0f64, 0.0f64);
+    for (t, pos, r) in &rig.trace {
+        let tau = t - t0;
+        if !(0.0..=traj.duration()).contains(&tau) {
+            continue;
+        }
+        plan_gap = plan_gap.max((traj.sample(tau).0 - r.position).norm());
+        track = track.max((pos - r.position).norm());
+    }
+    (track, plan_gap, traj.duration())
+}
+
+#[test]
+fn trajectory_mission_tracks_the_lspb_with_dlqr() {
+    let mut rig = Rig::new(with_mode(MissionExecution::Trajectory));
+    let (track, plan_gap, duration) = fly_trajectory_loop(&mut rig);
+    eprintln!(
+        "trajectory (DLQR 50 Hz): {duration:.1} s, max tracking error {track:.3} m, reference vs LSPB {plan_gap:.1e} m, max tilt {:.1} deg",
+        rig.max_tilt.to_degrees()
+    );
+    assert!(
+        plan_gap < 1e-9,
+        "the reference is not the LSPB: {plan_gap} m"
+    );
+    assert!(track < 0.10, "tracking error {track} m");
+}
+
+#[test]
+fn trajectory_mission_tracks_the_lspb_co_regulated() {
+    let mut rig = Rig::new(with_mode(MissionExecution::Trajectory));
+    let p = Params::hummingbird();
+    let cyber = p.cyber.clone().unwrap();
+    rig.ctl = MotorGate::new(
+        CoRegulated::new(&p, &cyber, 30.0, GainSourceKind::Schedule).expect("co-regulated"),
+        p.vehicle.mass * p.vehicle.gravity,
+    );
+    let (track, plan_gap, duration) = fly_trajectory_loop(&mut rig);
+    eprintln!(
+        "trajectory (co-regulated, 30 Hz reference): {duration:.1} s, max tracking error {track:.3} m, reference vs LSPB {plan_gap:.1e} m",
+    );
+    assert!(
+        plan_gap < 1e-9,
+        "the reference is not the LSPB: {plan_gap} m"
+    );
+    assert!(track < 0.15, "tracking error {track} m");
+}
+
+#[test]
+fn trajectory_mission_with_stops_rate_item_and_landing() {
+    let mut rig = Rig::new(with_mode(MissionExecution::Trajectory));
+    rig.ap
+        .replace_mission(vec![
+            MissionItem {
+                seq: 0,
+                item: NavItem::Takeoff { altitude: 2.0 },
+            },
+            wp(1, 3.0, 0.0, 2.0),
+            MissionItem {
+                seq: 2,
+                item: NavItem::SetRateReference {
+                    hz: 100.0,
+                    fixed_rate: true,
+                },
+            },
+            wp(3, 3.0, 3.0, 2.0),
+            MissionItem {
+                seq: 4,
+                item: NavItem::Delay { seconds: 0.5 },
+            },
+            MissionItem {
+                seq: 5,
+                item: NavItem::ChangeSpeed { speed: 1.0 },
+            },
+            wp(6, 0.0, 3.0, 2.0),
+            MissionItem {
+                seq: 7,
+                item: NavItem::Land { position: None },
+            },
+        ])
+        .unwrap();
+    rig.cmd(Command::Arm).unwrap();
+    rig.cmd(Command::MissionStart { first_item: None }).unwrap();
+    let mut rate_at_item3 = None;
+    let ok = rig.run_until(60.0, |r| {
+        if rate_at_item3.is_none() && r.ap.mission_status().current_seq == 3 {
+            rate_at_item3 = Some(r.ap.rate_reference());
+        }
+        r.saw(|k| *k == EventKind::MissionFinished).is_some()
+    });
+    assert!(ok, "events {:#?}", rig.events);
+    assert_eq!(reached_seqs(&rig), vec![0, 1, 3, 4, 6, 7]);
+    // The rate item applied once the trajectory passed waypoint 1.
+    assert_eq!(rate_at_item3, Some((100.0, true)));
+    let segments = rig
+        .events
+        .iter()
+        .filter(|e| e.text.starts_with("Trajectory: items"))
+        .count();
+    assert_eq!(segments, 2, "split at the delay and the speed change");
+    assert_eq!(rig.ap.landed_state(), LandedState::OnGround);
+    assert!(
+        (rig.pos() - Vec3::new(0.0, 3.0, 0.0)).norm() < 0.3,
+        "landed at {:?}",
+        rig.pos()
+    );
+}
+
+#[test]
+fn timed_mission_reaches_items_on_time_and_completes() {
+    let mut rig = Rig::new(with_mode(MissionExecution::Timed));
+    rig.ap
+        .replace_mission(vec![wp(0, 4.0, 0.0, 2.5), wp(1, 4.0, 4.0, 2.5)])
+        .unwrap();
+    rig.cmd(Command::Arm).unwrap();
+    rig.cmd(Command::MissionStart { first_item: None }).unwrap();
+    let ok = rig.run_until(40.0, |r| {
+        r.saw(|k| *k == EventKind::MissionFinished).is_some()
+    });
+    assert!(ok, "events {:#?}", rig.events);
+    assert_eq!(reached_seqs(&rig), vec![0, 1]);
+    // Each 4 m leg is the target for 4 / 2 + 2 / 1 = 4 s (module docs).
+    let switches: Vec<(u16, f64)> = rig
+        .events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::ItemReached(s) => Some((s, e.t)),
+            _ => None,
+        })
+        .collect();
+    let gap = switches[1].1 - switches[0].1;
+    assert!((gap - 4.0).abs() < 0.05, "leg time {gap} s");
+    let targets = [Vec3::new(4.0, 0.0, 2.5), Vec3::new(4.0, 4.0, 2.5)];
+    for (s, t) in switches {
+        let (_, p, _) = rig
+            .trace
+            .iter()
+            .find(|(tt, _, _)| *tt >= t - 1e-9)
+            .copied()
+            .expect("flying at the switch");
+        let d = (p - targets[s as usize]).norm();
+        eprintln!("timed: item {s} switched at {t:.2} s with the vehicle {d:.2} m from it");
+        assert!(d < 0.5, "item {s}: {d} m away at the switch");
+    }
 }

@@ -817,3 +817,68 @@ fn hostile_messages_while_a_mission_flies() {
         MavResult::MAV_RESULT_ACCEPTED
     );
 }
+
+/// CPS_MIS_MODE = 2 over PARAM_SET, then a MISSION_START on the ground: an
+/// implicit take-off, the LSPB trajectory through the waypoints, every
+/// MISSION_ITEM_REACHED in order and mission_state COMPLETE.
+#[test]
+fn trajectory_mode_mission_over_mavlink() {
+    let mut g = Gcs::start(10.0);
+    g.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
+        param_value: 2.0,
+        target_system: 1,
+        target_component: 1,
+        param_id: param_id("CPS_MIS_MODE"),
+        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+    }));
+    let echo = g.wait(
+        3.0,
+        |m| matches!(m, MavMessage::PARAM_VALUE(v) if *v.param_id == *param_id("CPS_MIS_MODE")),
+    );
+    match echo {
+        Some(MavMessage::PARAM_VALUE(v)) => assert_eq!(v.param_value, 2.0),
+        other => panic!("no CPS_MIS_MODE echo: {other:?}"),
+    }
+    let items = [
+        wp_int(0, 0.0, 3.0, 2.5),
+        wp_int(1, 3.0, 3.0, 3.0),
+        wp_int(2, 3.0, 0.0, 3.0),
+    ];
+    assert_eq!(
+        upload(&mut g, &items, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
+    let n = f32::NAN;
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    let mut reached = Vec::new();
+    let mut planned = false;
+    let done = g.wait(40.0, |m| {
+        match m {
+            MavMessage::MISSION_ITEM_REACHED(r) if !reached.contains(&r.seq) => {
+                reached.push(r.seq)
+            }
+            MavMessage::STATUSTEXT(s) => {
+                let text = String::from_utf8_lossy(&s.text[..]).into_owned();
+                planned |= text.starts_with("Trajectory: items 0-2");
+            }
+            _ => {}
+        }
+        matches!(m, MavMessage::MISSION_CURRENT(c) if c.mission_state == MissionState::MISSION_STATE_COMPLETE)
+    });
+    assert!(
+        done.is_some(),
+        "mission did not complete; reached {reached:?}"
+    );
+    assert_eq!(reached, vec![0, 1, 2]);
+    assert!(planned, "no trajectory STATUSTEXT");
+}

@@ -19,10 +19,8 @@ mod params;
 
 use super::pacing::{spin_until, Pacer, Percentiles, Ring, SPIN};
 use super::ServeConfig;
+use crate::autopilot::gate::MotorGate;
 use crate::autopilot::{Autopilot, AutopilotParams, Command, MotorCommand, Reference};
-use crate::control::coregulated::CoRegulated;
-use crate::control::gains::GainSourceKind;
-use crate::control::physical::FixedRateDlqr;
 use crate::mavlink::commands::Context;
 use crate::mavlink::dialect::*;
 use crate::mavlink::frames::GeoOrigin;
@@ -41,7 +39,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Pacing and work figures of one daemon run (returned by `Daemon::stop`).
-use controller::{Clock, Gated, Held};
+use controller::{gated_controller, Clock, Held};
 use params::{bind_params, param_table};
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -79,7 +77,7 @@ pub(super) struct Vehicle {
     origin: GeoOrigin,
     speed: f64,
     sim: Simulation,
-    ctl: Gated,
+    ctl: MotorGate,
     ap: Autopilot,
     ap_params: AutopilotParams,
     store: MissionStore,
@@ -109,7 +107,7 @@ impl Vehicle {
         };
         let vehicle_id = MavId::new(cfg.sysid, 1);
         let base = AutopilotParams::with_cyber(&cyber);
-        let mut table = param_table(vehicle_id, &base, cyber.k_c);
+        let mut table = param_table(vehicle_id, &base, &cyber);
         if let Some(dir) = &cfg.state_dir {
             match crate::daemon::state::read(dir) {
                 Ok(Some(text)) => match table.apply_state_str(&text) {
@@ -133,21 +131,7 @@ impl Vehicle {
         }
         let ap = Autopilot::new(ap_params.clone(), Vec3::zeros()).map_err(anyhow::Error::msg)?;
         let rate_ref = ap.rate_reference();
-        let coreg = CoRegulated::new(&params, &cyber, rate_ref.0, GainSourceKind::Schedule)?;
-        let mut ctl = Gated {
-            coreg: Box::new(coreg),
-            dlqr: None,
-            fixed: false,
-            motors: MotorCommand::Off,
-            hover: params.vehicle.mass * params.vehicle.gravity,
-        };
-        if rate_ref.1 {
-            ctl.dlqr = Some((
-                rate_ref.0,
-                Box::new(FixedRateDlqr::design(&params, 1.0 / rate_ref.0)?),
-            ));
-            ctl.fixed = true;
-        }
+        let ctl = gated_controller(&params, &cyber, rate_ref)?;
         let engine = EngineConfig {
             t_stop: f64::INFINITY,
             sample_dt: 0.01,
@@ -322,6 +306,7 @@ impl Vehicle {
         self.autopilot_events(out.events);
         self.sync_mission_current(false);
         self.apply_rate_ref(out.rate_ref);
+        self.apply_cyber_gains();
         self.ctl.motors = out.motors;
         let mut reference = out.reference;
         reference.rate_ref = Some(self.rate_ref.0);
@@ -345,7 +330,7 @@ impl Vehicle {
                 self.battery.drain(power, period);
                 let total: f64 = r.hold.thrusts.iter().sum();
                 self.throttle = if flying {
-                    total / (2.0 * self.ctl.hover)
+                    total / (2.0 * self.ctl.hover_thrust)
                 } else {
                     0.0
                 };
