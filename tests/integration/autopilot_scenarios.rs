@@ -727,7 +727,7 @@ fn trajectory_mission_tracks_the_lspb_with_dlqr() {
         plan_gap < 1e-9,
         "the reference is not the LSPB: {plan_gap} m"
     );
-    assert!(track < 0.10, "tracking error {track} m");
+    assert!(track < 0.06, "tracking error {track} m");
 }
 
 #[test]
@@ -747,7 +747,7 @@ fn trajectory_mission_tracks_the_lspb_co_regulated() {
         plan_gap < 1e-9,
         "the reference is not the LSPB: {plan_gap} m"
     );
-    assert!(track < 0.15, "tracking error {track} m");
+    assert!(track < 0.06, "tracking error {track} m");
 }
 
 #[test]
