@@ -31,6 +31,12 @@ pub struct ExperimentArgs {
     /// Skip the PNG figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// Telemetry: `--rrd FILE` records every flight of the comparison into
+    /// one recording, each under `flights/<mission>_<controller>`, so that
+    /// their paths overlay in one 3D view (no telemetry unless a sink is given).
+    #[cfg(feature = "telemetry")]
+    #[command(flatten)]
+    pub telemetry: Box<coreg::telemetry::TelemetryArgs>,
 }
 
 pub fn run(args: ExperimentArgs) -> Result<()> {
@@ -45,7 +51,22 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     } else {
         vec![args.name.as_str()]
     };
-    for name in names {
+    #[cfg(feature = "telemetry")]
+    let logger = coreg::telemetry::start_for_experiment(
+        &args.telemetry,
+        &format!("experiment {}", args.name),
+    )?
+    .map(std::sync::Arc::new);
+    #[cfg(feature = "telemetry")]
+    if let Some(l) = &logger {
+        ctx.observers = Some(experiments::runner::ObserverHook(l.clone()));
+    }
+    for name in &names {
+        #[cfg(feature = "telemetry")]
+        if let Some(l) = &logger {
+            // Several experiments in one recording: tell their flights apart.
+            l.set_tag((names.len() > 1).then_some(*name));
+        }
         let started = std::time::Instant::now();
         let report = experiments::run(name, &ctx)?;
         print!("{}", report.text);
@@ -53,6 +74,18 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
             println!("wrote {}", f.display());
         }
         println!("{name}: {:.2} s wall\n", started.elapsed().as_secs_f64());
+    }
+    #[cfg(feature = "telemetry")]
+    if let Some(l) = logger {
+        drop(ctx);
+        let l = std::sync::Arc::into_inner(l)
+            .ok_or_else(|| anyhow::anyhow!("telemetry: the recording is still in use"))?;
+        let n = l.prefixes().len();
+        let stats = l.finish()?;
+        println!(
+            "telemetry: {n} flights recorded ({} messages, {} dropped)",
+            stats.sent, stats.dropped
+        );
     }
     Ok(())
 }

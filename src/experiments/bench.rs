@@ -156,6 +156,11 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
         );
     }
 
+    #[cfg(feature = "telemetry")]
+    let logging = logging_cost(ctx, &m, if quick { 1 } else { 3 })?;
+    #[cfg(not(feature = "telemetry"))]
+    let logging = Value::Null;
+
     let mut quiet = ctx.clone();
     quiet.figures = false;
     quiet.progress = false;
@@ -173,7 +178,110 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
         "gain_source_per_step_us": {"dare": dare_step_us, "fprb": fprb_step_us, "schedule": schedule_step_us,
                                     "schedule_build_ms": sched_build_ms, "schedule_points": SCHEDULE_POINTS},
         "lockstep_20s_five_waypoint": rtf,
+        "logging_cost_lockstep_20s": logging,
         "experiment_table_3_3_wall_s": table_3_3_s,
         "saturation": ctx.saturation,
     }))
+}
+
+/// CPU time of the whole process so far (every thread), s.
+#[cfg(feature = "telemetry")]
+fn process_cpu_s() -> f64 {
+    // SAFETY: getrusage only writes the struct we pass.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return f64::NAN;
+    }
+    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    tv(u.ru_utime) + tv(u.ru_stime)
+}
+
+/// Logging cost (issue 6): the lockstep wall time of a 20 s flight of the
+/// five-waypoint mission with telemetry to an `.rrd` file (default
+/// decimation) against the same flight without, alternated `rounds` times in
+/// this run (best of each). `ratio_on_off` is the lockstep slowdown, open and
+/// finish (footer) included; `logging_cpu_per_sim_s` is the extra CPU time
+/// (all threads) per simulated second, i.e. the share of one core logging
+/// takes at real time.
+#[cfg(feature = "telemetry")]
+fn logging_cost(
+    ctx: &Context,
+    m: &crate::guidance::mission::Mission,
+    rounds: usize,
+) -> anyhow::Result<Value> {
+    use crate::telemetry::{cli::flight_info, start_for_flight, TelemetryArgs};
+    let p = &ctx.params;
+    let dir = std::env::temp_dir().join(format!("coreg-bench-rrd-{}", std::process::id()));
+    let rrd = dir.join("bench.rrd");
+    let mut specs = vec![("dlqr_1000hz", ControllerSpec::Dlqr { rate_hz: 1000.0 })];
+    if p.cyber.is_some() {
+        specs.push((
+            "coreg_30hz_schedule",
+            ControllerSpec::Coreg {
+                rate_ref_hz: 30.0,
+                gains: GainSourceKind::Schedule,
+            },
+        ));
+    }
+    let mut out = serde_json::Map::new();
+    for (name, spec) in specs {
+        let mut s = ctx.settings(m, spec);
+        s.duration = 20.0;
+        let info = flight_info(p, m, &s);
+        let args = TelemetryArgs {
+            rrd: Some(rrd.clone()),
+            ..TelemetryArgs::default()
+        };
+        let (mut off, mut on) = ((f64::INFINITY, 0.0), (f64::INFINITY, 0.0));
+        let mut phases = json!(null);
+        let (mut dropped, mut sim_s) = (0, 0.0);
+        for _ in 0..rounds.max(1) {
+            let (t, c) = (Instant::now(), process_cpu_s());
+            let f = fly(p, m, &s, false)?;
+            let (wall, cpu) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
+            sim_s = f.record.t_end;
+            if wall < off.0 {
+                off = (wall, cpu);
+            }
+
+            let (t, c) = (Instant::now(), process_cpu_s());
+            let mut logger = start_for_flight(&args, "bench", None, &info)?
+                .ok_or_else(|| anyhow::anyhow!("bench: the file sink did not start"))?;
+            let opened = t.elapsed().as_secs_f64();
+            let flight = super::flight::fly_observed(p, m, &s, false, Some(&mut logger))?;
+            let flown = t.elapsed().as_secs_f64();
+            let (feed, _) = logger.finish()?;
+            let (wall, cpu) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
+            anyhow::ensure!(
+                flight.record.t_end == sim_s,
+                "bench: the logged flight differs"
+            );
+            if wall < on.0 {
+                on = (wall, cpu);
+                dropped = feed.dropped;
+                phases =
+                    json!({"open_s": opened, "flight_s": flown - opened, "finish_s": wall - flown});
+            }
+        }
+        let rrd_bytes = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0);
+        out.insert(
+            name.into(),
+            json!({
+                "sim_s": sim_s,
+                "off_wall_s": off.0, "on_wall_s": on.0,
+                "off_real_time_factor": sim_s / off.0, "on_real_time_factor": sim_s / on.0,
+                "ratio_on_off": on.0 / off.0,
+                "on_phases": phases,
+                "off_cpu_s": off.1, "on_cpu_s": on.1,
+                "logging_cpu_per_sim_s": (on.1 - off.1) / sim_s,
+                "dropped": dropped, "rrd_bytes": rrd_bytes,
+            }),
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(
+        json!({"rounds": rounds, "decimation": {"plots_hz": crate::telemetry::Rates::default().plots_hz,
+        "pose_hz": crate::telemetry::Rates::default().pose_hz, "path_hz": crate::telemetry::Rates::default().path_hz},
+        "flights": out}),
+    )
 }

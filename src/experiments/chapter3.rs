@@ -6,7 +6,7 @@
 
 use super::flight::{ControllerSpec, Flight};
 use super::output::{metric_pairs, write_json};
-use super::runner::{fly_all, rel_diff_percent, Context, Report};
+use super::runner::{rel_diff_percent, Context, Report};
 use crate::control::analysis::{closed_loop_h2, gain_norm, spectral_radius};
 use crate::control::discretize::zoh;
 use crate::control::riccati::solve_dare;
@@ -93,7 +93,7 @@ pub fn roll_flights(ctx: &Context) -> anyhow::Result<(Vec<Flight>, Vec<RollRow>)
             (mission.clone(), s)
         })
         .collect();
-    let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+    let flights = ctx.fly_all(&jobs)?;
     let rows = flights
         .iter()
         .zip(ROLL_RATES)
@@ -204,7 +204,7 @@ pub fn fig_3_3(ctx: &Context) -> anyhow::Result<Report> {
             )
         })
         .collect();
-    let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+    let flights = ctx.fly_all(&jobs)?;
     let mut text = String::new();
     writeln!(
         text,
@@ -283,7 +283,7 @@ pub fn sweep_rows(ctx: &Context, n: usize) -> anyhow::Result<Vec<SweepRow>> {
         jobs.push((step.clone(), ctx.settings(&step, c.clone())));
         jobs.push((traj.clone(), ctx.settings(&traj, c)));
     }
-    let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+    let flights = ctx.fly_all(&jobs)?;
     let mut rows = Vec::new();
     for (i, &t) in periods.iter().enumerate() {
         let model = zoh(&a, &b, t)?;
@@ -412,7 +412,7 @@ pub fn table_3_3_flights(ctx: &Context) -> anyhow::Result<Vec<Vec<Flight>>> {
             ));
         }
     }
-    let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+    let flights = ctx.fly_all(&jobs)?;
     let mut out = Vec::new();
     let mut it = flights.into_iter();
     for _ in TABLE_3_3_MISSIONS {

@@ -2,7 +2,7 @@
 //! `fig-4.2`, `fig-4.3` and the `stability` report.
 
 use super::flight::{ControllerSpec, Flight};
-use super::runner::{fly_all, Context, Report};
+use super::runner::{fly_all_observed, Context, Report};
 use crate::control::analysis::{closed_loop_h2, spectral_radius};
 use crate::control::discretize::zoh;
 use crate::control::gains::GainSourceKind;
@@ -158,13 +158,18 @@ pub fn table_4_2_flights(ctx: &Context, gains: GainSourceKind) -> anyhow::Result
             .into_iter()
             .map(|c| (m.clone(), ctx.settings(&m, c)))
             .collect();
-        let mut flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+        let mut flights = ctx.fly_all(&jobs)?;
         let avg = savings_of(&flights[2]).mean_rate_hz.clamp(1.0, 1000.0);
         let extra = vec![(
             m.clone(),
             ctx.settings(&m, ControllerSpec::Dlqr { rate_hz: avg }),
         )];
-        flights.extend(fly_all(&ctx.params, &extra, false)?);
+        flights.extend(fly_all_observed(
+            &ctx.params,
+            &extra,
+            false,
+            ctx.observer_factory(),
+        )?);
         out.push(flights);
     }
     Ok(out)
@@ -343,7 +348,7 @@ fn fig_4_x(
         .into_iter()
         .map(|c| (m.clone(), ctx.settings(&m, c)))
         .collect();
-    let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+    let flights = ctx.fly_all(&jobs)?;
     let mut text = String::new();
     writeln!(
         text,
@@ -404,7 +409,7 @@ pub fn stability_rows(ctx: &Context, n: usize) -> anyhow::Result<Vec<StabilityRo
             ctx.settings(&traj, ControllerSpec::Dlqr { rate_hz: r }),
         ));
     }
-    let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+    let flights = ctx.fly_all(&jobs)?;
     let mut rows = Vec::new();
     for (i, &r) in rates.iter().enumerate() {
         let model = zoh(&a, &b, 1.0 / r)?;

@@ -2,14 +2,48 @@
 //! saturation mode), a deterministic parallel map over flights, and the report
 //! each experiment returns.
 
-use super::flight::{fly, ControllerSpec, Flight, FlightSettings};
+use super::flight::{fly, fly_observed, ControllerSpec, Flight, FlightSettings};
 use crate::control::gains::GainSourceKind;
 use crate::guidance::mission::Mission;
 use crate::model::rotors::SaturationMode;
 use crate::model::Params;
+use crate::sim::Observer;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
+
+/// The observer of one flight of an experiment (e.g. its Rerun feed): moved
+/// to the worker thread that flies it, finished after the flight.
+pub trait FlightObserver: Observer + Send {
+    /// The flight is over (ended or lost control); flush what is pending.
+    fn finish(self: Box<Self>);
+}
+
+/// Gives every flight of an experiment its own observer (`coreg experiment
+/// --rrd`: one Rerun feed per flight, all in one recording). Without one
+/// the flights run unobserved, exactly as fast as without telemetry.
+pub trait FlightObservers: Send + Sync {
+    /// Called once per [`fly_all`] batch before any of its flights starts,
+    /// with every flight of the batch (so a viewer layout can name them all
+    /// up front). Returns one observer per job, in job order (`None`: that
+    /// flight is not observed).
+    fn observers(
+        &self,
+        params: &Params,
+        jobs: &[(Mission, FlightSettings)],
+    ) -> Vec<Option<Box<dyn FlightObserver>>>;
+}
+
+/// The observer factory a [`Context`] carries (a named wrapper, so that the
+/// context stays `Debug` and cheap to clone).
+#[derive(Clone)]
+pub struct ObserverHook(pub Arc<dyn FlightObservers>);
+
+impl std::fmt::Debug for ObserverHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ObserverHook")
+    }
+}
 
 /// What every experiment needs.
 #[derive(Debug, Clone)]
@@ -27,6 +61,8 @@ pub struct Context {
     pub figures: bool,
     /// Gain source of every co-regulated flight.
     pub gains: GainSourceKind,
+    /// Observers of the flights [`Context::fly_all`] runs (telemetry).
+    pub observers: Option<ObserverHook>,
 }
 
 impl Context {
@@ -39,7 +75,19 @@ impl Context {
             progress: false,
             figures: true,
             gains: GainSourceKind::Schedule,
+            observers: None,
         }
+    }
+
+    /// [`fly_all`] with this context's parameters, progress bar and flight
+    /// observers: every flight of an experiment's comparison goes through here.
+    pub fn fly_all(&self, jobs: &[(Mission, FlightSettings)]) -> anyhow::Result<Vec<Flight>> {
+        fly_all_observed(&self.params, jobs, self.progress, self.observer_factory())
+    }
+
+    /// The flight observers, if any (for [`fly_all_observed`]).
+    pub fn observer_factory(&self) -> Option<&dyn FlightObservers> {
+        self.observers.as_ref().map(|h| h.0.as_ref())
     }
 
     /// Load `missions_dir/<name>.toml`.
@@ -99,6 +147,18 @@ pub fn fly_all(
     jobs: &[(Mission, FlightSettings)],
     progress: bool,
 ) -> anyhow::Result<Vec<Flight>> {
+    fly_all_observed(params, jobs, progress, None)
+}
+
+/// [`fly_all`], each flight reporting to its own observer from `observers`
+/// (on the worker thread that flies it). The flights and their results do
+/// not depend on the observers.
+pub fn fly_all_observed(
+    params: &Params,
+    jobs: &[(Mission, FlightSettings)],
+    progress: bool,
+    observers: Option<&dyn FlightObservers>,
+) -> anyhow::Result<Vec<Flight>> {
     let bar = if progress {
         let b = indicatif::ProgressBar::new(jobs.len() as u64);
         b.set_style(
@@ -108,6 +168,16 @@ pub fn fly_all(
         Some(b)
     } else {
         None
+    };
+    let feeds: Vec<Mutex<Option<Box<dyn FlightObserver>>>> = match observers {
+        Some(o) => o
+            .observers(params, jobs)
+            .into_iter()
+            .chain(std::iter::repeat_with(|| None))
+            .take(jobs.len())
+            .map(Mutex::new)
+            .collect(),
+        None => Vec::new(),
     };
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<anyhow::Result<Flight>>>> =
@@ -124,7 +194,19 @@ pub fn fly_all(
                     break;
                 }
                 let (mission, settings) = &jobs[i];
-                let r = fly(params, mission, settings, true).map_err(anyhow::Error::from);
+                let feed = feeds
+                    .get(i)
+                    .and_then(|m| m.lock().ok().and_then(|mut g| g.take()));
+                let r = match feed {
+                    None => fly(params, mission, settings, true),
+                    Some(mut obs) => {
+                        let o: &mut dyn Observer = &mut *obs;
+                        let r = fly_observed(params, mission, settings, true, Some(o));
+                        obs.finish();
+                        r
+                    }
+                }
+                .map_err(anyhow::Error::from);
                 if let Ok(mut guard) = results.lock() {
                     guard[i] = Some(r);
                 }

@@ -34,7 +34,7 @@ use super::chapter4::CONVERGENCE_RADIUS;
 use super::flight::{ControllerSpec, Flight, FlightSettings, ReferenceMode};
 use super::output::write_json;
 use super::plot::{save_panels, Panel, Series};
-use super::runner::{fly_all, Context, Report};
+use super::runner::{Context, Report};
 use crate::control::gains::GainSourceKind;
 use crate::guidance::lspb::{minimum_time, Limits, SegmentKind};
 use crate::guidance::mission::Mission;
@@ -258,7 +258,7 @@ pub fn tracking_flights(
                 jobs.push((m.clone(), settings_for(ctx, &m, c.clone(), traj)?));
             }
         }
-        let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+        let flights = ctx.fly_all(&jobs)?;
         for (i, f) in flights.iter().enumerate() {
             let mode = if i % 2 == 0 { "timed" } else { "trajectory" };
             rows.push(row(f, &m, mode, t_traj, min_used));
@@ -481,7 +481,7 @@ pub fn rate_plan(ctx: &Context) -> anyhow::Result<Report> {
             }
             jobs.push((m.clone(), s));
         }
-        let flights = fly_all(&ctx.params, &jobs, ctx.progress)?;
+        let flights = ctx.fly_all(&jobs)?;
         let duration = jobs[0].1.duration;
         let plan = plan_of(ctx, &m, duration)?;
         let (timing, _) = trajectory_timing(&ctx.params, &m)?;

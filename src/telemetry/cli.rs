@@ -7,11 +7,14 @@ use super::{
     TelemetryError,
 };
 use crate::experiments::flight::FlightSettings;
+use crate::experiments::runner::{FlightObserver, FlightObservers};
 use crate::guidance::mission::Mission;
 use crate::model::rotors::{ChannelLimits, SaturationMode};
 use crate::model::Params;
 use crate::sim::{Hold, Observer, Sample};
+use std::collections::HashSet;
 use std::path::PathBuf;
+use std::sync::Mutex;
 use std::time::Duration;
 
 /// Where telemetry goes and how densely. Sinks combine: `--rrd` with
@@ -164,32 +167,43 @@ impl FlightLogger {
     /// it and still finalises), then flush and finalise the recording.
     pub fn finish(mut self) -> Result<(FeedStats, Stats), TelemetryError> {
         let feed = self.feed.take().map(|f| f.finish()).unwrap_or_default();
-        match self.linger {
-            Some(None) => {
-                eprintln!("telemetry: flight done; still serving, press Ctrl-C to stop");
-                loop {
-                    std::thread::sleep(Duration::from_secs(3600));
-                }
-            }
-            Some(Some(d)) if !d.is_zero() => {
-                eprintln!(
-                    "telemetry: flight done; serving {:.1} s more",
-                    d.as_secs_f64()
-                );
-                std::thread::sleep(d);
-            }
-            _ => {}
-        }
-        let stats = self.recorder.finish_lenient()?;
-        if stats.dropped > 0 {
-            eprintln!(
-                "warning: telemetry: {} of {} messages dropped (logging fell behind; lower --rerun-*-hz or raise --rerun-queue)",
-                stats.dropped,
-                stats.sent + stats.dropped
-            );
-        }
+        let stats = linger_and_finish(self.recorder, self.linger, "flight")?;
         Ok((feed, stats))
     }
+}
+
+/// Keep serving as `--rerun-linger` asks (Ctrl-C ends it and still
+/// finalises), then flush and finalise; warn about dropped messages.
+fn linger_and_finish(
+    recorder: Recorder,
+    linger: Option<Option<Duration>>,
+    what: &str,
+) -> Result<Stats, TelemetryError> {
+    match linger {
+        Some(None) => {
+            eprintln!("telemetry: {what} done; still serving, press Ctrl-C to stop");
+            loop {
+                std::thread::sleep(Duration::from_secs(3600));
+            }
+        }
+        Some(Some(d)) if !d.is_zero() => {
+            eprintln!(
+                "telemetry: {what} done; serving {:.1} s more",
+                d.as_secs_f64()
+            );
+            std::thread::sleep(d);
+        }
+        _ => {}
+    }
+    let stats = recorder.finish_lenient()?;
+    if stats.dropped > 0 {
+        eprintln!(
+            "warning: telemetry: {} of {} messages dropped (logging fell behind; lower --rerun-*-hz or raise --rerun-queue)",
+            stats.dropped,
+            stats.sent + stats.dropped
+        );
+    }
+    Ok(stats)
 }
 
 impl Observer for FlightLogger {
@@ -246,11 +260,7 @@ pub fn start_for_fly(
     settings: &FlightSettings,
 ) -> Result<Option<FlightLogger>, TelemetryError> {
     let label = settings.controller.label();
-    let settings_json = serde_json::to_value(settings).unwrap_or(serde_json::Value::Null);
-    let mut info = FlightInfo::new(&label, mission, params, settings_json);
-    if settings.saturation == SaturationMode::Channel {
-        info.input_limits = Some(ChannelLimits::from_vehicle(&params.vehicle));
-    }
+    let info = flight_info(params, mission, settings);
     let name = format!("{} / {label}", mission.name);
     start_for_flight(
         args,
@@ -260,33 +270,162 @@ pub fn start_for_fly(
     )
 }
 
-/// Start one recording for several flights (`coreg experiment --rrd FILE`):
-/// each flight logs under `flights/<name>` (see [`scene::flight_prefix`];
-/// pass the same names to [`Recorder::flight`] via that function) so that
-/// their paths overlay in one 3D view. `flight_names` lays out the blueprint.
-/// Returns `None` when every sink is off. The caller finishes the recorder.
+/// What a recording keeps about a headless flight: the controller label,
+/// the settings, the parameters and (with channel saturation) the input limits.
+pub fn flight_info(params: &Params, mission: &Mission, settings: &FlightSettings) -> FlightInfo {
+    let label = settings.controller.label();
+    let settings_json = serde_json::to_value(settings).unwrap_or(serde_json::Value::Null);
+    let mut info = FlightInfo::new(&label, mission, params, settings_json);
+    if settings.saturation == SaturationMode::Channel {
+        info.input_limits = Some(ChannelLimits::from_vehicle(&params.vehicle));
+    }
+    info
+}
+
+/// How long an experiment's flight waits for room in a full channel before
+/// it drops a snapshot (experiments need not keep real time; a complete
+/// recording is worth the wait, a stalled sink is not).
+pub const EXPERIMENT_BACKPRESSURE: Duration = Duration::from_secs(10);
+
+/// Telemetry of an experiment (`coreg experiment NAME --rrd FILE`): one
+/// recording holding every flight of the comparison, each under its own
+/// prefix `flights/<name>` ([`scene::flight_prefix`]) so that their paths
+/// overlay in one 3D view (thesis Fig. 3.3). Put it in the experiment's
+/// context ([`crate::experiments::runner::Context::observers`]); every
+/// batch of flights extends the viewer layout before it flies.
+pub struct ExperimentLogger {
+    recorder: Recorder,
+    rates: Rates,
+    linger: Option<Option<Duration>>,
+    state: Mutex<ExperimentLayout>,
+}
+
+#[derive(Default)]
+struct ExperimentLayout {
+    /// Tag in front of every flight name (the experiment, when several share a recording).
+    tag: Option<String>,
+    prefixes: Vec<String>,
+    used: HashSet<String>,
+}
+
+impl ExperimentLogger {
+    /// Where the recording goes.
+    pub fn endpoints(&self) -> &[String] {
+        self.recorder.endpoints()
+    }
+
+    /// Put `tag` (e.g. the experiment's name) in front of the names of the
+    /// flights that follow (`coreg experiment all` records every experiment
+    /// into one recording).
+    pub fn set_tag(&self, tag: Option<&str>) {
+        if let Ok(mut s) = self.state.lock() {
+            s.tag = tag.map(String::from);
+        }
+    }
+
+    /// The entity prefixes of every flight so far, in the order they flew.
+    pub fn prefixes(&self) -> Vec<String> {
+        self.state
+            .lock()
+            .map(|s| s.prefixes.clone())
+            .unwrap_or_default()
+    }
+
+    /// Keep serving if asked, then flush and finalise the recording.
+    pub fn finish(self) -> Result<Stats, TelemetryError> {
+        linger_and_finish(self.recorder, self.linger, "experiment")
+    }
+}
+
+/// The name of a flight in an experiment recording: mission and controller
+/// (e.g. "circle DLQR @ 50 Hz"), made unique with `_2`, `_3`, ... when an
+/// experiment flies the same pair twice (other leg times, reference modes).
+fn unique_flight_prefix(
+    used: &mut HashSet<String>,
+    tag: Option<&str>,
+    mission: &str,
+    settings: &FlightSettings,
+) -> String {
+    let name = match tag {
+        Some(t) => format!("{t} {mission} {}", settings.controller.label()),
+        None => format!("{mission} {}", settings.controller.label()),
+    };
+    let base = scene::flight_prefix(&name);
+    let mut prefix = base.clone();
+    let mut n = 1;
+    while !used.insert(prefix.clone()) {
+        n += 1;
+        prefix = format!("{base}_{n}");
+    }
+    prefix
+}
+
+impl FlightObserver for FlightFeed {
+    fn finish(self: Box<Self>) {
+        FlightFeed::finish(*self);
+    }
+}
+
+impl FlightObservers for ExperimentLogger {
+    fn observers(
+        &self,
+        params: &Params,
+        jobs: &[(Mission, FlightSettings)],
+    ) -> Vec<Option<Box<dyn FlightObserver>>> {
+        let Ok(mut state) = self.state.lock() else {
+            return Vec::new();
+        };
+        let state = &mut *state;
+        let prefixes: Vec<String> = jobs
+            .iter()
+            .map(|(m, s)| unique_flight_prefix(&mut state.used, state.tag.as_deref(), &m.name, s))
+            .collect();
+        state.prefixes.extend(prefixes.iter().cloned());
+        self.recorder.send_layout(&state.prefixes);
+        jobs.iter()
+            .zip(&prefixes)
+            .map(|((m, s), prefix)| {
+                let info = flight_info(params, m, s);
+                let feed = self
+                    .recorder
+                    .flight(prefix, &info, &self.rates)
+                    .with_backpressure(EXPERIMENT_BACKPRESSURE);
+                Some(Box::new(feed) as Box<dyn FlightObserver>)
+            })
+            .collect()
+    }
+}
+
+/// Start one recording for the flights of an experiment (`coreg experiment
+/// NAME --rrd FILE`, or any other sink): see [`ExperimentLogger`]. `name`
+/// names the recording. Returns `None` when every sink is off (no file
+/// unless `--rrd` is given), so that the experiment runs without telemetry
+/// at all. Prints where the data goes.
 pub fn start_for_experiment(
     args: &TelemetryArgs,
     name: &str,
-    flight_names: &[String],
-) -> Result<Option<(Recorder, Rates)>, TelemetryError> {
+) -> Result<Option<ExperimentLogger>, TelemetryError> {
     let rates = args.rates()?;
+    let linger = args.linger()?;
     let sinks = args.sinks(None);
     if sinks.is_empty() {
         return Ok(None);
     }
+    // The layout follows batch by batch (`Msg::Layout`): no flights yet.
     let cfg = RecorderConfig {
         recording_name: name.to_string(),
         sinks,
         queue: args.rerun_queue,
-        layout: flight_names
-            .iter()
-            .map(|n| scene::flight_prefix(n))
-            .collect(),
+        layout: Vec::new(),
     };
     let recorder = Recorder::start(&cfg)?;
     for e in recorder.endpoints() {
         eprintln!("telemetry: {e}");
     }
-    Ok(Some((recorder, rates)))
+    Ok(Some(ExperimentLogger {
+        recorder,
+        rates,
+        linger,
+        state: Mutex::new(ExperimentLayout::default()),
+    }))
 }

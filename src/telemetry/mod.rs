@@ -28,11 +28,12 @@
 //! | `control/thrust/{T1..T4,T_min,T_max}` | rotor thrusts and their limits, N |
 //! | `cyber/{rate_hz,rate_ref_hz,u_c,exec_time_us,utilization}` | `x_c`, its reference, `u_c` (thesis ch. 4), control-step time and `exec_time / T_d` |
 //! | `power/total_w` | propulsion power, thesis eq. 4.5 |
+//! | `metrics/{cse,te,cr}` | running CSE (eq. 3.6), TE (eq. 4.4), CR (eq. 4.2) so far ([`RunningMetrics`]) |
 //! | `events` | text log: waypoint changes, rate-reference changes, flight end |
 //! | `info` | static text: vehicle parameters and controller settings |
 //!
 //! Streams and their default rates ([`Rates`]): plots (`state`, `control`,
-//! `cyber`, `power`) 50 Hz, pose (`world/vehicle`, `world/reference`,
+//! `cyber`, `power`, `metrics`) 50 Hz, pose (`world/vehicle`, `world/reference`,
 //! `world/trail`) 30 Hz, path 10 Hz. A stream logs the first sample of each
 //! `1 / rate` bucket of simulated time; the flight's last sample is always
 //! logged on every stream when the feed finishes.
@@ -55,7 +56,10 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
-pub use cli::{start_for_experiment, start_for_flight, start_for_fly, FlightLogger, TelemetryArgs};
+pub use cli::{
+    start_for_experiment, start_for_flight, start_for_fly, ExperimentLogger, FlightLogger,
+    TelemetryArgs,
+};
 
 /// Application id of every recording (Rerun matches blueprints by it).
 pub const APP_ID: &str = "coreg";
@@ -193,6 +197,9 @@ pub struct FlightInfo {
     pub settings: serde_json::Value,
     /// The full parameter set, shown in `info`.
     pub params: serde_json::Value,
+    /// `x_c,max` of the running CR metric, Hz (the params' `cyber.rate_max`,
+    /// else 1000, as the offline metrics of a flight use).
+    pub metric_rate_max: f64,
 }
 
 impl FlightInfo {
@@ -214,6 +221,7 @@ impl FlightInfo {
             input_limits: None,
             settings,
             params: serde_json::to_value(params).unwrap_or(serde_json::Value::Null),
+            metric_rate_max: params.cyber.as_ref().map(|c| c.rate_max).unwrap_or(1000.0),
         }
     }
 }
@@ -248,6 +256,8 @@ pub(crate) struct Snapshot {
     pub exec_time_s: f64,
     pub period: f64,
     pub power_w: f64,
+    /// Running CSE, TE, CR at `t` ([`RunningMetrics::values`]).
+    pub metrics: [f64; 3],
 }
 
 /// Messages to the logging thread.
@@ -269,6 +279,8 @@ pub(crate) enum Msg {
         flight: u32,
         t: f64,
     },
+    /// Replace the viewer layout: the blueprint of these flight prefixes.
+    Layout(Vec<String>),
     Shutdown,
 }
 
@@ -465,7 +477,17 @@ impl Recorder {
             },
             Duration::from_secs(1),
         );
-        FlightFeed::new(self.shared.clone(), id, info.vehicle.clone(), rates)
+        let mut feed = FlightFeed::new(self.shared.clone(), id, info.vehicle.clone(), rates);
+        feed.metrics = RunningMetrics::new(info.metric_rate_max);
+        feed
+    }
+
+    /// Send a new viewer layout for these flight prefixes (a recording whose
+    /// flights become known batch by batch, e.g. an experiment). Waits up to
+    /// a second for room in the channel; call it between flights.
+    pub fn send_layout(&self, prefixes: &[String]) -> bool {
+        self.shared
+            .send_within(Msg::Layout(prefixes.to_vec()), Duration::from_secs(1))
     }
 
     /// A text event not tied to a flight (e.g. a daemon's mode change), at
@@ -597,6 +619,82 @@ impl Decimator {
     }
 }
 
+/// Tolerance on hold times against a sample time, s (as in the metrics).
+const METRIC_TIME_TOL: f64 = 1e-9;
+
+/// CSE (thesis eq. 3.6), TE (eq. 4.4) and CR (eq. 4.2) of the flight so
+/// far, updated from every grid sample and hold (not only the logged ones),
+/// with the same trapezoidal sums in the same order as
+/// [`crate::metrics::compute`], so that at the flight's last sample they
+/// equal the offline metrics of the flight (DESIGN.md section 3).
+///
+/// At time `t > 0` the value is the offline metric of the flight cut at `t`:
+/// `A[f](t) = (1/t) ∫_0^t tau f(tau) dtau`; at `t = 0` every value is 0 (the
+/// limit of `A` as `t -> 0`, and no control task has run before `t`).
+#[derive(Debug, Clone, Copy)]
+pub struct RunningMetrics {
+    rate_max: f64,
+    /// Trapezoidal sums of `t ||p - p_ref||^2` and `t d` (cross-track).
+    sum_cse: f64,
+    sum_te: f64,
+    /// Time and integrands `t f` of the previous sample.
+    prev: Option<(f64, f64, f64)>,
+    /// Holds seen, and the start time of the latest.
+    holds: u64,
+    last_hold_t: f64,
+}
+
+impl RunningMetrics {
+    /// `rate_max` is `x_c,max` of CR, Hz.
+    pub fn new(rate_max: f64) -> Self {
+        RunningMetrics {
+            rate_max,
+            sum_cse: 0.0,
+            sum_te: 0.0,
+            prev: None,
+            holds: 0,
+            last_hold_t: f64::NEG_INFINITY,
+        }
+    }
+
+    /// A control task execution starting at `t`.
+    pub fn on_hold(&mut self, t: f64) {
+        self.holds += 1;
+        self.last_hold_t = t;
+    }
+
+    /// One grid sample (every one, in time order).
+    pub fn on_sample(&mut self, s: &Sample) {
+        let p = crate::model::Vec3::new(s.state[0], s.state[1], s.state[2]);
+        let tau = s.t;
+        let g_cse = tau * (p - s.reference.position).norm_squared();
+        let g_te = tau * crate::metrics::sample_cross_track(s);
+        if let Some((tp, gp_cse, gp_te)) = self.prev {
+            self.sum_cse += 0.5 * (tau - tp) * (gp_cse + g_cse);
+            self.sum_te += 0.5 * (tau - tp) * (gp_te + g_te);
+        }
+        self.prev = Some((tau, g_cse, g_te));
+    }
+
+    /// `[CSE, TE, CR]` of the flight up to the last sample, cut at `t` (its time).
+    pub fn values(&self, t: f64) -> [f64; 3] {
+        if t.is_nan() || t <= 0.0 {
+            return [0.0; 3];
+        }
+        // CR counts the holds that start before t (a hold starting at t
+        // controls no time of [0, t]); holds arrive in time order, 1 ms apart
+        // or more, so only the latest can start at t.
+        let starting_now = u64::from(self.last_hold_t >= t - METRIC_TIME_TOL);
+        let executions = self.holds.saturating_sub(starting_now) as f64;
+        let cr = if self.rate_max.is_finite() && self.rate_max > 0.0 {
+            (executions / t) / self.rate_max
+        } else {
+            f64::NAN
+        };
+        [self.sum_cse / t, self.sum_te / t, cr]
+    }
+}
+
 /// Counters of one flight's feed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FeedStats {
@@ -624,6 +722,10 @@ pub struct FlightFeed {
     waypoint: Option<usize>,
     rate_ref: Option<f64>,
     stats: FeedStats,
+    metrics: RunningMetrics,
+    /// Wait this long for room in a full channel before dropping (offline
+    /// flights, e.g. experiments); `None`: drop at once (live flights).
+    backpressure: Option<Duration>,
 }
 
 impl FlightFeed {
@@ -649,7 +751,43 @@ impl FlightFeed {
             waypoint: None,
             rate_ref: None,
             stats: FeedStats::default(),
+            metrics: RunningMetrics::new(1000.0),
+            backpressure: None,
         }
+    }
+
+    /// For flights that need not keep real time (experiments): when the
+    /// channel is full, wait up to `timeout` for room instead of dropping, so
+    /// that the recording is complete. After one timeout (a stalled sink) the
+    /// feed drops like a live one.
+    pub fn with_backpressure(mut self, timeout: Duration) -> Self {
+        self.backpressure = Some(timeout);
+        self
+    }
+
+    /// The running metrics so far.
+    pub fn metrics(&self) -> &RunningMetrics {
+        &self.metrics
+    }
+
+    /// Hand `msg` to the logging thread (never blocks without backpressure).
+    fn send(&mut self, msg: Msg) -> bool {
+        let ok = match self.backpressure {
+            None => self.shared.try_send(msg),
+            Some(d) => {
+                let ok = self.shared.send_within(msg, d);
+                if !ok {
+                    self.backpressure = None;
+                }
+                ok
+            }
+        };
+        if ok {
+            self.stats.sent += 1;
+        } else {
+            self.stats.dropped += 1;
+        }
+        ok
     }
 
     fn snapshot(&self, s: &Sample, streams: u8) -> Snapshot {
@@ -675,22 +813,18 @@ impl FlightFeed {
             exec_time_s,
             period,
             power_w: propulsion_power(&self.vehicle, &s.thrusts),
+            metrics: self.metrics.values(s.t),
         }
     }
 
     /// A text event of this flight at simulated time `t`. Never blocks.
     pub fn event(&mut self, t: f64, level: Level, text: impl Into<String>) {
-        let ok = self.shared.try_send(Msg::Event {
+        self.send(Msg::Event {
             flight: Some(self.flight),
             t,
             level,
             text: text.into(),
         });
-        if ok {
-            self.stats.sent += 1;
-        } else {
-            self.stats.dropped += 1;
-        }
     }
 
     pub fn stats(&self) -> FeedStats {
@@ -743,6 +877,7 @@ impl Observer for FlightFeed {
         }
         self.rate_ref = Some(hold.rate_ref);
         self.hold = Some(*hold);
+        self.metrics.on_hold(hold.t);
     }
 
     fn on_sample(&mut self, sample: &Sample) {
@@ -773,14 +908,12 @@ impl Observer for FlightFeed {
         if self.path.due(t) {
             streams |= PATH;
         }
+        self.metrics.on_sample(sample);
         self.last = Some(*sample);
         if streams != 0 {
             let snap = self.snapshot(sample, streams);
-            if self.shared.try_send(Msg::Snapshot(snap)) {
-                self.stats.sent += 1;
+            if self.send(Msg::Snapshot(snap)) {
                 self.last_sent = Some((t, streams));
-            } else {
-                self.stats.dropped += 1;
             }
         }
     }

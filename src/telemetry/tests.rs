@@ -237,6 +237,34 @@ fn flight_recording_reads_back() {
         distinct.insert(s.rate_hz.to_bits());
     }
     assert!(distinct.len() > 1, "co-regulation should vary the rate");
+
+    // The running metrics logged last equal the offline metrics of the
+    // flight: the same trapezoidal sums over every sample, in the same
+    // order, divided by the last grid time instead of `t_end` (equal here:
+    // the engine snaps the end to the stop time, 1050 * 1e-3 rounds to it),
+    // so only rounding of that division separates them: 1e-12 relative.
+    let params = Params::hummingbird();
+    let cfg = crate::metrics::MetricConfig {
+        rate_max: params.cyber.as_ref().map(|c| c.rate_max).unwrap_or(1000.0),
+        ..Default::default()
+    };
+    let offline = crate::metrics::compute(&record, &params.vehicle, &cfg);
+    let comp = rerun::Scalars::descriptor_scalars().component;
+    for (name, want) in [("cse", offline.cse), ("te", offline.te), ("cr", offline.cr)] {
+        let got = series::<rerun::components::Scalar>(&msgs, &format!("/metrics/{name}"), comp);
+        assert_eq!(got.len(), expected_count(50.0, t_stop), "metrics/{name}");
+        let (t, v) = got.last().expect("metric logged");
+        assert!((t - t_stop).abs() < 1e-9);
+        let v = v[0].0 .0;
+        assert!(want > 0.0 && want.is_finite(), "{name} = {want}");
+        assert!(
+            (v - want).abs() <= 1e-12 * want.abs(),
+            "running {name} {v} vs offline {want}"
+        );
+        // Running values start at 0 and stay finite.
+        assert_eq!(got[0].1[0].0 .0, 0.0);
+        assert!(got.iter().all(|(_, v)| v[0].0 .0.is_finite()));
+    }
     // Plot times: every 20 ms and the end.
     let times: Vec<i64> = rate.iter().map(|(t, _)| (t * 1e3).round() as i64).collect();
     let mut want: Vec<i64> = (0..=52).map(|k| k * 20).collect();

@@ -99,9 +99,14 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
             "no sink given (file, serve, connect or spawn)".into(),
         ));
     }
-    let rec = RecordingStreamBuilder::new(super::APP_ID)
-        .recording_name(cfg.recording_name.clone())
-        .with_blueprint(scene::blueprint(&cfg.layout))
+    let mut builder =
+        RecordingStreamBuilder::new(super::APP_ID).recording_name(cfg.recording_name.clone());
+    // No flights known yet (an experiment names them batch by batch and
+    // sends the layout with `Msg::Layout`): no blueprint now.
+    if !cfg.layout.is_empty() {
+        builder = builder.with_blueprint(scene::blueprint(&cfg.layout));
+    }
+    let rec = builder
         .set_sinks(sinks)
         .map_err(|e| TelemetryError::Other(format!("opening the recording: {e}")))?;
     Ok((rec, endpoints))
@@ -170,12 +175,14 @@ struct Paths {
     exec_us: EntityPath,
     utilization: EntityPath,
     power: EntityPath,
+    metrics: [EntityPath; 3],
 }
 
 const POS_NAMES: [&str; 6] = ["x", "y", "z", "x_ref", "y_ref", "z_ref"];
 const ATT_NAMES: [&str; 3] = ["phi", "theta", "psi"];
 const INPUT_NAMES: [&str; 4] = ["tau_phi", "tau_theta", "tau_psi", "thrust_dev"];
 const THRUST_NAMES: [&str; 4] = ["T1", "T2", "T3", "T4"];
+const METRIC_NAMES: [&str; 3] = ["cse", "te", "cr"];
 
 impl Paths {
     /// The plotted scalar entities, in the order of a snapshot's row.
@@ -189,6 +196,7 @@ impl Paths {
             &p.input[0], &p.input[1], &p.input[2], &p.input[3],
             &p.thrust[0], &p.thrust[1], &p.thrust[2], &p.thrust[3],
             &p.rate, &p.rate_ref, &p.u_c, &p.exec_us, &p.utilization, &p.power,
+            &p.metrics[0], &p.metrics[1], &p.metrics[2],
         ]
     }
 
@@ -218,6 +226,7 @@ impl Paths {
             exec_us: e("cyber/exec_time_us"),
             utilization: e("cyber/utilization"),
             power: e("power/total_w"),
+            metrics: METRIC_NAMES.map(|n| e(&format!("metrics/{n}"))),
         }
     }
 }
@@ -237,7 +246,7 @@ struct FlightState {
 }
 
 /// Scalar series per plot snapshot, in the order of [`Paths::scalars`].
-const N_SCALARS: usize = 29;
+const N_SCALARS: usize = 32;
 
 /// Plot rows buffered per flight before they go out as one column chunk per
 /// entity (`send_columns`): one call per entity instead of one `log` per
@@ -364,6 +373,9 @@ impl Writer {
         self.style(&paths.thrust_limits[1], "T_max", [120, 120, 120]);
         self.style(&paths.rate, "x_c", [40, 80, 220]);
         self.style(&paths.rate_ref, "x_c,ref", [150, 150, 150]);
+        for (i, name) in ["CSE", "TE", "CR"].into_iter().enumerate() {
+            self.style(&paths.metrics[i], name, four[i]);
+        }
         self.flights.insert(
             flight,
             FlightState {
@@ -472,6 +484,7 @@ impl Writer {
                 i[0], i[1], i[2], i[3],
                 th[0], th[1], th[2], th[3],
                 s.rate_hz, s.rate_ref_hz, s.u_c, s.exec_time_s * 1e6, util, s.power_w,
+                s.metrics[0], s.metrics[1], s.metrics[2],
             ];
             f.times.push(s.t);
             f.rows.push(row);
@@ -524,6 +537,18 @@ impl Writer {
             self.rec
                 .log(path, &rerun::TextLog::new(text).with_level(level)),
         );
+    }
+
+    /// Send the blueprint of these flights and make it the active one.
+    fn layout(&self, prefixes: &[String]) {
+        let opts = rerun::blueprint::BlueprintOpts {
+            blueprint: scene::blueprint(prefixes),
+            activation: rerun::blueprint::BlueprintActivation {
+                make_active: true,
+                make_default: true,
+            },
+        };
+        self.check(self.rec.send_blueprint_opts(&opts));
     }
 
     fn end(&mut self, flight: u32, t: f64) {
@@ -580,6 +605,7 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
                 text,
             } => w.event(flight, t, level, &text),
             Msg::End { flight, t } => w.end(flight, t),
+            Msg::Layout(prefixes) => w.layout(&prefixes),
             Msg::Shutdown => {
                 shared.logged.fetch_add(1, Ordering::Relaxed);
                 break;

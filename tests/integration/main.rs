@@ -12,6 +12,8 @@ mod coregulation;
 mod coregulation_claims;
 mod daemon_scenarios;
 mod engine;
+#[cfg(feature = "telemetry")]
+mod experiment_rrd;
 mod lspb_properties;
 mod mavlink_mission_proptest;
 mod mavlink_params_proptest;

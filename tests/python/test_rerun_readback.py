@@ -9,6 +9,7 @@ else target/release/coreg.
 """
 
 import csv
+import json
 import math
 import os
 import subprocess
@@ -43,10 +44,11 @@ def expected_count(rate: float, t_end: float) -> int:
 @pytest.fixture(scope="module", params=["dlqr", "coreg"])
 def flight(request, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(f"rrd-{request.param}")
-    rrd, csv_path = tmp / "f.rrd", tmp / "f.csv"
+    rrd, csv_path, json_path = tmp / "f.rrd", tmp / "f.csv", tmp / "f.json"
     cmd = [
         str(coreg_bin()), "fly", "missions/step.toml",
         "--duration", str(DURATION), "--rrd", str(rrd), "--csv", str(csv_path),
+        "--json", str(json_path),
     ]
     if request.param == "coreg":
         cmd += ["--controller", "coreg", "--rate-ref", "50"]
@@ -55,7 +57,8 @@ def flight(request, tmp_path_factory):
     with open(csv_path, newline="") as f:
         rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
     store = rr_reader(str(rrd)).stream().collect()
-    return request.param, rrd, rows, store
+    metrics = json.loads(json_path.read_text())["metrics"]
+    return request.param, rrd, rows, store, metrics
 
 
 def column(store, entity, component):
@@ -75,13 +78,13 @@ def by_ms(rows):
 
 
 def test_recording_identity(flight):
-    _, rrd, _, _ = flight
+    _, rrd, _, _, _ = flight
     recs = rr_reader(str(rrd)).recordings()
     assert [r.application_id for r in recs] == ["coreg"]
 
 
 def test_entities_exist(flight):
-    _, _, _, store = flight
+    _, _, _, store, _ = flight
     cols = " ".join(str(c) for c in store.schema())
     for e in ["/world/vehicle", "/world/vehicle/body/arms", "/world/vehicle/body/rotors",
               "/world/trail", "/world/path/0000", "/world/mission/waypoints",
@@ -94,7 +97,7 @@ def test_entities_exist(flight):
 
 
 def test_path_points_match_decimation(flight):
-    _, _, rows, store = flight
+    _, _, rows, store, _ = flight
     t_end = rows[-1]["t"]
     assert abs(t_end - DURATION) < 1e-9
     _, strips = column(store, "/world/path/0000", "LineStrips3D:strips")
@@ -106,7 +109,7 @@ def test_path_points_match_decimation(flight):
 
 
 def test_last_position_is_final_sample(flight):
-    _, _, rows, store = flight
+    _, _, rows, store, _ = flight
     times, tr = column(store, "/world/vehicle", "Transform3D:translation")
     assert len(tr) == expected_count(POSE_HZ, rows[-1]["t"])
     assert abs(times[-1] - rows[-1]["t"]) < 1e-9
@@ -116,7 +119,7 @@ def test_last_position_is_final_sample(flight):
 
 
 def test_rate_series_equals_csv(flight):
-    kind, _, rows, store = flight
+    kind, _, rows, store, _ = flight
     times, vals = column(store, "/cyber/rate_hz", "Scalars:scalars")
     assert len(vals) == expected_count(PLOT_HZ, rows[-1]["t"])
     table = by_ms(rows)
@@ -130,3 +133,52 @@ def test_rate_series_equals_csv(flight):
     times, xs = column(store, "/state/position/x", "Scalars:scalars")
     for t, v in zip(times, xs):
         assert v[0] == table[round(t * 1000)]["x"]
+
+
+def test_running_metrics_end_at_the_flight_metrics(flight):
+    """The live feed's running CSE, TE, CR end at what `--json` reports:
+    the feed sums every sample the same way, in the same order, as the
+    offline metrics (src/telemetry/mod.rs `RunningMetrics`), so only the
+    rounding of the final division by the end time separates them."""
+    _, _, rows, store, metrics = flight
+    for name, key in [("cse", "CSE"), ("te", "TE"), ("cr", "CR")]:
+        times, vals = column(store, f"/metrics/{name}", "Scalars:scalars")
+        assert len(vals) == expected_count(PLOT_HZ, rows[-1]["t"])
+        assert abs(times[-1] - rows[-1]["t"]) < 1e-9
+        want = metrics[key]
+        assert want > 0
+        assert abs(vals[-1][0] - want) <= 1e-12 * abs(want), (name, vals[-1][0], want)
+
+
+HOVER = """name = "hover"
+description = "short hover for the experiment recording test"
+start = [0.0, 0.0, 0.0]
+leg_time = 0.6
+
+[[waypoint]]
+position = [0.0, 0.0, 0.0]
+"""
+
+
+def test_experiment_recording_has_every_flight(tmp_path):
+    """`coreg experiment roll --rrd` puts its five flights, one prefix each,
+    into one recording with one layout (a short hover keeps it cheap)."""
+    missions = tmp_path / "missions"
+    missions.mkdir()
+    (missions / "hover.toml").write_text(HOVER)
+    rrd = tmp_path / "roll.rrd"
+    res = subprocess.run(
+        [str(coreg_bin()), "experiment", "roll", "--no-figures", "--missions", str(missions),
+         "--out", str(tmp_path), "--rrd", str(rrd)],
+        cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    reader = rr_reader(str(rrd))
+    assert [r.application_id for r in reader.recordings()] == ["coreg"]
+    assert len(reader.blueprints()) >= 1
+    store = reader.stream().collect()
+    for rate in ["1000", "100", "10", "2", "1"]:
+        prefix = f"/flights/hover_dlqr_{rate}_hz"
+        times, tr = column(store, f"{prefix}/world/vehicle", "Transform3D:translation")
+        assert len(tr) == expected_count(POSE_HZ, times[-1])
+        _, cse = column(store, f"{prefix}/metrics/cse", "Scalars:scalars")
+        assert len(cse) == expected_count(PLOT_HZ, times[-1])
