@@ -1,0 +1,206 @@
+//! The vehicle's active mission and its progress ([`MissionStore`], shared by
+//! every link) and DO_SET_MISSION_CURRENT as a command.
+
+use std::sync::Arc;
+
+use super::super::dialect::{MavMessage, MavResult, MissionState, MISSION_CURRENT_DATA};
+use super::super::{Dest, Outgoing};
+use super::items::is_integer;
+use super::{mission_opaque_id, MissionEvent, MissionItem, DEFAULT_CAPACITY};
+
+/// The vehicle's active mission and its progress, shared by every link.
+#[derive(Clone, Debug)]
+pub struct MissionStore {
+    items: Arc<Vec<MissionItem>>,
+    opaque_id: u32,
+    current: u16,
+    state: MissionState,
+    mission_mode: u8,
+    capacity: usize,
+}
+
+impl Default for MissionStore {
+    fn default() -> Self {
+        Self::new(DEFAULT_CAPACITY)
+    }
+}
+
+impl MissionStore {
+    /// An empty store holding at most `capacity` items (clamped to the
+    /// protocol's u16 count).
+    pub fn new(capacity: usize) -> Self {
+        MissionStore {
+            items: Arc::new(Vec::new()),
+            opaque_id: 0,
+            current: 0,
+            state: MissionState::MISSION_STATE_NO_MISSION,
+            mission_mode: 0,
+            capacity: capacity.min(u16::MAX as usize),
+        }
+    }
+
+    /// The active mission (cheap to clone: shared).
+    pub fn items(&self) -> &Arc<Vec<MissionItem>> {
+        &self.items
+    }
+
+    /// Number of items in the active mission.
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// True when there is no mission.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// Largest mission accepted.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// The opaque id of the active mission (0 when empty).
+    pub fn opaque_id(&self) -> u32 {
+        self.opaque_id
+    }
+
+    /// The seq the vehicle is executing / flying to.
+    pub fn current_seq(&self) -> u16 {
+        self.current
+    }
+
+    /// The mission state last reported by the autopilot.
+    pub fn state(&self) -> MissionState {
+        self.state
+    }
+
+    /// Set the current seq (autopilot progress, MISSION_SET_CURRENT); an
+    /// out-of-range seq is refused with a reason and changes nothing.
+    pub fn set_current_seq(&mut self, seq: u16) -> Result<(), String> {
+        if (seq as usize) < self.items.len() {
+            self.current = seq;
+            Ok(())
+        } else {
+            Err(format!(
+                "mission item {} does not exist (the mission has {} items)",
+                seq,
+                self.items.len()
+            ))
+        }
+    }
+
+    /// Record the autopilot's mission state and mode for MISSION_CURRENT
+    /// (`mission_mode`: 0 unknown, 1 in MISSION mode, 2 suspended).
+    pub fn set_progress(&mut self, state: MissionState, mission_mode: u8) {
+        self.state = state;
+        self.mission_mode = mission_mode;
+    }
+
+    /// Replace the active mission (a completed, validated upload); the
+    /// current item becomes the first one flagged `current`, else 0, and the
+    /// state NOT_STARTED (so no client sees the new mission as finished).
+    pub fn replace(&mut self, items: Vec<MissionItem>) {
+        self.opaque_id = mission_opaque_id(&items);
+        self.current = items
+            .iter()
+            .position(|i| i.current != 0)
+            .unwrap_or(0)
+            .min(u16::MAX as usize) as u16;
+        self.state = if items.is_empty() {
+            MissionState::MISSION_STATE_NO_MISSION
+        } else {
+            MissionState::MISSION_STATE_NOT_STARTED
+        };
+        self.items = Arc::new(items);
+    }
+
+    /// Remove the mission.
+    pub fn clear(&mut self) {
+        self.replace(Vec::new());
+    }
+
+    /// MISSION_CURRENT as streamed at 1 Hz and sent on every change:
+    /// `total` is UINT16_MAX without a mission (research note 2.6).
+    pub fn mission_current(&self) -> MavMessage {
+        MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+            seq: self.current,
+            total: if self.items.is_empty() {
+                u16::MAX
+            } else {
+                self.items.len() as u16
+            },
+            mission_state: self.state,
+            mission_mode: self.mission_mode,
+            mission_id: self.opaque_id,
+            fence_id: 0,
+            rally_points_id: 0,
+        })
+    }
+}
+
+/// The outcome of a mission-related command, for the command protocol to
+/// turn into exactly one COMMAND_ACK.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommandOutcome {
+    /// The COMMAND_ACK result.
+    pub result: MavResult,
+    /// Why it was refused (for a STATUSTEXT), if it was.
+    pub reason: Option<String>,
+    /// Messages to send besides the ACK (MISSION_CURRENT).
+    pub send: Vec<Outgoing>,
+    /// Events for the autopilot.
+    pub events: Vec<MissionEvent>,
+}
+
+/// MAV_CMD_DO_SET_MISSION_CURRENT (224) as a command: `param1` the seq to
+/// continue at (-1 or NaN: keep the current item), `param2` 1 to reset the
+/// mission's progress (restart a completed mission). ACCEPTED changes the
+/// current item and broadcasts MISSION_CURRENT; anything invalid is DENIED
+/// with a reason and changes nothing.
+pub fn do_set_mission_current(
+    store: &mut MissionStore,
+    param1: f32,
+    param2: f32,
+) -> CommandOutcome {
+    let deny = |reason: String| CommandOutcome {
+        result: MavResult::MAV_RESULT_DENIED,
+        reason: Some(reason),
+        send: Vec::new(),
+        events: Vec::new(),
+    };
+    let reset = match param2 {
+        v if v.is_nan() => false,
+        0.0 => false,
+        1.0 => true,
+        v => {
+            return deny(format!(
+                "DO_SET_MISSION_CURRENT: reset (param2) must be 0 or 1, got {v}"
+            ))
+        }
+    };
+    if store.is_empty() {
+        return deny("DO_SET_MISSION_CURRENT: no mission".to_string());
+    }
+    let seq = if param1.is_nan() || param1 == -1.0 {
+        store.current_seq()
+    } else if is_integer(param1) && param1 >= 0.0 && (param1 as usize) < store.len() {
+        param1 as u16
+    } else {
+        return deny(format!(
+            "DO_SET_MISSION_CURRENT: item {} does not exist (the mission has {} items)",
+            param1,
+            store.len()
+        ));
+    };
+    // In range by construction.
+    let _ = store.set_current_seq(seq);
+    CommandOutcome {
+        result: MavResult::MAV_RESULT_ACCEPTED,
+        reason: None,
+        send: vec![Outgoing {
+            dest: Dest::Broadcast,
+            msg: store.mission_current(),
+        }],
+        events: vec![MissionEvent::SetCurrent { seq, reset }],
+    }
+}
