@@ -28,10 +28,10 @@ pub struct Percentiles {
 impl Percentiles {
     /// From raw samples (any order).
     pub fn of(samples: &[f64]) -> Self {
-        if samples.is_empty() {
+        let mut s: Vec<f64> = samples.iter().copied().filter(|v| v.is_finite()).collect();
+        if s.is_empty() {
             return Percentiles::default();
         }
-        let mut s: Vec<f64> = samples.iter().copied().filter(|v| v.is_finite()).collect();
         s.sort_by(|a, b| a.total_cmp(b));
         let at = |q: f64| s[((s.len() - 1) as f64 * q).round() as usize];
         Percentiles {
@@ -39,6 +39,71 @@ impl Percentiles {
             p50: at(0.5),
             p99: at(0.99),
             max: *s.last().unwrap_or(&0.0),
+        }
+    }
+}
+
+/// CPU time the whole process used over a span of wall time (the daemon's
+/// CPU use for the benchmark figures): user and system time from
+/// `getrusage(RUSAGE_SELF)`, which counts every thread (flight, link
+/// readers and writers), and their sum as a fraction of one core.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct CpuUse {
+    /// Wall time of the span, s.
+    pub wall_s: f64,
+    /// User CPU time, s.
+    pub user_s: f64,
+    /// System CPU time, s.
+    pub sys_s: f64,
+    /// (user + sys) / wall: 1.0 is one core fully busy.
+    pub fraction_of_one_core: f64,
+}
+
+/// Process user and system CPU time so far, s (`None` if `getrusage`
+/// fails, which it does not for `RUSAGE_SELF` on Linux).
+pub fn process_cpu_times() -> Option<(f64, f64)> {
+    // SAFETY: getrusage only writes the struct we pass; zeroed is a valid
+    // rusage value.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut ru) };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    (rc == 0).then(|| (secs(ru.ru_utime), secs(ru.ru_stime)))
+}
+
+/// The start of a span whose [`CpuUse`] is wanted.
+#[derive(Clone, Copy, Debug)]
+pub struct CpuClock {
+    wall: Instant,
+    user_s: f64,
+    sys_s: f64,
+}
+
+impl CpuClock {
+    /// Start now.
+    pub fn start() -> Self {
+        let (user_s, sys_s) = process_cpu_times().unwrap_or((0.0, 0.0));
+        CpuClock {
+            wall: Instant::now(),
+            user_s,
+            sys_s,
+        }
+    }
+
+    /// CPU use from the start until now.
+    pub fn elapsed(&self) -> CpuUse {
+        let wall_s = self.wall.elapsed().as_secs_f64();
+        let (user, sys) = process_cpu_times().unwrap_or((self.user_s, self.sys_s));
+        let user_s = (user - self.user_s).max(0.0);
+        let sys_s = (sys - self.sys_s).max(0.0);
+        CpuUse {
+            wall_s,
+            user_s,
+            sys_s,
+            fraction_of_one_core: if wall_s > 0.0 {
+                (user_s + sys_s) / wall_s
+            } else {
+                0.0
+            },
         }
     }
 }
@@ -142,6 +207,28 @@ mod tests {
         let p = Percentiles::of(&v);
         assert_eq!((p.n, p.p50, p.p99, p.max), (101, 50.0, 99.0, 100.0));
         assert_eq!(Percentiles::of(&[]), Percentiles::default());
+        // Only non-finite samples: empty, not a panic.
+        assert_eq!(Percentiles::of(&[f64::NAN]), Percentiles::default());
+    }
+
+    #[test]
+    fn cpu_use_counts_a_busy_loop() {
+        let clock = CpuClock::start();
+        let t = Instant::now();
+        let mut x = 0u64;
+        while t.elapsed() < Duration::from_millis(50) {
+            x = std::hint::black_box(x.wrapping_add(1));
+        }
+        let c = clock.elapsed();
+        // getrusage has a tick granularity; the suite runs tests in
+        // parallel, so only the sums are checked, not the fraction.
+        assert!(c.wall_s >= 0.05, "{c:?}");
+        assert!(c.user_s + c.sys_s > 0.0, "{c:?}");
+        assert!(c.user_s >= 0.0 && c.sys_s >= 0.0);
+        assert!(
+            (c.fraction_of_one_core - (c.user_s + c.sys_s) / c.wall_s).abs() < 1e-12,
+            "{c:?}"
+        );
     }
 
     #[test]

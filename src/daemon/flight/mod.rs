@@ -17,7 +17,7 @@ mod dispatch;
 mod mission;
 mod params;
 
-use super::pacing::{spin_until, Pacer, Percentiles, Ring, SPIN};
+use super::pacing::{spin_until, CpuClock, CpuUse, Pacer, Percentiles, Ring, SPIN};
 use super::ServeConfig;
 use crate::autopilot::{Autopilot, AutopilotParams, Command, MotorCommand, Reference};
 use crate::control::coregulated::CoRegulated;
@@ -60,6 +60,9 @@ pub struct FlightStats {
     pub commands: u64,
     /// Frames that could not be decoded.
     pub undecodable: u64,
+    /// CPU time of the whole daemon process over the run (user, system,
+    /// fraction of one core).
+    pub cpu: CpuUse,
 }
 
 /// Per-link protocol state.
@@ -390,6 +393,7 @@ impl Vehicle {
     /// The flight thread's main loop.
     pub(super) fn run(mut self, inbound: Receiver<Inbound>, stop: Arc<AtomicBool>) -> FlightStats {
         let mut pacer = Pacer::new(self.speed, self.sim.time());
+        let cpu = CpuClock::start();
         // The vehicle speaks first.
         self.service();
         while !stop.load(Ordering::Relaxed) {
@@ -423,6 +427,7 @@ impl Vehicle {
         self.stats.period_error = Percentiles::of(pacer.period_error.samples());
         self.stats.exec_time = Percentiles::of(self.exec.samples());
         self.stats.rebases = pacer.rebases;
+        self.stats.cpu = cpu.elapsed();
         self.stats
     }
 }
