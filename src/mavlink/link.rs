@@ -98,6 +98,18 @@ pub fn encode_signed(sysid: u8, sequence: u8, msg: &MavMessage, signing: &Signin
 
 /// A MAVLink 2 frame around a raw payload (no signing).
 pub fn encode_raw(sysid: u8, sequence: u8, msg_id: u32, payload: &[u8]) -> Vec<u8> {
+    encode_raw_flagged(sysid, sequence, msg_id, payload, 0)
+}
+
+/// A raw-payload frame with the given incompatibility flags; the CRC covers
+/// them, so a signed frame must be built with `IFLAG_SIGNED` already set.
+fn encode_raw_flagged(
+    sysid: u8,
+    sequence: u8,
+    msg_id: u32,
+    payload: &[u8],
+    incompat_flags: u8,
+) -> Vec<u8> {
     let mut p = payload.to_vec();
     p.truncate(255);
     while p.len() > 1 && p.last() == Some(&0) {
@@ -106,7 +118,7 @@ pub fn encode_raw(sysid: u8, sequence: u8, msg_id: u32, payload: &[u8]) -> Vec<u
     let mut f = vec![
         0xfd,
         p.len() as u8,
-        0,
+        incompat_flags,
         0,
         sequence,
         sysid,
@@ -119,6 +131,40 @@ pub fn encode_raw(sysid: u8, sequence: u8, msg_id: u32, payload: &[u8]) -> Vec<u
     let crc = ::mavlink::calculate_crc(&f[1..], MavMessage::extra_crc(msg_id));
     f.extend_from_slice(&crc.to_le_bytes());
     f
+}
+
+/// [`encode_raw`] signed with `signing` (MAVLink 2 signing, devguide
+/// `message_signing.md`): the COMMAND_ACK for a MAV_CMD the dialect does not
+/// know must be signed like every other frame, or a strict ground station
+/// (pymavlink with `setup_signing`) drops it.
+pub fn encode_raw_signed(
+    sysid: u8,
+    sequence: u8,
+    msg_id: u32,
+    payload: &[u8],
+    signing: &SigningData,
+) -> Vec<u8> {
+    let frame = encode_raw_flagged(
+        sysid,
+        sequence,
+        msg_id,
+        payload,
+        ::mavlink::consts::v2::IFLAG_SIGNED,
+    );
+    let mut bytes = [0u8; ::mavlink::consts::MAX_FRAME_SIZE];
+    bytes[..frame.len()].copy_from_slice(&frame);
+    let mut raw = ::mavlink::MAVLinkV2MessageRaw::from_bytes_unparsed(bytes);
+    signing.sign_message(&mut raw);
+    raw.raw_bytes().to_vec()
+}
+
+/// Whether `signing` signs outgoing frames (its `sign_outgoing` flag is
+/// private to rust-mavlink): sign a probe and look at its flags.
+fn signs_outgoing(signing: &SigningData) -> bool {
+    let probe = encode_signed(0, 0, &MavMessage::HEARTBEAT(Default::default()), signing);
+    probe
+        .get(2)
+        .is_some_and(|f| f & ::mavlink::consts::v2::IFLAG_SIGNED != 0)
 }
 
 /// Counters of one link, readable from any thread.
@@ -401,6 +447,7 @@ fn writer_loop(
     signing: Option<Arc<SigningData>>,
 ) {
     let mut seq: u8 = 0;
+    let raw_signing = signing.clone().filter(|sd| signs_outgoing(sd));
     loop {
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(out) => {
@@ -409,8 +456,11 @@ fn writer_loop(
                         Some(sd) => encode_signed(sysid, seq, msg, sd),
                         None => encode(sysid, seq, msg),
                     },
-                    // Raw payloads (ACKs for unknown MAV_CMDs) go out unsigned.
-                    Outbound::Raw { msg_id, payload } => encode_raw(sysid, seq, *msg_id, payload),
+                    // Raw payloads (ACKs for unknown MAV_CMDs) are signed too.
+                    Outbound::Raw { msg_id, payload } => match &raw_signing {
+                        Some(sd) => encode_raw_signed(sysid, seq, *msg_id, payload, sd),
+                        None => encode_raw(sysid, seq, *msg_id, payload),
+                    },
                 };
                 seq = seq.wrapping_add(1);
                 counters.tx_messages.fetch_add(1, Ordering::Relaxed);
@@ -478,6 +528,45 @@ mod tests {
             [Inbound::Msg { msg, .. }] => assert_eq!(msg, &ack),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn raw_frames_are_signed_when_signing_is_on() {
+        let key = [7u8; 32];
+        let vehicle = SigningData::from_config(::mavlink::SigningConfig::new(key, 0, true, false));
+        let ground = SigningData::from_config(::mavlink::SigningConfig::new(key, 5, true, false));
+        let wrong =
+            SigningData::from_config(::mavlink::SigningConfig::new([9u8; 32], 5, true, false));
+        // COMMAND_ACK for MAV_CMD 50000 (unknown to the dialect), UNSUPPORTED.
+        let payload = [0x50, 0xc3, 3, 0, 0, 0, 0, 0, 255, 190];
+        let c = LinkCounters::default();
+        let signed = encode_raw_signed(1, 4, 77, &payload, &vehicle);
+        assert_eq!(signed[2] & ::mavlink::consts::v2::IFLAG_SIGNED, 1);
+        assert_eq!(signed.len(), encode_raw(1, 4, 77, &payload).len() + 13);
+        match &decode_datagram_signed(0, &signed, &c, Some(&ground))[..] {
+            [Inbound::Undecodable {
+                msg_id: 77,
+                payload: p,
+                from,
+                ..
+            }] => {
+                assert_eq!(*from, MavId::new(1, 1));
+                assert_eq!(&p[..10], &payload);
+            }
+            other => panic!("{other:?}"),
+        }
+        // A strict receiver refuses the unsigned form and a wrong key.
+        assert!(
+            decode_datagram_signed(0, &encode_raw(1, 5, 77, &payload), &c, Some(&ground))
+                .is_empty()
+        );
+        let forged = encode_raw_signed(1, 6, 77, &payload, &wrong);
+        assert!(decode_datagram_signed(0, &forged, &c, Some(&ground)).is_empty());
+        assert_eq!(c.rx_signature_rejected.load(Ordering::Relaxed), 2);
+        assert!(signs_outgoing(&vehicle));
+        let verify_only =
+            SigningData::from_config(::mavlink::SigningConfig::new(key, 0, false, false));
+        assert!(!signs_outgoing(&verify_only));
     }
 
     #[test]

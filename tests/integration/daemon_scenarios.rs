@@ -817,3 +817,240 @@ fn hostile_messages_while_a_mission_flies() {
         MavResult::MAV_RESULT_ACCEPTED
     );
 }
+
+/// A MAVLink 2 frame from `sysid`/`compid` around a raw payload (the dialect
+/// cannot build a MAV_CMD or MAV_FRAME it does not know), signed with
+/// `signing` if given.
+fn raw_frame(
+    (sysid, compid): (u8, u8),
+    seq: u8,
+    msg_id: u32,
+    payload: &[u8],
+    signing: Option<&mavlink::SigningData>,
+) -> Vec<u8> {
+    let mut p = payload.to_vec();
+    while p.len() > 1 && p.last() == Some(&0) {
+        p.pop();
+    }
+    let flags = u8::from(signing.is_some());
+    let mut f = vec![0xfd, p.len() as u8, flags, 0, seq, sysid, compid];
+    f.extend_from_slice(&msg_id.to_le_bytes()[..3]);
+    f.extend_from_slice(&p);
+    let crc = mavlink::calculate_crc(&f[1..], <MavMessage as mavlink::Message>::extra_crc(msg_id));
+    f.extend_from_slice(&crc.to_le_bytes());
+    let Some(sd) = signing else { return f };
+    let mut bytes = [0u8; mavlink::consts::MAX_FRAME_SIZE];
+    bytes[..f.len()].copy_from_slice(&f);
+    let mut raw = mavlink::MAVLinkV2MessageRaw::from_bytes_unparsed(bytes);
+    sd.sign_message(&mut raw);
+    raw.raw_bytes().to_vec()
+}
+
+fn payload_of(msg: &MavMessage) -> Vec<u8> {
+    let mut buf = [0u8; 255];
+    let n = mavlink::Message::ser(msg, MavlinkVersion::V2, &mut buf);
+    let mut p = buf[..n].to_vec();
+    p.resize(38, 0);
+    p
+}
+
+/// PX4 repeats the last MISSION_ITEM_REACHED (1 Hz, 10 times) so that a lost
+/// datagram does not leave MAVSDK without it; a new upload stops the
+/// repetitions so the new mission is not reported as progressed.
+#[test]
+fn reached_is_repeated_and_a_new_mission_stops_it() {
+    let mut g = Gcs::start(10.0);
+    let one = [wp_int(0, 0.0, 0.0, 2.5)];
+    assert_eq!(
+        upload(&mut g, &one, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
+    let n = f32::NAN;
+    assert_eq!(
+        g.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n]
+        ),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert_eq!(
+        g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    assert!(
+        g.wait(
+            30.0,
+            |m| matches!(m, MavMessage::MISSION_ITEM_REACHED(r) if r.seq == 0)
+        )
+        .is_some(),
+        "item 0 reached"
+    );
+    let t = Instant::now();
+    let mut repeats = 0;
+    let _ = g.wait(2.6, |m| {
+        if matches!(m, MavMessage::MISSION_ITEM_REACHED(r) if r.seq == 0) {
+            repeats += 1;
+        }
+        false
+    });
+    assert!(repeats >= 2, "{repeats} repetitions in {:?}", t.elapsed());
+    let two = [wp_int(0, 1.0, 0.0, 2.5), wp_int(1, 2.0, 0.0, 2.5)];
+    assert_eq!(
+        upload(&mut g, &two, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
+    let stale = g.wait(1.6, |m| matches!(m, MavMessage::MISSION_ITEM_REACHED(_)));
+    assert!(
+        stale.is_none(),
+        "old REACHED repeated after a new upload: {stale:?}"
+    );
+}
+
+/// An item whose frame is not a MAV_FRAME at all (rust-mavlink cannot decode
+/// it) is answered MAV_MISSION_UNSUPPORTED_FRAME over the wire, in both
+/// encodings, and the active mission stays.
+#[test]
+fn undecodable_frame_items_are_unsupported_frame_over_the_wire() {
+    let mut g = Gcs::start(5.0);
+    let old = [wp_int(0, 0.0, 0.0, 3.0)];
+    assert_eq!(
+        upload(&mut g, &old, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
+    for int in [true, false] {
+        let good = wp_int(0, 1.0, 1.0, 3.0);
+        let MavMessage::MISSION_ITEM_INT(d) = &wp_int(1, 2.0, 1.0, 3.0) else {
+            unreachable!()
+        };
+        let (id, mut bad) = if int {
+            (73, payload_of(&MavMessage::MISSION_ITEM_INT(d.clone())))
+        } else {
+            let f = MISSION_ITEM_DATA {
+                x: d.x as f32 * 1e-7,
+                y: d.y as f32 * 1e-7,
+                z: d.z,
+                seq: 1,
+                command: d.command,
+                target_system: 1,
+                target_component: 1,
+                frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                autocontinue: 1,
+                ..Default::default()
+            };
+            (39, payload_of(&MavMessage::MISSION_ITEM(f)))
+        };
+        bad[34] = 200;
+        g.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: 2,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        }));
+        let end = Instant::now() + Duration::from_secs(5);
+        let mut result = None;
+        let mut sent_bad = false;
+        while result.is_none() && Instant::now() < end {
+            for m in g.recv() {
+                let seq = match &m {
+                    MavMessage::MISSION_REQUEST(r) => Some(r.seq),
+                    MavMessage::MISSION_REQUEST_INT(r) => Some(r.seq),
+                    _ => None,
+                };
+                match m {
+                    _ if seq == Some(0) => g.send(&good),
+                    _ if seq == Some(1) => {
+                        let f = raw_frame((255, 190), 0, id, &bad, None);
+                        g.sock.send_to(&f, g.vehicle).unwrap();
+                        sent_bad = true;
+                    }
+                    MavMessage::MISSION_ACK(a) if sent_bad => result = Some(a.mavtype),
+                    _ => {}
+                }
+            }
+        }
+        assert_eq!(
+            result,
+            Some(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME),
+            "int {int}"
+        );
+        // Let any reply to a duplicate settle before the next round.
+        let _ = g.wait(0.3, |_| false);
+    }
+    assert_eq!(download(&mut g), key(&old), "the active mission stays");
+}
+
+/// With a signing key, the COMMAND_ACK the vehicle builds by hand for a
+/// MAV_CMD the dialect does not know is signed like every other frame: a
+/// strict ground station (pymavlink with `setup_signing`) accepts it.
+#[test]
+fn the_raw_unsupported_ack_is_signed_on_a_signed_link() {
+    let key = [0x5au8; 32];
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.set_read_timeout(Some(Duration::from_millis(50)))
+        .unwrap();
+    let mut cfg =
+        ServeConfig::loopback(Params::hummingbird(), sock.local_addr().unwrap().port(), 1);
+    cfg.speed = 5.0;
+    cfg.signing_key = Some(key);
+    let d = daemon::spawn(cfg).unwrap();
+    let vehicle = d.local_addrs[0];
+    let ground =
+        mavlink::SigningData::from_config(mavlink::SigningConfig::new(key, 5, true, false));
+    // COMMAND_LONG (76) for MAV_CMD 50000, targeted to 1/1.
+    let mut cmd = vec![0u8; 33];
+    cmd[28..30].copy_from_slice(&50_000u16.to_le_bytes());
+    cmd[30] = 1;
+    cmd[31] = 1;
+    let acks = |sock: &UdpSocket, secs: f64| -> Vec<Vec<u8>> {
+        let counters = LinkCounters::default();
+        let end = Instant::now() + Duration::from_secs_f64(secs);
+        let mut out = Vec::new();
+        let mut buf = [0u8; 65536];
+        while Instant::now() < end {
+            if let Ok((n, _)) = sock.recv_from(&mut buf) {
+                for i in coreg::mavlink::link::decode_datagram_signed(
+                    0,
+                    &buf[..n],
+                    &counters,
+                    Some(&ground),
+                ) {
+                    if let Inbound::Undecodable {
+                        msg_id: 77,
+                        payload,
+                        ..
+                    } = i
+                    {
+                        out.push(payload);
+                    }
+                }
+            }
+        }
+        assert_eq!(
+            counters
+                .rx_signature_rejected
+                .load(std::sync::atomic::Ordering::Relaxed),
+            0,
+            "every frame from the vehicle is signed"
+        );
+        out
+    };
+    // Unsigned: the GCS link refuses it, no ACK.
+    sock.send_to(&raw_frame((255, 190), 0, 76, &cmd, None), vehicle)
+        .unwrap();
+    assert!(
+        acks(&sock, 0.6).is_empty(),
+        "an unsigned command was answered"
+    );
+    // Signed: exactly one ACK, UNSUPPORTED, to 255/190, and it verifies.
+    sock.send_to(&raw_frame((255, 190), 1, 76, &cmd, Some(&ground)), vehicle)
+        .unwrap();
+    let got = acks(&sock, 1.0);
+    assert_eq!(got.len(), 1, "{got:?}");
+    let mut p = got[0].clone();
+    p.resize(10, 0);
+    assert_eq!(u16::from_le_bytes([p[0], p[1]]), 50_000);
+    assert_eq!(p[2], MavResult::MAV_RESULT_UNSUPPORTED as u8);
+    assert_eq!((p[8], p[9]), (255, 190));
+    drop(d);
+}

@@ -4,7 +4,10 @@
 //! time jumps) never panic, replies only go to the sender, and the active
 //! mission is only ever replaced by a complete, valid upload: exactly the
 //! items one sender sent after its last MISSION_COUNT, seq 0..n-1, each
-//! passing `validate_item`.
+//! passing `validate_item`. Items also arrive as raw payloads with random
+//! frame, command and mission-type bytes, fed as the daemon feeds them:
+//! decoded by rust-mavlink when it can, else through
+//! `MissionLink::handle_undecodable`.
 
 #![allow(deprecated)] // the float MISSION_ITEM / MISSION_REQUEST are what pymavlink sends
 
@@ -17,9 +20,10 @@ use coreg::mavlink::dialect::{
     MISSION_SET_CURRENT_DATA,
 };
 use coreg::mavlink::mission_protocol::{
-    validate_item, MissionEvent, MissionItem, MissionLink, MissionStore,
+    validate_item, MissionEvent, MissionItem, MissionLink, MissionStore, RawItem,
 };
 use coreg::mavlink::{Dest, MavId};
+use mavlink::Message;
 use proptest::prelude::*;
 
 const SENDERS: [MavId; 3] = [MavId::new(245, 190), MavId::new(255, 0), MavId::new(1, 1)];
@@ -163,7 +167,53 @@ fn message() -> impl Strategy<Value = MavMessage> {
 #[allow(clippy::large_enum_variant)] // test data, built once per case
 enum Op {
     Msg(usize, MavMessage),
+    /// An item as a raw payload (message id 39 or 73).
+    Raw(usize, u32, Vec<u8>),
     Poll,
+}
+
+/// A plausible item as raw payload bytes with one of the enum bytes
+/// (command, frame, mission type) replaced by a random value, often one
+/// rust-mavlink cannot decode.
+fn raw_item() -> impl Strategy<Value = Op> {
+    (
+        0usize..SENDERS.len(),
+        any::<bool>(),
+        seq(),
+        item_fields(),
+        prop_oneof![Just(30usize), Just(31), Just(34), Just(37)],
+        any::<u8>(),
+    )
+        .prop_map(|(s, int, sq, (p, x, y, z, c, f, cur), at, byte)| {
+            let msg = MavMessage::MISSION_ITEM_INT(MISSION_ITEM_INT_DATA {
+                param1: p[0],
+                param2: p[1],
+                param3: p[2],
+                param4: p[3],
+                x,
+                y,
+                z,
+                seq: sq,
+                command: c,
+                target_system: 1,
+                target_component: 1,
+                frame: f,
+                current: cur,
+                autocontinue: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            });
+            let mut buf = [0u8; 255];
+            let n = msg.ser(mavlink::MavlinkVersion::V2, &mut buf);
+            let mut payload = buf[..n].to_vec();
+            payload.resize(38, 0);
+            if !int {
+                // Same layout; x/y as float degrees.
+                payload[16..20].copy_from_slice(&(x as f32 * 1e-7).to_le_bytes());
+                payload[20..24].copy_from_slice(&(y as f32 * 1e-7).to_le_bytes());
+            }
+            payload[at] = byte;
+            Op::Raw(s, if int { 73 } else { 39 }, payload)
+        })
 }
 
 /// A well-formed upload (COUNT then items 0..n-1, valid waypoints in one
@@ -237,6 +287,7 @@ fn op() -> impl Strategy<Value = Vec<(Op, f64)>> {
         )
             .prop_map(|o| vec![o]),
         1 => burst().prop_map(|ops| ops.into_iter().map(|o| (o, 0.01)).collect()),
+        2 => (raw_item(), 0.0f64..0.3).prop_map(|o| vec![o]),
     ]
 }
 
@@ -279,6 +330,44 @@ fn check(ops: Vec<Vec<(Op, f64)>>) -> Result<usize, TestCaseError> {
         let before = store.items().clone();
         let (out, from, msg) = match &op {
             Op::Poll => (link.poll(now), None, None),
+            Op::Raw(s, id, payload) => {
+                let raw = RawItem::parse(*id, payload).expect("an item id");
+                let for_vehicle = for_us(raw.target_system, raw.target_component);
+                if for_vehicle {
+                    sent[*s]
+                        .items
+                        .entry(raw.item.seq)
+                        .or_default()
+                        .push(raw.item);
+                }
+                let out = match MavMessage::parse(mavlink::MavlinkVersion::V2, *id, payload) {
+                    Ok(m) => {
+                        // Decoded: the same item as the raw reading.
+                        let decoded = match &m {
+                            MavMessage::MISSION_ITEM_INT(d) => MissionItem::from_int(d),
+                            MavMessage::MISSION_ITEM(d) => MissionItem::from_float(d),
+                            other => return Err(TestCaseError::fail(format!("{other:?}"))),
+                        };
+                        prop_assert_eq!(decoded, raw.item);
+                        link.handle(now, SENDERS[*s], &m, &mut store)
+                    }
+                    Err(_) => {
+                        let out =
+                            link.handle_undecodable(now, SENDERS[*s], *id, payload, &mut store);
+                        prop_assert!(
+                            !out.events
+                                .iter()
+                                .any(|e| matches!(e, MissionEvent::MissionReplaced { .. })),
+                            "an undecodable item completed an upload"
+                        );
+                        if !for_vehicle {
+                            prop_assert!(out.send.is_empty() && out.events.is_empty());
+                        }
+                        out
+                    }
+                };
+                (out, Some(SENDERS[*s]), None)
+            }
             Op::Msg(s, m) => {
                 if let Some((ts, tc)) = target_of(m) {
                     if for_us(ts, tc) {

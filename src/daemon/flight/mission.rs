@@ -198,15 +198,17 @@ impl Vehicle {
             self.last_mission_current = Some(key);
             self.broadcast(self.store.mission_current());
         }
+        if let Some(reached) = self.store.poll_reached(self.wall()) {
+            self.broadcast(reached);
+        }
     }
 
     pub(super) fn autopilot_events(&mut self, events: Vec<Event>) {
         for e in events {
             match e.kind {
                 EventKind::ItemReached(seq) => {
-                    self.broadcast(MavMessage::MISSION_ITEM_REACHED(
-                        MISSION_ITEM_REACHED_DATA { seq },
-                    ));
+                    let reached = self.store.item_reached(seq, self.wall());
+                    self.broadcast(reached);
                 }
                 EventKind::CurrentItemChanged(_) | EventKind::MissionFinished => {
                     self.sync_mission_current(false);

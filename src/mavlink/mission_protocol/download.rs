@@ -1,9 +1,7 @@
 //! Download (vehicle -> ground): MISSION_REQUEST_LIST, MISSION_COUNT and
 //! the items in the encoding asked for.
 
-use super::super::dialect::{
-    MavMessage, MavMissionResult, MavMissionType, MISSION_COUNT_DATA,
-};
+use super::super::dialect::{MavMessage, MavMissionResult, MavMissionType, MISSION_COUNT_DATA};
 use super::super::{Dest, MavId, Outgoing};
 use super::{Download, MissionLink, MissionOutput, MissionStore, Transfer, MISSION};
 

@@ -750,3 +750,72 @@ impl MissionItem {
         })
     }
 }
+
+/// A MISSION_ITEM (39) or MISSION_ITEM_INT (73) read straight from its
+/// payload, for items rust-mavlink refuses to decode because a field holds
+/// an enum value it does not know (a MAV_FRAME or MAV_CMD from a newer
+/// dialect, a mission type). The item keeps the raw numbers, so
+/// [`validate_item`] answers it exactly as it answers a decoded one
+/// (UNSUPPORTED_FRAME for the frame, UNSUPPORTED for the command).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RawItem {
+    /// The item, fields as on the wire.
+    pub item: MissionItem,
+    /// target_system.
+    pub target_system: u8,
+    /// target_component.
+    pub target_component: u8,
+    /// True for MISSION_ITEM_INT.
+    pub is_int: bool,
+}
+
+/// MAVLink message ids of the two item messages.
+pub const MSG_ID_MISSION_ITEM: u32 = 39;
+/// See [`MSG_ID_MISSION_ITEM`].
+pub const MSG_ID_MISSION_ITEM_INT: u32 = 73;
+
+impl RawItem {
+    /// Parse the payload of message `msg_id` (39 or 73; `None` for any other
+    /// id). MAVLink 2 truncates trailing zero bytes, so a short payload is
+    /// zero-extended, as the spec requires; bytes past the 38 of the message
+    /// are ignored. Never panics.
+    pub fn parse(msg_id: u32, payload: &[u8]) -> Option<RawItem> {
+        let is_int = match msg_id {
+            MSG_ID_MISSION_ITEM => false,
+            MSG_ID_MISSION_ITEM_INT => true,
+            _ => return None,
+        };
+        // Wire order (largest fields first): param1..4 f32, x, y (i32 or
+        // f32), z f32, seq u16, command u16, target_system, target_component,
+        // frame, current, autocontinue, mission_type (extension).
+        let mut p = [0u8; 38];
+        let n = payload.len().min(p.len());
+        p[..n].copy_from_slice(&payload[..n]);
+        let word = |i: usize| [p[i], p[i + 1], p[i + 2], p[i + 3]];
+        let f = |i: usize| f32::from_le_bytes(word(i));
+        let xy = if is_int {
+            Coords::Int {
+                x: i32::from_le_bytes(word(16)),
+                y: i32::from_le_bytes(word(20)),
+            }
+        } else {
+            Coords::Float { x: f(16), y: f(20) }
+        };
+        Some(RawItem {
+            item: MissionItem {
+                seq: u16::from_le_bytes([p[28], p[29]]),
+                frame: p[34],
+                command: u16::from_le_bytes([p[30], p[31]]),
+                current: p[35],
+                autocontinue: p[36],
+                params: [f(0), f(4), f(8), f(12)],
+                xy,
+                z: f(24),
+                mission_type: p[37],
+            },
+            target_system: p[32],
+            target_component: p[33],
+            is_int,
+        })
+    }
+}

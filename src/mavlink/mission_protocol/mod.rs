@@ -23,10 +23,12 @@
 //! for the same seq and is never fatal. Downloads answer in the encoding that
 //! was asked for.
 //!
-//! Limitation the caller must know: rust-mavlink rejects a MISSION_ITEM(_INT)
-//! whose `command` or `frame` is not in its enums at decode time, so such an
-//! item never reaches [`MissionLink::handle`]; the daemon can report it with
-//! [`MissionLink::on_undecodable_item`] to get the right UNSUPPORTED answer.
+//! rust-mavlink refuses a MISSION_ITEM(_INT) whose `command`, `frame` or
+//! `mission_type` is not in its enums, so such an item never reaches
+//! [`MissionLink::handle`]; the daemon passes its raw payload to
+//! [`MissionLink::handle_undecodable`], which reads the fields itself and
+//! answers exactly as for a decoded item (UNSUPPORTED_FRAME for an unknown
+//! frame, UNSUPPORTED for an unknown command).
 
 // The float MISSION_ITEM / MISSION_REQUEST, MISSION_SET_CURRENT and the
 // *_INT frames are deprecated in common.xml but are exactly what pymavlink
@@ -153,18 +155,6 @@ pub struct MissionOutput {
     pub send: Vec<Outgoing>,
     /// Events, in order.
     pub events: Vec<MissionEvent>,
-}
-
-/// A field rust-mavlink could not decode in a MISSION_ITEM(_INT) (an enum
-/// value it does not know), reported by the daemon's raw-frame path.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum UndecodableField {
-    /// `command` is not a known MAV_CMD: answered UNSUPPORTED.
-    Command,
-    /// `frame` is not a known MAV_FRAME: answered UNSUPPORTED_FRAME.
-    Frame,
-    /// `mission_type` is unknown: answered ERROR.
-    MissionType,
 }
 
 #[derive(Clone, Debug)]
@@ -493,31 +483,33 @@ impl MissionLink {
         out
     }
 
-    /// Report a MISSION_ITEM(_INT) addressed to us that rust-mavlink could not
-    /// decode (unknown command, frame or mission type). During an upload from
-    /// `from` it is answered with the matching MAV_MISSION_RESULT and the
-    /// upload ends; otherwise it is ignored.
-    pub fn on_undecodable_item(&mut self, from: MavId, field: UndecodableField) -> MissionOutput {
+    /// A MISSION_ITEM (39) or MISSION_ITEM_INT (73) from `from` that
+    /// rust-mavlink could not decode (a frame, command or mission type it
+    /// does not know), as its raw `payload`. The fields are read from the
+    /// payload ([`RawItem::parse`]) and the item takes the same path as a
+    /// decoded one: target check, transfer state, [`validate_item`], so an
+    /// unknown frame is answered UNSUPPORTED_FRAME and an unknown command
+    /// UNSUPPORTED during an upload, and the active mission is untouched.
+    /// Other message ids produce nothing.
+    pub fn handle_undecodable(
+        &mut self,
+        now_s: f64,
+        from: MavId,
+        msg_id: u32,
+        payload: &[u8],
+        store: &mut MissionStore,
+    ) -> MissionOutput {
         let mut out = MissionOutput::default();
-        if let Transfer::Receiving(u) = &self.transfer {
-            if u.partner == from {
-                let next = u.next;
-                let (result, what) = match field {
-                    UndecodableField::Command => {
-                        (MavMissionResult::MAV_MISSION_UNSUPPORTED, "unknown command")
-                    }
-                    UndecodableField::Frame => (
-                        MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
-                        "unknown frame",
-                    ),
-                    UndecodableField::MissionType => {
-                        (MavMissionResult::MAV_MISSION_ERROR, "unknown mission type")
-                    }
-                };
-                self.transfer = Transfer::Idle;
-                Self::fail(&mut out, from, result, format!("item {next}: {what}"));
-            }
+        let Some(raw) = RawItem::parse(msg_id, payload) else {
+            return out;
+        };
+        if !self.for_us(raw.target_system, raw.target_component) {
+            return out;
         }
+        if raw.is_int {
+            self.remember_int_peer(from);
+        }
+        self.on_item(now_s, from, raw.item, raw.is_int, store, &mut out);
         out
     }
 }

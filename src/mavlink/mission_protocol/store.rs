@@ -3,7 +3,9 @@
 
 use std::sync::Arc;
 
-use super::super::dialect::{MavMessage, MavResult, MissionState, MISSION_CURRENT_DATA};
+use super::super::dialect::{
+    MavMessage, MavResult, MissionState, MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA,
+};
 use super::super::{Dest, Outgoing};
 use super::items::is_integer;
 use super::{mission_opaque_id, MissionEvent, MissionItem, DEFAULT_CAPACITY};
@@ -17,6 +19,7 @@ pub struct MissionStore {
     state: MissionState,
     mission_mode: u8,
     capacity: usize,
+    reached: ReachedRepeater,
 }
 
 impl Default for MissionStore {
@@ -36,6 +39,7 @@ impl MissionStore {
             state: MissionState::MISSION_STATE_NO_MISSION,
             mission_mode: 0,
             capacity: capacity.min(u16::MAX as usize),
+            reached: ReachedRepeater::default(),
         }
     }
 
@@ -112,6 +116,25 @@ impl MissionStore {
             MissionState::MISSION_STATE_NOT_STARTED
         };
         self.items = Arc::new(items);
+        self.reached.reset();
+    }
+
+    /// Item `seq` was reached at `now_s` (wall seconds, the clock of the
+    /// clients' own timeouts): the MISSION_ITEM_REACHED to broadcast now;
+    /// [`Self::poll_reached`] repeats it as PX4 does ([`ReachedRepeater`]).
+    pub fn item_reached(&mut self, seq: u16, now_s: f64) -> MavMessage {
+        self.reached.reached(seq, now_s)
+    }
+
+    /// The repetition of the last MISSION_ITEM_REACHED due at `now_s`, if
+    /// any. A new or cleared mission stops the repetitions.
+    pub fn poll_reached(&mut self, now_s: f64) -> Option<MavMessage> {
+        self.reached.poll(now_s)
+    }
+
+    /// The last item reached in the active mission, if any.
+    pub fn last_reached(&self) -> Option<u16> {
+        self.reached.last_reached()
     }
 
     /// Remove the mission.
@@ -202,5 +225,79 @@ pub fn do_set_mission_current(
             msg: store.mission_current(),
         }],
         events: vec![MissionEvent::SetCurrent { seq, reset }],
+    }
+}
+
+/// Interval between repetitions of the last MISSION_ITEM_REACHED, s (PX4
+/// `MavlinkMissionManager::send`: its 1 Hz slow rate limiter).
+pub const REACHED_REPEAT_INTERVAL_S: f64 = 1.0;
+/// How many times the last MISSION_ITEM_REACHED is repeated after the first
+/// send (PX4: 10).
+pub const REACHED_REPEATS: u8 = 10;
+
+/// Repeats the last MISSION_ITEM_REACHED as PX4 does: sent once when the item
+/// is reached, then again every [`REACHED_REPEAT_INTERVAL_S`] up to
+/// [`REACHED_REPEATS`] times, so a lost datagram does not leave a client
+/// without it. MAVSDK needs a reached seq >= 0 before it reports a mission
+/// finished (research note 2.6) and only stores the latest seq, so the
+/// repetitions are harmless. Pure: the caller passes the time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReachedRepeater {
+    last: Option<ReachedState>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ReachedState {
+    seq: u16,
+    last_sent_s: f64,
+    repeats_left: u8,
+}
+
+impl ReachedRepeater {
+    /// Item `seq` was reached at `now_s`: the message to send now; the
+    /// repetitions of any earlier item stop.
+    pub fn reached(&mut self, seq: u16, now_s: f64) -> MavMessage {
+        self.last = Some(ReachedState {
+            seq,
+            last_sent_s: now_s,
+            repeats_left: REACHED_REPEATS,
+        });
+        Self::message(seq)
+    }
+
+    /// The repetition due at `now_s`, if any.
+    pub fn poll(&mut self, now_s: f64) -> Option<MavMessage> {
+        let s = self.last.as_mut()?;
+        // A non-finite clock is ignored; one that jumped back re-arms the
+        // interval, it does not fire early.
+        if !now_s.is_finite() {
+            return None;
+        }
+        if s.last_sent_s.is_nan() || now_s < s.last_sent_s {
+            s.last_sent_s = now_s;
+            return None;
+        }
+        if s.repeats_left == 0 || now_s - s.last_sent_s < REACHED_REPEAT_INTERVAL_S - 1e-9 {
+            return None;
+        }
+        s.repeats_left -= 1;
+        s.last_sent_s = now_s;
+        Some(Self::message(s.seq))
+    }
+
+    /// Forget the last reached item (new mission, mission cleared): nothing
+    /// of the old mission is repeated, or MAVSDK could see the new one
+    /// finished at once.
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+
+    /// The last reached seq while repetitions are pending or done.
+    pub fn last_reached(&self) -> Option<u16> {
+        self.last.map(|s| s.seq)
+    }
+
+    fn message(seq: u16) -> MavMessage {
+        MavMessage::MISSION_ITEM_REACHED(MISSION_ITEM_REACHED_DATA { seq })
     }
 }

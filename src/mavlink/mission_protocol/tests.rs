@@ -3,6 +3,7 @@
 
 use super::super::dialect::*;
 use super::*;
+use ::mavlink::Message;
 
 const PYMAV: MavId = MavId::new(255, 0);
 const MAVSDK: MavId = MavId::new(245, 190);
@@ -1169,35 +1170,13 @@ fn remembered_int_peer_still_reaches_a_float_script() {
 }
 
 #[test]
-fn undecodable_items_are_answered_during_an_upload() {
-    let mut store = MissionStore::default();
-    let mut link = MissionLink::new(V);
-    assert!(link
-        .on_undecodable_item(MAVSDK, UndecodableField::Command)
-        .send
-        .is_empty());
-    link.handle(0.0, MAVSDK, &count(2, MISSION), &mut store);
-    assert!(link
-        .on_undecodable_item(PYMAV, UndecodableField::Frame)
-        .send
-        .is_empty());
-    let out = link.on_undecodable_item(MAVSDK, UndecodableField::Frame);
-    assert_eq!(
-        only_ack(&out).mavtype,
-        MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME
-    );
-    assert!(!link.is_busy());
-}
-
-#[test]
 fn typed_actions_of_the_mavsdk_mission() {
     let items: Vec<_> = mavsdk_mission().iter().map(MissionItem::from_int).collect();
     let Some(ItemAction::Waypoint {
-        target:
-            ItemPosition::Global {
-                relative_to_home: true,
-                ..
-            },
+        target: ItemPosition::Global {
+            relative_to_home: true,
+            ..
+        },
         hold_s,
         acceptance_radius_m,
         yaw_deg,
@@ -1311,4 +1290,287 @@ fn mission_store_progress_and_positions() {
     b[1].params[1] = 6.0;
     assert_ne!(a, mission_opaque_id(&b));
     assert_eq!(mission_opaque_id(&[]), 0);
+}
+
+/// The payload of `msg` as it travels (MAVLink 2, trailing zeros cut).
+fn wire_payload(msg: &MavMessage) -> (u32, Vec<u8>) {
+    let mut buf = [0u8; 255];
+    let n = msg.ser(::mavlink::MavlinkVersion::V2, &mut buf);
+    (msg.message_id(), buf[..n].to_vec())
+}
+
+/// Feed an item given as raw payload bytes the way the daemon does: decoded
+/// by rust-mavlink if it can, else through `handle_undecodable`.
+fn feed_raw(
+    link: &mut MissionLink,
+    store: &mut MissionStore,
+    from: MavId,
+    msg_id: u32,
+    payload: &[u8],
+) -> (MissionOutput, bool) {
+    match MavMessage::parse(::mavlink::MavlinkVersion::V2, msg_id, payload) {
+        Ok(msg) => (link.handle(0.1, from, &msg, store), true),
+        Err(_) => (
+            link.handle_undecodable(0.1, from, msg_id, payload, store),
+            false,
+        ),
+    }
+}
+
+/// Item `seq` of a two-item upload in the INT or float encoding.
+fn item_payload(seq: u16, int: bool) -> (u32, Vec<u8>) {
+    let d = wp_int(seq, 47.3977, 8.5456, 10.0);
+    if int {
+        wire_payload(&MavMessage::MISSION_ITEM_INT(d))
+    } else {
+        wire_payload(&MavMessage::MISSION_ITEM(MISSION_ITEM_DATA {
+            param1: d.param1,
+            param2: d.param2,
+            param3: d.param3,
+            param4: d.param4,
+            x: 47.3977,
+            y: 8.5456,
+            z: d.z,
+            seq,
+            command: d.command,
+            target_system: 1,
+            target_component: 0,
+            frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            current: d.current,
+            autocontinue: 1,
+            mission_type: MISSION,
+        }))
+    }
+}
+
+/// Zero-extend a MAVLink 2 payload to the item's 38 bytes for patching.
+fn full(mut p: Vec<u8>) -> Vec<u8> {
+    p.resize(38, 0);
+    p
+}
+
+#[test]
+fn raw_items_parse_like_decoded_ones() {
+    for int in [true, false] {
+        let (id, p) = item_payload(1, int);
+        let msg = MavMessage::parse(::mavlink::MavlinkVersion::V2, id, &p).unwrap();
+        let want = match &msg {
+            MavMessage::MISSION_ITEM_INT(d) => MissionItem::from_int(d),
+            MavMessage::MISSION_ITEM(d) => MissionItem::from_float(d),
+            m => panic!("{m:?}"),
+        };
+        let raw = RawItem::parse(id, &p).unwrap();
+        assert_eq!(raw.item, want);
+        assert_eq!(raw.is_int, int);
+        assert_eq!(
+            (raw.target_system, raw.target_component),
+            (1, u8::from(int))
+        );
+        // Truncated (MAVLink 2 drops trailing zeros) and over-long payloads.
+        assert_eq!(RawItem::parse(id, &full(p.clone())).unwrap().item, want);
+        let mut long = full(p);
+        long.extend([0xff; 40]);
+        assert_eq!(RawItem::parse(id, &long).unwrap().item, want);
+    }
+    assert!(RawItem::parse(76, &[1, 2, 3]).is_none());
+    let empty = RawItem::parse(MSG_ID_MISSION_ITEM_INT, &[]).unwrap();
+    assert_eq!(
+        (empty.item.seq, empty.item.frame, empty.item.command),
+        (0, 0, 0)
+    );
+}
+
+/// Every frame value that is not a supported MAV_FRAME (7..=255: frames of
+/// the dialect the vehicle does not fly, and values rust-mavlink cannot
+/// decode at all), in both encodings, on a position item and on a DO item,
+/// is answered UNSUPPORTED_FRAME and leaves the active mission as it was.
+#[test]
+fn unknown_frames_are_unsupported_frame_in_both_encodings() {
+    let mut decodable = 0;
+    let mut undecodable = 0;
+    for int in [true, false] {
+        for do_item in [false, true] {
+            for frame in 7u8..=255 {
+                let mut store = MissionStore::default();
+                let mut link = MissionLink::new(V);
+                let old = mission_a(&mut store, &mut link);
+                link.handle(0.0, PYMAV, &count(2, MISSION), &mut store);
+                let (id, p0) = item_payload(0, int);
+                let (out, _) = feed_raw(&mut link, &mut store, PYMAV, id, &p0);
+                assert_eq!(only_request(&out).0, 1);
+                let (id, p1) = item_payload(1, int);
+                let mut p1 = full(p1);
+                p1[34] = frame;
+                if do_item {
+                    p1[30..32].copy_from_slice(&cmd::DO_CHANGE_SPEED.to_le_bytes());
+                }
+                let (out, decoded) = feed_raw(&mut link, &mut store, PYMAV, id, &p1);
+                if decoded {
+                    decodable += 1;
+                } else {
+                    undecodable += 1;
+                }
+                let ack = only_ack(&out);
+                assert_eq!(
+                    ack.mavtype,
+                    MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+                    "frame {frame}, int {int}, do {do_item}, decoded {decoded}"
+                );
+                assert_eq!((ack.target_system, ack.target_component), (255, 0));
+                assert!(out.events.iter().any(|e| matches!(
+                    e,
+                    MissionEvent::UploadFailed {
+                        result: MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+                        ..
+                    }
+                )));
+                assert!(!link.is_busy());
+                assert_eq!(store.items(), &old);
+            }
+        }
+    }
+    // Both paths were exercised: frames of the dialect and raw values.
+    assert!(
+        decodable >= 4 * 10 && undecodable >= 4 * 200,
+        "{decodable} / {undecodable}"
+    );
+}
+
+#[test]
+fn undecodable_commands_and_mission_types_get_their_codes() {
+    let cases: [(&str, fn(&mut Vec<u8>), MavMissionResult); 4] = [
+        (
+            "unknown command",
+            |p| p[30..32].copy_from_slice(&50_000u16.to_le_bytes()),
+            MavMissionResult::MAV_MISSION_UNSUPPORTED,
+        ),
+        // Frame first, as PX4 checks it first.
+        (
+            "unknown frame and command",
+            |p| {
+                p[30..32].copy_from_slice(&50_000u16.to_le_bytes());
+                p[34] = 200;
+            },
+            MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME,
+        ),
+        (
+            "unknown mission type",
+            |p| p[37] = 9,
+            MavMissionResult::MAV_MISSION_ERROR,
+        ),
+        (
+            "a dialect command the vehicle does not fly",
+            |p| p[30..32].copy_from_slice(&17u16.to_le_bytes()),
+            MavMissionResult::MAV_MISSION_UNSUPPORTED,
+        ),
+    ];
+    for int in [true, false] {
+        for (what, patch, code) in cases {
+            let mut store = MissionStore::default();
+            let mut link = MissionLink::new(V);
+            let old = mission_a(&mut store, &mut link);
+            link.handle(0.0, MAVSDK, &count(2, MISSION), &mut store);
+            let (id, p) = item_payload(0, int);
+            let mut p = full(p);
+            patch(&mut p);
+            let (out, _) = feed_raw(&mut link, &mut store, MAVSDK, id, &p);
+            assert_eq!(only_ack(&out).mavtype, code, "{what}, int {int}");
+            assert_eq!(store.items(), &old);
+            assert!(!link.is_busy());
+        }
+    }
+}
+
+#[test]
+fn undecodable_items_follow_the_target_and_transfer_rules() {
+    let mut store = MissionStore::default();
+    let mut link = MissionLink::new(V);
+    let (id, p) = item_payload(0, true);
+    let mut bad = full(p);
+    bad[34] = 200;
+    // Outside an upload: ERROR, as for a decoded stray item.
+    let out = link.handle_undecodable(0.0, MAVSDK, id, &bad, &mut store);
+    assert_eq!(only_ack(&out).mavtype, MavMissionResult::MAV_MISSION_ERROR);
+    link.handle(0.0, MAVSDK, &count(2, MISSION), &mut store);
+    // For another vehicle: ignored, the upload goes on.
+    let mut other = bad.clone();
+    other[32] = 7;
+    assert_eq!(
+        link.handle_undecodable(0.0, MAVSDK, id, &other, &mut store),
+        MissionOutput::default()
+    );
+    // From another partner: ERROR to it, the upload goes on.
+    let out = link.handle_undecodable(0.0, PYMAV, id, &bad, &mut store);
+    assert_eq!(only_ack(&out).mavtype, MavMissionResult::MAV_MISSION_ERROR);
+    assert!(link.is_receiving());
+    // Other message ids produce nothing.
+    assert_eq!(
+        link.handle_undecodable(0.0, MAVSDK, 76, &bad, &mut store),
+        MissionOutput::default()
+    );
+    let out = link.handle_undecodable(0.0, MAVSDK, id, &bad, &mut store);
+    assert_eq!(
+        only_ack(&out).mavtype,
+        MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME
+    );
+    assert!(store.is_empty());
+}
+
+fn reached_seq(m: &MavMessage) -> u16 {
+    match m {
+        MavMessage::MISSION_ITEM_REACHED(r) => r.seq,
+        m => panic!("{m:?}"),
+    }
+}
+
+#[test]
+fn reached_is_repeated_like_px4() {
+    let mut r = ReachedRepeater::default();
+    assert_eq!(r.poll(0.0), None, "nothing reached yet");
+    assert_eq!(reached_seq(&r.reached(2, 10.0)), 2);
+    assert_eq!(r.poll(10.5), None, "not before the interval");
+    let mut times = Vec::new();
+    let mut t = 10.0;
+    while t < 30.0 {
+        t += 0.05;
+        if let Some(m) = r.poll(t) {
+            assert_eq!(reached_seq(&m), 2);
+            times.push(t);
+        }
+    }
+    assert_eq!(times.len(), REACHED_REPEATS as usize, "{times:?}");
+    for w in times.windows(2) {
+        assert!(
+            (w[1] - w[0] - REACHED_REPEAT_INTERVAL_S).abs() < 0.051,
+            "{times:?}"
+        );
+    }
+    assert_eq!(r.last_reached(), Some(2));
+    // A new item restarts the count with the new seq.
+    assert_eq!(reached_seq(&r.reached(3, 40.0)), 3);
+    assert_eq!(r.poll(41.0).as_ref().map(reached_seq), Some(3));
+    // A clock that jumps back (or NaN) re-arms, it does not fire.
+    assert_eq!(r.poll(5.0), None);
+    assert_eq!(r.poll(f64::NAN), None);
+    assert_eq!(r.poll(5.5), None);
+    assert_eq!(r.poll(6.0).as_ref().map(reached_seq), Some(3));
+    r.reset();
+    assert_eq!((r.poll(100.0), r.last_reached()), (None, None));
+}
+
+#[test]
+fn a_new_or_cleared_mission_stops_the_repetitions() {
+    let mut store = MissionStore::default();
+    let mut link = MissionLink::new(V);
+    mission_a(&mut store, &mut link);
+    store.item_reached(4, 0.0);
+    assert!(store.poll_reached(1.0).is_some());
+    assert_eq!(store.last_reached(), Some(4));
+    // MAVSDK would take a repeated "reached 4" as progress of the new mission.
+    mission_a(&mut store, &mut link);
+    assert_eq!(store.poll_reached(2.0), None);
+    assert_eq!(store.last_reached(), None);
+    store.item_reached(1, 3.0);
+    store.clear();
+    assert_eq!(store.poll_reached(5.0), None);
 }
