@@ -10,6 +10,12 @@ VENV="${COREG_VENV:-$ROOT/.venv}"
 if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"
 fi
+# The web-viewer test (tests/python/test_serve_web.py) screenshots the page
+# in Debian's headless Chromium.
+if [ ! -x /usr/lib/chromium/chromium ] && command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
+  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+    || echo "warning: could not install chromium; the web-viewer test will fail" >&2
+fi
 reqs=()
 for r in tests/python/requirements*.txt; do reqs+=(-r "$r"); done
 "$VENV/bin/pip" install -q "${reqs[@]}"

@@ -11,7 +11,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Args)]
 pub struct ServeArgs {
-    /// Sim time runs at SPEED times wall time.
+    /// Sim time runs at SPEED times wall time; 0: lockstep, as fast as the
+    /// flight thread can step (tests, benchmarks).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
     /// PX4 SITL instance: sysid 1+N, ports 18570+N / 14550+N (GCS) and
@@ -64,6 +65,9 @@ pub struct ServeArgs {
     /// Exit after this many wall seconds (for benchmarks and scripts).
     #[arg(long)]
     pub duration: Option<f64>,
+    #[cfg(feature = "telemetry")]
+    #[command(flatten)]
+    pub telemetry: Box<coreg::telemetry::ServeTelemetryArgs>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -112,7 +116,8 @@ pub fn run(args: ServeArgs) -> Result<()> {
         libc::signal(libc::SIGINT, on_signal as *const () as usize);
         libc::signal(libc::SIGTERM, on_signal as *const () as usize);
     }
-    let d = daemon::spawn(cfg.clone()).context("starting the daemon")?;
+    let observer = start_telemetry(&args, &cfg)?;
+    let d = daemon::spawn_observed(cfg.clone(), observer).context("starting the daemon")?;
     eprintln!(
         "coreg serve: sysid {}, speed {}x; GCS link {} -> {}, API link {} -> {}{}",
         cfg.sysid,
@@ -153,6 +158,48 @@ pub fn run(args: ServeArgs) -> Result<()> {
             .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
+}
+
+/// Open the Rerun telemetry the flags ask for (prints where it goes).
+#[cfg(feature = "telemetry")]
+fn start_telemetry(
+    args: &ServeArgs,
+    cfg: &ServeConfig,
+) -> Result<Option<Box<dyn daemon::DaemonObserver>>> {
+    use coreg::telemetry::{start_for_serve, FlightInfo};
+    let links: Vec<String> = cfg
+        .links
+        .iter()
+        .map(|(l, _)| format!("{} {} -> {}", l.name, l.bind, l.remote))
+        .collect();
+    let info = FlightInfo {
+        label: "coreg serve".into(),
+        mission: "uploaded over MAVLink".into(),
+        vehicle: cfg.params.vehicle.clone(),
+        start: [0.0; 3],
+        waypoints: Vec::new(),
+        input_limits: None,
+        settings: serde_json::json!({
+            "sysid": cfg.sysid,
+            "speed": cfg.speed,
+            "links": links,
+            "origin": [cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.alt_m],
+        }),
+        params: serde_json::to_value(&cfg.params).unwrap_or(serde_json::Value::Null),
+    };
+    let name = format!("coreg serve (sysid {})", cfg.sysid);
+    let mut targs = (*args.telemetry).clone();
+    targs.resolve_ports(args.instance);
+    let t = start_for_serve(&targs, &name, &info)?;
+    Ok(t.map(|t| Box::new(t) as Box<dyn daemon::DaemonObserver>))
+}
+
+#[cfg(not(feature = "telemetry"))]
+fn start_telemetry(
+    _args: &ServeArgs,
+    _cfg: &ServeConfig,
+) -> Result<Option<Box<dyn daemon::DaemonObserver>>> {
+    Ok(None)
 }
 
 /// A 32-byte signing key from a file: raw bytes, or 64 hex digits (with

@@ -8,13 +8,16 @@
 //!   gives PX4 SITL's ports and ids for an instance.
 //! - [`spawn`]: open the links, start the flight thread; returns a
 //!   [`Daemon`] handle whose [`Daemon::stop`] ends it and returns the pacing
-//!   figures ([`FlightStats`]).
+//!   figures ([`FlightStats`]); [`spawn_observed`] also reports the flight
+//!   to a [`DaemonObserver`] (telemetry).
 
 mod flight;
+pub mod observer;
 pub mod pacing;
 pub mod state;
 
 pub use flight::FlightStats;
+pub use observer::DaemonObserver;
 
 use crate::mavlink::frames::GeoOrigin;
 use crate::mavlink::link::{Link, LinkSpec};
@@ -31,7 +34,8 @@ use std::thread::JoinHandle;
 pub struct ServeConfig {
     /// Vehicle, LQR and co-regulation parameters.
     pub params: Params,
-    /// Sim time runs at `speed` times wall time (> 0).
+    /// Sim time runs at `speed` times wall time (> 0); 0 is lockstep: as
+    /// fast as the flight thread can step (tests, benchmarks).
     pub speed: f64,
     /// MAVLink system id (PX4: 1 + instance).
     pub sysid: u8,
@@ -149,8 +153,20 @@ impl Drop for Daemon {
 
 /// Open the links and start the flight thread.
 pub fn spawn(config: ServeConfig) -> anyhow::Result<Daemon> {
-    if !(config.speed.is_finite() && config.speed > 0.0 && config.speed <= 1000.0) {
-        anyhow::bail!("--speed {}: must lie in (0, 1000]", config.speed);
+    spawn_observed(config, None)
+}
+
+/// [`spawn`], reporting the flight to `observer` (which the flight thread
+/// finishes when it ends).
+pub fn spawn_observed(
+    config: ServeConfig,
+    observer: Option<Box<dyn DaemonObserver>>,
+) -> anyhow::Result<Daemon> {
+    if !(config.speed.is_finite() && config.speed >= 0.0 && config.speed <= 1000.0) {
+        anyhow::bail!(
+            "--speed {}: must lie in (0, 1000], or be 0 for lockstep",
+            config.speed
+        );
     }
     config.origin.validate().map_err(anyhow::Error::msg)?;
     let stop = Arc::new(AtomicBool::new(false));
@@ -176,7 +192,7 @@ pub fn spawn(config: ServeConfig) -> anyhow::Result<Daemon> {
     drop(in_tx);
     let local_addrs = links.iter().map(|l| l.local).collect();
     let senders = links.iter().map(|l| l.tx.clone()).collect();
-    let vehicle = flight::Vehicle::new(&config, senders)?;
+    let vehicle = flight::Vehicle::new(&config, senders)?.with_observer(observer);
     let flight_stop = stop.clone();
     let flight = std::thread::Builder::new()
         .name("flight".into())
@@ -187,4 +203,83 @@ pub fn spawn(config: ServeConfig) -> anyhow::Result<Daemon> {
         links,
         local_addrs,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::observer::{EventLevel, Plan, VehicleStatus};
+    use super::*;
+    use crate::sim::{Hold, Sample};
+    use std::sync::Mutex;
+
+    #[derive(Default)]
+    struct Seen {
+        holds: u64,
+        samples: u64,
+        statuses: u64,
+        plans: Vec<Plan>,
+        events: Vec<String>,
+        finished: Vec<f64>,
+    }
+
+    struct Collect(Arc<Mutex<Seen>>);
+
+    impl DaemonObserver for Collect {
+        fn on_hold(&mut self, _: &Hold) {
+            self.0.lock().expect("lock").holds += 1;
+        }
+        fn on_sample(&mut self, _: &Sample) {
+            self.0.lock().expect("lock").samples += 1;
+        }
+        fn on_status(&mut self, _: &VehicleStatus) {
+            self.0.lock().expect("lock").statuses += 1;
+        }
+        fn on_plan(&mut self, plan: &Plan) {
+            self.0.lock().expect("lock").plans.push(plan.clone());
+        }
+        fn on_event(&mut self, _: f64, _: EventLevel, text: &str) {
+            self.0.lock().expect("lock").events.push(text.into());
+        }
+        fn finish(&mut self, t: f64) {
+            self.0.lock().expect("lock").finished.push(t);
+        }
+    }
+
+    /// `speed 0` steps without pacing, and the observer hears every step,
+    /// the plan once at start (nothing changes it here) and the end once.
+    #[test]
+    fn lockstep_outruns_the_wall_clock_and_reports_to_the_observer() {
+        let sink = std::net::UdpSocket::bind("127.0.0.1:0").expect("udp");
+        let port = sink.local_addr().expect("addr").port();
+        let mut cfg = ServeConfig::loopback(Params::hummingbird(), port, port);
+        cfg.speed = 0.0;
+        let seen = Arc::new(Mutex::new(Seen::default()));
+        let d = spawn_observed(cfg, Some(Box::new(Collect(seen.clone())))).expect("daemon starts");
+        let wall = std::time::Duration::from_millis(300);
+        std::thread::sleep(wall);
+        let stats = d.stop();
+        assert!(
+            stats.sim_time > 10.0 * wall.as_secs_f64(),
+            "lockstep reached only {} s of sim time in {wall:?}",
+            stats.sim_time
+        );
+        assert_eq!(stats.period_error.n, 0, "lockstep has no deadlines");
+        let s = seen.lock().expect("lock");
+        assert_eq!(s.statuses, stats.steps);
+        assert_eq!(s.holds, stats.steps);
+        assert!(s.samples > 0);
+        assert_eq!(s.plans.len(), 1);
+        assert!(s.plans[0].points.is_empty() && s.plans[0].geofence.is_none());
+        assert_eq!(s.finished, vec![stats.sim_time]);
+    }
+
+    #[test]
+    fn negative_or_huge_speeds_are_refused() {
+        for speed in [-1.0, 1001.0, f64::NAN] {
+            let mut cfg = ServeConfig::loopback(Params::hummingbird(), 9, 9);
+            cfg.speed = speed;
+            let err = spawn(cfg).err().expect("refused");
+            assert!(err.to_string().contains("--speed"), "{err}");
+        }
+    }
 }

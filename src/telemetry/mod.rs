@@ -38,6 +38,7 @@
 //! logged on every stream when the feed finishes.
 
 pub mod cli;
+pub mod daemon;
 pub mod scene;
 mod signals;
 mod writer;
@@ -56,6 +57,7 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 pub use cli::{start_for_experiment, start_for_flight, start_for_fly, FlightLogger, TelemetryArgs};
+pub use daemon::{start_for_serve, DaemonTelemetry, ServeTelemetryArgs};
 
 /// Application id of every recording (Rerun matches blueprints by it).
 pub const APP_ID: &str = "coreg";
@@ -269,6 +271,8 @@ pub(crate) enum Msg {
         flight: u32,
         t: f64,
     },
+    /// Status and plan of `coreg serve` ([`daemon`]).
+    Daemon(daemon::DaemonMsg),
     Shutdown,
 }
 
@@ -371,6 +375,27 @@ impl Shared {
     }
 }
 
+/// How [`Recorder::start_with`] opens a recording beyond its
+/// [`RecorderConfig`]. The defaults are those of [`Recorder::start`].
+#[derive(Default)]
+pub struct StartOptions {
+    /// Recording id (default: a random one). Streams with the same id are
+    /// one recording to a viewer.
+    pub recording_id: Option<String>,
+    /// Do not finalise on Ctrl-C / SIGTERM by ourselves: the caller catches
+    /// the signals and finishes the recorder (`coreg serve`).
+    pub caller_handles_signals: bool,
+    /// Open a [`Sink::Connect`] even when nothing listens yet (the client
+    /// keeps retrying; a viewer started later receives the data).
+    pub allow_absent_viewer: bool,
+    /// Layout sent with the recording (default: [`scene::blueprint`] of
+    /// the config's layout).
+    pub blueprint: Option<rerun::blueprint::Blueprint>,
+    /// Bytes the stream's batcher may hold before `log` blocks (default
+    /// Rerun's 100 MiB).
+    pub max_bytes_in_flight: Option<u64>,
+}
+
 /// How long finishing waits for the logging thread to flush and write the
 /// footer before giving up (a stalled viewer connection must not hang the CLI).
 pub const FINISH_TIMEOUT: Duration = Duration::from_secs(20);
@@ -389,15 +414,26 @@ pub struct Recorder {
 impl Recorder {
     /// Open the sinks and start the logging thread.
     pub fn start(cfg: &RecorderConfig) -> Result<Recorder, TelemetryError> {
+        Self::start_with(cfg, StartOptions::default())
+    }
+
+    /// [`Recorder::start`] with [`StartOptions`].
+    pub fn start_with(
+        cfg: &RecorderConfig,
+        opts: StartOptions,
+    ) -> Result<Recorder, TelemetryError> {
         if cfg.queue == 0 {
             return Err(TelemetryError::Other(
                 "queue: the channel needs room for at least one message".into(),
             ));
         }
-        let (rec, endpoints) = writer::open(cfg)?;
+        let handles_signals = !opts.caller_handles_signals;
+        let (rec, endpoints) = writer::open(cfg, opts)?;
         let mut r = Recorder::with_stream(rec, cfg.queue, cfg.layout.clone());
         r.endpoints = endpoints;
-        r.signal_id = Some(signals::register(r.shared.clone()));
+        if handles_signals {
+            r.signal_id = Some(signals::register(r.shared.clone()));
+        }
         Ok(r)
     }
 
@@ -488,21 +524,33 @@ impl Recorder {
     /// [`FINISH_TIMEOUT`] or a sink reported an error (a file is complete
     /// even when a live sink failed).
     pub fn finish(mut self) -> Result<Stats, TelemetryError> {
-        self.finish_inner()
+        self.finish_inner(FINISH_TIMEOUT)
     }
 
-    fn finish_inner(&mut self) -> Result<Stats, TelemetryError> {
+    /// [`Recorder::finish`] with its own bound on the wait for the logging
+    /// thread (a live-only stream whose viewer vanished never finishes).
+    pub fn finish_within(mut self, timeout: Duration) -> Result<Stats, TelemetryError> {
+        self.finish_inner(timeout)
+    }
+
+    /// Ask the logging thread to flush and finalise without waiting, so
+    /// that several recorders finish in parallel; then call a finish.
+    pub fn request_shutdown(&self) {
+        self.shared.try_send(Msg::Shutdown);
+    }
+
+    fn finish_inner(&mut self, timeout: Duration) -> Result<Stats, TelemetryError> {
         if let Some(id) = self.signal_id.take() {
             signals::unregister(id);
         }
         let Some(thread) = self.thread.take() else {
             return Ok(self.shared.stats());
         };
-        if !self.shared.shutdown_and_wait(FINISH_TIMEOUT) {
+        if !self.shared.shutdown_and_wait(timeout) {
             return Err(TelemetryError::Other(format!(
                 "the logging thread did not finish within {} s (a viewer connection stalled?); \
                  the recording may lack its footer",
-                FINISH_TIMEOUT.as_secs()
+                timeout.as_secs()
             )));
         }
         // Files are finalised; give the live sinks a moment to shut down.
@@ -539,7 +587,7 @@ impl Recorder {
     /// complete by then) is printed as a warning instead of returned. Fails
     /// only if the logging thread did not finish its files in time.
     pub fn finish_lenient(mut self) -> Result<Stats, TelemetryError> {
-        match self.finish_inner() {
+        match self.finish_inner(FINISH_TIMEOUT) {
             Err(TelemetryError::Sink(e)) => {
                 eprintln!("warning: telemetry: {e}");
                 Ok(self.shared.stats())
@@ -555,7 +603,7 @@ pub const RELEASE_TIMEOUT: Duration = Duration::from_secs(2);
 impl Drop for Recorder {
     fn drop(&mut self) {
         if self.thread.is_some() {
-            if let Err(e) = self.finish_inner() {
+            if let Err(e) = self.finish_inner(FINISH_TIMEOUT) {
                 eprintln!("warning: {e}");
             }
         }

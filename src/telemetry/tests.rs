@@ -61,7 +61,7 @@ fn info() -> FlightInfo {
 
 /// Every time-stamped value of one component of one entity, by `sim_time`
 /// (seconds), decoded from the chunks.
-fn series<C: rerun::Component + Clone>(
+pub(crate) fn series<C: rerun::Component + Clone>(
     msgs: &[LogMsg],
     entity: &str,
     component: rerun::ComponentIdentifier,
@@ -88,7 +88,7 @@ fn series<C: rerun::Component + Clone>(
     out
 }
 
-fn entities(msgs: &[LogMsg]) -> std::collections::BTreeSet<String> {
+pub(crate) fn entities(msgs: &[LogMsg]) -> std::collections::BTreeSet<String> {
     msgs.iter()
         .filter_map(|m| match m {
             LogMsg::ArrowMsg(_, a) => Chunk::from_arrow_msg(a)

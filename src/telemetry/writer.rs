@@ -3,8 +3,8 @@
 
 use super::scene::{self, join};
 use super::{
-    FlightInfo, Level, Msg, Rates, RecorderConfig, Shared, Sink, Snapshot, TelemetryError, PATH,
-    PLOTS, POSE,
+    FlightInfo, Level, Msg, Rates, RecorderConfig, Shared, Sink, Snapshot, StartOptions,
+    TelemetryError, PATH, PLOTS, POSE,
 };
 use rerun::external::re_uri;
 use rerun::sink::{FileSink, GrpcSink, LogSink};
@@ -23,7 +23,10 @@ const FLUSH_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// Build the stream and its sinks. Returns the stream and one line per sink
 /// saying where the data goes.
-pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>), TelemetryError> {
+pub(crate) fn open(
+    cfg: &RecorderConfig,
+    opts: StartOptions,
+) -> Result<(RecordingStream, Vec<String>), TelemetryError> {
     let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
     let mut endpoints = Vec::new();
     for sink in &cfg.sinks {
@@ -78,7 +81,12 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
             }
             Sink::Connect(url) => {
                 let uri = parse_proxy_url(url)?;
-                probe_listener(url)?;
+                if let Err(e) = probe_listener(url) {
+                    if !opts.allow_absent_viewer {
+                        return Err(e);
+                    }
+                    eprintln!("telemetry: {url}: no viewer listens yet; will keep trying");
+                }
                 sinks.push(Box::new(GrpcSink::new(uri)));
                 endpoints.push(format!("streaming to {url}"));
             }
@@ -99,9 +107,22 @@ pub(crate) fn open(cfg: &RecorderConfig) -> Result<(RecordingStream, Vec<String>
             "no sink given (file, serve, connect or spawn)".into(),
         ));
     }
-    let rec = RecordingStreamBuilder::new(super::APP_ID)
+    let mut builder = RecordingStreamBuilder::new(super::APP_ID)
         .recording_name(cfg.recording_name.clone())
-        .with_blueprint(scene::blueprint(&cfg.layout))
+        .with_blueprint(
+            opts.blueprint
+                .unwrap_or_else(|| scene::blueprint(&cfg.layout)),
+        );
+    if let Some(id) = opts.recording_id {
+        builder = builder.recording_id(id);
+    }
+    if let Some(bytes) = opts.max_bytes_in_flight {
+        builder = builder.batcher_config(rerun::log::ChunkBatcherConfig {
+            max_bytes_in_flight: bytes,
+            ..rerun::log::ChunkBatcherConfig::LOW_LATENCY
+        });
+    }
+    let rec = builder
         .set_sinks(sinks)
         .map_err(|e| TelemetryError::Other(format!("opening the recording: {e}")))?;
     Ok((rec, endpoints))
@@ -304,33 +325,38 @@ impl Writer {
             &scene::rotor_discs(&info.vehicle),
         ));
         let wps: Vec<[f32; 3]> = info.waypoints.iter().map(f32x3).collect();
-        self.check(
-            rec.log_static(
-                join(&prefix, "world/mission/waypoints"),
-                &rerun::Points3D::new(wps.clone())
-                    .with_radii([0.04])
-                    .with_colors([[250, 170, 30]])
-                    .with_labels((1..=wps.len()).map(|i| format!("{i}"))),
-            ),
-        );
-        let mut plan = vec![f32x3(&info.start)];
-        plan.extend(wps.iter().copied());
-        self.check(
-            rec.log_static(
-                join(&prefix, "world/mission/plan"),
-                &rerun::LineStrips3D::new([plan])
-                    .with_colors([[250, 170, 30]])
-                    .with_radii([0.006]),
-            ),
-        );
-        self.check(
-            rec.log_static(
-                join(&prefix, "world/home"),
-                &rerun::Points3D::new([f32x3(&info.start)])
-                    .with_radii([0.05])
-                    .with_colors([[30, 160, 60]]),
-            ),
-        );
+        // A flight without a fixed mission (`coreg serve`) logs its mission
+        // and home over time instead: static data would hide those.
+        let fixed_mission = !wps.is_empty();
+        if fixed_mission {
+            self.check(
+                rec.log_static(
+                    join(&prefix, "world/mission/waypoints"),
+                    &rerun::Points3D::new(wps.clone())
+                        .with_radii([0.04])
+                        .with_colors([[250, 170, 30]])
+                        .with_labels((1..=wps.len()).map(|i| format!("{i}"))),
+                ),
+            );
+            let mut plan = vec![f32x3(&info.start)];
+            plan.extend(wps.iter().copied());
+            self.check(
+                rec.log_static(
+                    join(&prefix, "world/mission/plan"),
+                    &rerun::LineStrips3D::new([plan])
+                        .with_colors([[250, 170, 30]])
+                        .with_radii([0.006]),
+                ),
+            );
+            self.check(
+                rec.log_static(
+                    join(&prefix, "world/home"),
+                    &rerun::Points3D::new([f32x3(&info.start)])
+                        .with_radii([0.05])
+                        .with_colors([[30, 160, 60]]),
+                ),
+            );
+        }
         let settings = serde_json::to_string_pretty(&info.settings).unwrap_or_default();
         let params = serde_json::to_string_pretty(&info.params).unwrap_or_default();
         let doc = format!(
@@ -552,6 +578,7 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
         flights: HashMap::new(),
         global_events: EntityPath::from("events"),
     };
+    let mut daemon_scene = super::daemon::DaemonScene::default();
     loop {
         let msg = match rx.try_recv() {
             Ok(m) => m,
@@ -580,6 +607,10 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
                 text,
             } => w.event(flight, t, level, &text),
             Msg::End { flight, t } => w.end(flight, t),
+            Msg::Daemon(m) => {
+                let check = |r: Result<(), rerun::RecordingStreamError>| w.check(r);
+                daemon_scene.write(&w.rec, m, &check);
+            }
             Msg::Shutdown => {
                 shared.logged.fetch_add(1, Ordering::Relaxed);
                 break;

@@ -75,3 +75,114 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     rep = outcome.get_result()
     setattr(item, "rep_" + rep.when, rep)
+
+
+# ---------------------------------------------------------------- telemetry
+# Helpers of the `coreg serve` telemetry tests (test_serve_*.py): ports,
+# the Rerun CLI of the venv, and a pymavlink ground script that flies.
+
+HOME_LATLON = (47.397742, 8.545594)
+
+
+def free_port() -> int:
+    """A TCP port nothing listens on right now (loopback)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def rerun_cli() -> str:
+    """The `rerun` CLI of rerun-sdk 0.36.3 installed next to this Python."""
+    import sys
+
+    return str(Path(sys.executable).with_name("rerun"))
+
+
+def latlon(north: float, east: float):
+    """Latitude, longitude `north`, `east` metres from PX4 SITL's home."""
+    import math
+
+    lat = HOME_LATLON[0] + math.degrees(north / 6378137.0)
+    lon = HOME_LATLON[1] + math.degrees(east / (6378137.0 * math.cos(math.radians(HOME_LATLON[0]))))
+    return lat, lon
+
+
+class Ground:
+    """A pymavlink ground station on a daemon's GCS port."""
+
+    def __init__(self, d):
+        os.environ.setdefault("MAVLINK20", "1")
+        from pymavlink import mavutil
+
+        self.mavutil = mavutil
+        self.m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{d.gcs_port}", source_system=255)
+        hb = self.m.wait_heartbeat(timeout=15)
+        assert hb is not None, "no heartbeat from the daemon"
+
+    def wait(self, types, cond=lambda x: True, timeout=20.0):
+        end = time.time() + timeout
+        while time.time() < end:
+            x = self.m.recv_match(type=types, blocking=True, timeout=0.5)
+            if x is not None and cond(x):
+                return x
+        raise AssertionError(f"timed out waiting for {types}")
+
+    def upload(self, wps, hold_s=0.0):
+        """Upload waypoints [(north, east, alt above home)] with the INT loop."""
+        ml = self.mavutil.mavlink
+        m = self.m
+        m.mav.mission_count_send(m.target_system, 0, len(wps))
+        sent = set()
+        while len(sent) < len(wps):
+            req = self.wait(["MISSION_REQUEST", "MISSION_REQUEST_INT"], timeout=5)
+            n, e, alt = wps[req.seq]
+            lat, lon = latlon(n, e)
+            m.mav.mission_item_int_send(
+                m.target_system, 0, req.seq, ml.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                ml.MAV_CMD_NAV_WAYPOINT, 0, 1, hold_s, 0.5, 0, float("nan"),
+                int(lat * 1e7), int(lon * 1e7), alt)
+            sent.add(req.seq)
+        assert self.wait(["MISSION_ACK"], timeout=5).type == ml.MAV_MISSION_ACCEPTED
+
+    def command(self, cmd, *params):
+        p = list(params) + [0.0] * (7 - len(params))
+        self.m.mav.command_long_send(self.m.target_system, 0, cmd, 0, *p)
+        return self.wait(["COMMAND_ACK"], lambda a: a.command == cmd, timeout=10).result
+
+    def arm_and_start_mission(self):
+        ml = self.mavutil.mavlink
+        assert self.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+        assert self.command(ml.MAV_CMD_MISSION_START) == 0
+
+    def sim_time(self, timeout=5.0) -> float:
+        """The daemon's sim time, s (GLOBAL_POSITION_INT.time_boot_ms)."""
+        return self.wait(["GLOBAL_POSITION_INT"], timeout=timeout).time_boot_ms / 1000.0
+
+
+def read_rrd(path):
+    """The ChunkStore of an .rrd (complete or still being written)."""
+    from rerun.experimental import RrdReader
+
+    return RrdReader(str(path)).stream().collect()
+
+
+def rrd_column(store, entity, component):
+    """(sim_time seconds, values) of one column, in time order."""
+    tbl = store.reader(index="sim_time", contents=entity).to_arrow_table()
+    name = f"{entity}:{component}"
+    if name not in tbl.column_names:
+        return [], []
+    times = [t.total_seconds() if hasattr(t, "total_seconds") else t * 1e-9
+             for t in tbl.column("sim_time").to_pylist()]
+    pairs = sorted((t, v) for t, v in zip(times, tbl.column(name).to_pylist())
+                   if v is not None and t is not None)
+    return [p[0] for p in pairs], [p[1] for p in pairs]
+
+
+def rrd_verify(path):
+    """`rerun rrd verify`: the file is complete (has its footer)."""
+    res = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True,
+                         text=True, timeout=120, env={**os.environ, "CI": "1"})
+    return res.returncode, res.stdout + res.stderr

@@ -15,8 +15,10 @@
 mod controller;
 mod dispatch;
 mod mission;
+mod observe;
 mod params;
 
+use super::observer::{DaemonObserver, EngineTap};
 use super::pacing::{spin_until, Pacer, Percentiles, Ring, SPIN};
 use super::ServeConfig;
 use crate::autopilot::{Autopilot, AutopilotParams, Command, MotorCommand, Reference};
@@ -34,6 +36,7 @@ use crate::mavlink::{statustext, Dest, MavId, Outgoing};
 use crate::model::rotors::{propulsion_power, SaturationMode};
 use crate::model::{idx, Params, PhysState, Vec3};
 use crate::sim::{EngineConfig, Ground, Simulation};
+use std::cell::RefCell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
@@ -99,6 +102,11 @@ pub(super) struct Vehicle {
     rate_ref: (f64, bool),
     exec: Ring,
     stats: FlightStats,
+    /// Telemetry (issue 6), if any. A RefCell so that the `&self` senders
+    /// can report refusals; only the flight thread touches it.
+    observer: Option<RefCell<Box<dyn DaemonObserver>>>,
+    /// What the observer last saw of home, mission and geofence.
+    plan_key: Option<observe::PlanKey>,
 }
 
 impl Vehicle {
@@ -196,7 +204,15 @@ impl Vehicle {
             rate_ref,
             exec: Ring::default(),
             stats: FlightStats::default(),
+            observer: None,
+            plan_key: None,
         })
+    }
+
+    /// Report the flight to `observer` (telemetry).
+    pub(super) fn with_observer(mut self, observer: Option<Box<dyn DaemonObserver>>) -> Self {
+        self.observer = observer.map(RefCell::new);
+        self
     }
 
     fn wall(&self) -> f64 {
@@ -206,12 +222,14 @@ impl Vehicle {
     // ------------------------------------------------------------ sending
 
     fn send_link(&self, link: usize, msg: MavMessage) {
+        self.observe_sent(&msg);
         if let Some(l) = self.links.get(link) {
             let _ = l.tx.send(Outbound::Msg(msg));
         }
     }
 
     fn send_raw(&self, link: usize, msg_id: u32, payload: Vec<u8>) {
+        self.observe_sent_raw(msg_id, &payload);
         if let Some(l) = self.links.get(link) {
             let _ = l.tx.send(Outbound::Raw { msg_id, payload });
         }
@@ -236,6 +254,7 @@ impl Vehicle {
         if self.verbose {
             eprintln!("[{:9.3}] {text}", self.sim.time());
         }
+        self.observe_text(sev, text);
         self.statustext_id = self.statustext_id.wrapping_add(1).max(1);
         for m in statustext(sev, text, self.statustext_id) {
             self.broadcast(m);
@@ -326,9 +345,16 @@ impl Vehicle {
         let mut reference = out.reference;
         reference.rate_ref = Some(self.rate_ref.0);
         let mut clock = Clock(Instant::now());
-        let report = self
-            .sim
-            .step(&mut self.ctl, &mut Held(reference), Some(&mut clock), None);
+        let mut observer = self.observer.as_ref().map(|o| o.borrow_mut());
+        let mut tap = observer.as_deref_mut().map(|o| EngineTap(o.as_mut()));
+        let report = self.sim.step(
+            &mut self.ctl,
+            &mut Held(reference),
+            Some(&mut clock),
+            tap.as_mut().map(|t| t as &mut dyn crate::sim::Observer),
+        );
+        drop(tap);
+        drop(observer);
         self.stats.steps += 1;
         match report {
             Some(r) => {
@@ -384,17 +410,24 @@ impl Vehicle {
                 );
             }
         }
+        self.observe_step();
         self.sim.time()
     }
 
-    /// The flight thread's main loop.
+    /// The flight thread's main loop. At speed 0 (lockstep) it steps as
+    /// fast as it can, serving messages and streams between steps.
     pub(super) fn run(mut self, inbound: Receiver<Inbound>, stop: Arc<AtomicBool>) -> FlightStats {
-        let mut pacer = Pacer::new(self.speed, self.sim.time());
+        let lockstep = self.speed == 0.0;
+        let mut pacer = Pacer::new(self.speed.max(f64::MIN_POSITIVE), self.sim.time());
         // The vehicle speaks first.
         self.service();
         while !stop.load(Ordering::Relaxed) {
             let t_next = self.step();
-            let deadline = pacer.deadline(t_next);
+            let deadline = if lockstep {
+                Instant::now()
+            } else {
+                pacer.deadline(t_next)
+            };
             // Serve messages and streams until just before the deadline.
             loop {
                 let now = Instant::now();
@@ -416,8 +449,14 @@ impl Vehicle {
                 self.dispatch(m);
             }
             self.service();
-            spin_until(deadline);
-            pacer.woke(t_next);
+            if !lockstep {
+                spin_until(deadline);
+                pacer.woke(t_next);
+            }
+        }
+        if let Some(o) = self.observer.take() {
+            let mut o = o.into_inner();
+            o.finish(self.sim.time());
         }
         self.stats.sim_time = self.sim.time();
         self.stats.period_error = Percentiles::of(pacer.period_error.samples());

@@ -1,0 +1,959 @@
+//! Telemetry of `coreg serve` (issue 6): the daemon's flight, its status,
+//! mission and events, live in Rerun and optionally in an `.rrd` file.
+//!
+//! [`DaemonTelemetry`] implements the core's
+//! [`DaemonObserver`](crate::daemon::DaemonObserver): the flight thread calls
+//! it and it only ever `try_send`s to logging threads (drops are counted).
+//!
+//! # Logging threads
+//!
+//! The sinks are split by how they can fail, one [`Recorder`] (stream,
+//! channel, logging thread) per group, all under one recording id so that
+//! a viewer sees one recording:
+//!
+//! - the file and the in-process gRPC server together: neither blocks (the
+//!   server drops its oldest history beyond `--rerun-server-memory`);
+//! - each `--connect` viewer, and a `--spawn`ed one, alone: a gRPC client
+//!   whose viewer vanished retries forever and its buffers fill until
+//!   `log` blocks. With its own thread only its own channel then fills and
+//!   drops; the file and the server keep everything. Its in-flight budget is
+//!   small ([`LIVE_BUFFER_BYTES`]) so it gives up early, not after 100 MiB.
+//!
+//! # Entities (besides those of a [`FlightFeed`](super::FlightFeed))
+//!
+//! | path | what |
+//! |---|---|
+//! | `world/mission/waypoints`, `world/mission/plan` | the mission's positioned items (labels `seq KIND`) and the planned path from home; re-logged on every upload, replacement or clear |
+//! | `world/home` | home |
+//! | `world/geofence` | the `GF_MAX_HOR_DIST` / `GF_MAX_VER_DIST` cylinder around home, if set |
+//! | `status/{armed,mode,landed,link_lost}` | 0/1 flags and mode / landed-state codes (names in the series legend) |
+//! | `battery/{remaining_pct,voltage_v,current_a}` | the simulated pack |
+//! | `events` | every STATUSTEXT (mode changes, arming, items reached, failsafes, refusals with reason), refused COMMAND_ACKs, rate-reference changes |
+
+use super::writer::TIMELINE;
+use super::{
+    Decimator, FlightFeed, FlightInfo, Level, Msg, Rates, Recorder, RecorderConfig, Sink,
+    StartOptions, TelemetryError, FINISH_TIMEOUT,
+};
+use crate::autopilot::{FlightMode, LandedState};
+use crate::daemon::observer::{DaemonObserver, EventLevel, Plan, VehicleStatus};
+use crate::sim::{Hold, Observer, Sample};
+use rerun::blueprint::{
+    Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
+};
+use rerun::RecordingStream;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// In-flight budget of a live-only stream (`--connect`, `--spawn`): beyond
+/// it `log` blocks (on that stream's own thread), and its channel drops.
+pub const LIVE_BUFFER_BYTES: u64 = 16 << 20;
+
+/// How long finishing waits for a live-only stream (a viewer that vanished
+/// never lets go; the file and the server do not wait for it).
+pub const LIVE_FINISH_TIMEOUT: Duration = Duration::from_secs(3);
+
+/// Telemetry flags of `coreg serve`. Default: serve gRPC on 127.0.0.1:9876
+/// for `rerun --connect`; the others add sinks.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ServeTelemetryArgs {
+    /// No Rerun telemetry at all.
+    #[arg(long)]
+    pub no_telemetry: bool,
+    /// Port of the in-process gRPC server viewers connect to
+    /// (`rerun --connect rerun+http://127.0.0.1:PORT/proxy`); default
+    /// 9876 + the PX4 instance.
+    #[arg(long, value_name = "PORT")]
+    pub rerun_port: Option<u16>,
+    /// Address the gRPC server (and the web viewer) bind to.
+    #[arg(long, value_name = "IP", default_value = "127.0.0.1")]
+    pub rerun_bind: String,
+    /// History the gRPC server keeps for late viewers, MiB (oldest dropped first).
+    #[arg(long, value_name = "MIB", default_value_t = 512)]
+    pub rerun_server_memory: u64,
+    /// Do not serve gRPC (record with --rrd or stream with --connect only).
+    #[arg(long)]
+    pub no_rerun_serve: bool,
+    /// Also record to this `.rrd` file; it is finalised when the daemon
+    /// ends, on Ctrl-C and SIGTERM too.
+    #[arg(long, value_name = "PATH")]
+    pub rrd: Option<PathBuf>,
+    /// Also stream to a running viewer at URL (default
+    /// rerun+http://127.0.0.1:9876/proxy). It may start later; if it goes
+    /// away only its own stream falls behind.
+    #[arg(long, visible_alias = "rerun-connect", value_name = "URL", num_args = 0..=1,
+          default_missing_value = rerun::DEFAULT_CONNECT_URL)]
+    pub connect: Option<String>,
+    /// Also start the `rerun` viewer on PATH (pip install rerun-sdk==0.36.3) and stream to it.
+    #[arg(long, visible_alias = "rerun-spawn")]
+    pub spawn: bool,
+    /// Also serve the Rerun web viewer on this port (default 9090 + the PX4
+    /// instance): open the printed URL in a browser. Needs the gRPC server
+    /// and the cargo feature `web_viewer` (on by default).
+    #[arg(long, value_name = "PORT", num_args = 0..=1)]
+    pub web: Option<Option<u16>>,
+    /// Rate of the time-series plots, Hz of simulated time (0: off).
+    #[arg(long, value_name = "HZ", default_value_t = Rates::default().plots_hz)]
+    pub rerun_plot_hz: f64,
+    /// Rate of the 3D pose, reference and trail, Hz (0: off).
+    #[arg(long, value_name = "HZ", default_value_t = Rates::default().pose_hz)]
+    pub rerun_pose_hz: f64,
+    /// Rate of the points of the full flown path, Hz (0: off).
+    #[arg(long, value_name = "HZ", default_value_t = Rates::default().path_hz)]
+    pub rerun_path_hz: f64,
+    /// Capacity of each channel to a logging thread; beyond it messages are dropped.
+    #[arg(long, value_name = "N", default_value_t = 8192)]
+    pub rerun_queue: usize,
+}
+
+impl Default for ServeTelemetryArgs {
+    fn default() -> Self {
+        let r = Rates::default();
+        ServeTelemetryArgs {
+            no_telemetry: false,
+            rerun_port: None,
+            rerun_bind: "127.0.0.1".into(),
+            rerun_server_memory: 512,
+            no_rerun_serve: false,
+            rrd: None,
+            connect: None,
+            spawn: false,
+            web: None,
+            rerun_plot_hz: r.plots_hz,
+            rerun_pose_hz: r.pose_hz,
+            rerun_path_hz: r.path_hz,
+            rerun_queue: 8192,
+        }
+    }
+}
+
+/// Default port of the web viewer (Rerun's), before the instance offset.
+pub const DEFAULT_WEB_PORT: u16 = 9090;
+
+impl ServeTelemetryArgs {
+    /// Fill in the default ports of PX4 SITL instance `instance` (gRPC
+    /// 9876 + i, web 9090 + i) so that instances side by side do not clash.
+    pub fn resolve_ports(&mut self, instance: u16) {
+        if self.rerun_port.is_none() {
+            self.rerun_port = Some(rerun::DEFAULT_SERVER_PORT.saturating_add(instance));
+        }
+        if let Some(None) = self.web {
+            self.web = Some(Some(DEFAULT_WEB_PORT.saturating_add(instance)));
+        }
+    }
+
+    fn grpc_port(&self) -> u16 {
+        self.rerun_port.unwrap_or(rerun::DEFAULT_SERVER_PORT)
+    }
+
+    fn web_port(&self) -> Option<u16> {
+        self.web.map(|p| p.unwrap_or(DEFAULT_WEB_PORT))
+    }
+
+    fn rates(&self) -> Result<Rates, TelemetryError> {
+        let r = Rates {
+            plots_hz: self.rerun_plot_hz,
+            pose_hz: self.rerun_pose_hz,
+            path_hz: self.rerun_path_hz,
+            ..Rates::default()
+        };
+        r.validate()?;
+        Ok(r)
+    }
+
+    /// The sink groups, one logging thread each: `(sinks, live_only)`.
+    fn groups(&self) -> Vec<(Vec<Sink>, bool)> {
+        let mut main = Vec::new();
+        if let Some(p) = &self.rrd {
+            main.push(Sink::File(p.clone()));
+        }
+        if !self.no_rerun_serve {
+            main.push(Sink::Serve {
+                bind_ip: self.rerun_bind.clone(),
+                port: self.grpc_port(),
+                memory_limit_bytes: self.rerun_server_memory.saturating_mul(1 << 20),
+            });
+        }
+        let mut groups = Vec::new();
+        if !main.is_empty() {
+            groups.push((main, false));
+        }
+        if let Some(url) = &self.connect {
+            groups.push((vec![Sink::Connect(url.clone())], true));
+        }
+        if self.spawn {
+            groups.push((
+                vec![Sink::Spawn {
+                    port: rerun::DEFAULT_SERVER_PORT,
+                }],
+                true,
+            ));
+        }
+        groups
+    }
+
+    /// The `rerun+http://HOST:PORT/proxy` URL of our gRPC server.
+    pub fn proxy_url(&self) -> String {
+        let host = if self.rerun_bind == "0.0.0.0" {
+            "127.0.0.1"
+        } else {
+            self.rerun_bind.as_str()
+        };
+        format!("rerun+http://{host}:{}/proxy", self.grpc_port())
+    }
+}
+
+/// What the daemon adds to a flight's messages (see the module doc).
+#[derive(Debug, Clone)]
+pub(crate) enum DaemonMsg {
+    Status(VehicleStatus),
+    Plan(Plan),
+}
+
+/// One logging thread and the flight feed into it.
+struct Group {
+    label: String,
+    live_only: bool,
+    recorder: Option<Recorder>,
+    feed: Option<FlightFeed>,
+}
+
+/// Telemetry of a running daemon; hand it to
+/// [`daemon::spawn_observed`](crate::daemon::spawn_observed).
+pub struct DaemonTelemetry {
+    groups: Vec<Group>,
+    status: Decimator,
+    last_flags: Option<(bool, FlightMode, LandedState, bool)>,
+    /// Keeps the web viewer's HTTP server up.
+    web: Option<Box<dyn std::any::Any + Send>>,
+    web_url: Option<String>,
+    finished: bool,
+}
+
+/// The viewer layout of `coreg serve`: the 3D view and events on the left;
+/// position, inputs, sampling rate, battery and status plots on the right.
+pub fn daemon_blueprint() -> Blueprint {
+    let plot = |title: &str, contents: &[&str]| {
+        TimeSeriesView::new(title).with_contents(
+            contents
+                .iter()
+                .map(|c| format!("+ /{c}"))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let right = Vertical::new([
+        plot("position", &["state/position/**"]).into(),
+        plot("inputs", &["control/input/**"]).into(),
+        plot("sampling rate", &["cyber/rate_hz", "cyber/rate_ref_hz"]).into(),
+        plot("battery", &["battery/**"]).into(),
+        plot("status", &["status/**"]).into(),
+    ]);
+    let left = Vertical::new([
+        Spatial3DView::new("3D").with_origin("/world").into(),
+        TextLogView::new("events")
+            .with_contents(["+ /events"])
+            .into(),
+    ])
+    .with_row_shares([0.75, 0.25]);
+    Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([0.55, 0.45]))
+}
+
+/// Open the daemon's telemetry as `args` ask (None with `--no-telemetry`
+/// or when every sink is off) and print where it goes, including the
+/// `rerun --connect ...` command and, with `--web`, the browser URL.
+/// `info` is the static description of the vehicle (its mission fields
+/// are ignored: the daemon logs its mission as it changes).
+pub fn start_for_serve(
+    args: &ServeTelemetryArgs,
+    name: &str,
+    info: &FlightInfo,
+) -> Result<Option<DaemonTelemetry>, TelemetryError> {
+    if args.no_telemetry {
+        return Ok(None);
+    }
+    let rates = args.rates()?;
+    if args.web.is_some() && args.no_rerun_serve {
+        return Err(TelemetryError::Other(
+            "--web shows the gRPC server's data: drop --no-rerun-serve".into(),
+        ));
+    }
+    if let Some(url) = &args.connect {
+        let own = format!(":{}/", args.grpc_port());
+        let local = [
+            "127.0.0.1",
+            "localhost",
+            "0.0.0.0",
+            args.rerun_bind.as_str(),
+        ]
+        .iter()
+        .any(|h| url.contains(&format!("//{h}{own}")));
+        if !args.no_rerun_serve && local {
+            return Err(TelemetryError::Url {
+                url: url.clone(),
+                reason: format!(
+                    "that is this daemon's own gRPC server (port {}); pass --rerun-port or --no-rerun-serve",
+                    args.grpc_port()
+                ),
+            });
+        }
+    }
+    let mut info = info.clone();
+    info.waypoints.clear();
+    let recording_id = format!(
+        "serve-{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_millis())
+            .unwrap_or(0)
+    );
+    let mut groups = Vec::new();
+    for (sinks, live_only) in args.groups() {
+        let cfg = RecorderConfig {
+            recording_name: name.to_string(),
+            sinks,
+            queue: args.rerun_queue,
+            layout: vec![String::new()],
+        };
+        let opts = StartOptions {
+            recording_id: Some(recording_id.clone()),
+            caller_handles_signals: true,
+            allow_absent_viewer: true,
+            blueprint: Some(daemon_blueprint()),
+            max_bytes_in_flight: live_only.then_some(LIVE_BUFFER_BYTES),
+        };
+        let recorder = Recorder::start_with(&cfg, opts)?;
+        let label = recorder.endpoints().join("; ");
+        for e in recorder.endpoints() {
+            eprintln!("telemetry: {e}");
+        }
+        let feed = recorder.flight("", &info, &rates);
+        groups.push(Group {
+            label,
+            live_only,
+            recorder: Some(recorder),
+            feed: Some(feed),
+        });
+    }
+    if groups.is_empty() {
+        return Ok(None);
+    }
+    let (web, web_url) = match args.web_port() {
+        Some(port) => {
+            let (guard, url) = serve_web_viewer(&args.rerun_bind, port, &args.proxy_url())?;
+            eprintln!("telemetry: web viewer: open {url}");
+            (Some(guard), Some(url))
+        }
+        None => (None, None),
+    };
+    Ok(Some(DaemonTelemetry {
+        groups,
+        status: Decimator::new(rates.plots_hz),
+        last_flags: None,
+        web,
+        web_url,
+        finished: false,
+    }))
+}
+
+#[cfg(feature = "web_viewer")]
+fn serve_web_viewer(
+    bind_ip: &str,
+    port: u16,
+    proxy_url: &str,
+) -> Result<(Box<dyn std::any::Any + Send>, String), TelemetryError> {
+    let addr = format!("{bind_ip}:{port}");
+    // The server reports a busy port only in its log; probe it here.
+    drop(
+        std::net::TcpListener::bind(addr.as_str()).map_err(|e| TelemetryError::Serve {
+            addr: addr.clone(),
+            reason: format!("web viewer: {e}"),
+        })?,
+    );
+    let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
+        bind_ip: bind_ip.to_string(),
+        web_port: port.into(),
+        connect_to: vec![proxy_url.to_string()],
+        open_browser: false,
+        ..Default::default()
+    })
+    .map_err(|e| TelemetryError::Serve {
+        addr,
+        reason: format!("web viewer: {e}"),
+    })?;
+    let host = if bind_ip == "0.0.0.0" {
+        "127.0.0.1"
+    } else {
+        bind_ip
+    };
+    let url = format!("http://{host}:{port}/?url={}", percent_encode(proxy_url));
+    Ok((Box::new(server), url))
+}
+
+#[cfg(not(feature = "web_viewer"))]
+fn serve_web_viewer(
+    _bind_ip: &str,
+    _port: u16,
+    _proxy_url: &str,
+) -> Result<(Box<dyn std::any::Any + Send>, String), TelemetryError> {
+    Err(TelemetryError::Other(
+        "--web: this build has no web viewer (cargo feature `web_viewer`); \
+         use `rerun --connect` or `rerun --serve-web` from pip install rerun-sdk==0.36.3"
+            .into(),
+    ))
+}
+
+/// Percent-encode everything but ASCII letters and digits (as Rerun does
+/// for the `url=` parameter of the web viewer).
+fn percent_encode(s: &str) -> String {
+    s.bytes()
+        .map(|b| {
+            if b.is_ascii_alphanumeric() {
+                (b as char).to_string()
+            } else {
+                format!("%{b:02X}")
+            }
+        })
+        .collect()
+}
+
+impl DaemonTelemetry {
+    /// The web viewer's URL, with `--web`.
+    pub fn web_url(&self) -> Option<&str> {
+        self.web_url.as_deref()
+    }
+
+    fn send_all(&mut self, msg: DaemonMsg) {
+        for g in &mut self.groups {
+            if let Some(r) = &g.recorder {
+                r.shared.try_send(Msg::Daemon(msg.clone()));
+            }
+        }
+    }
+}
+
+fn event_level(level: EventLevel) -> Level {
+    match level {
+        EventLevel::Info => Level::Info,
+        EventLevel::Warning => Level::Warn,
+        EventLevel::Error => Level::Error,
+    }
+}
+
+impl DaemonObserver for DaemonTelemetry {
+    fn on_hold(&mut self, hold: &Hold) {
+        for f in self.groups.iter_mut().filter_map(|g| g.feed.as_mut()) {
+            f.on_hold(hold);
+        }
+    }
+
+    fn on_sample(&mut self, sample: &Sample) {
+        for f in self.groups.iter_mut().filter_map(|g| g.feed.as_mut()) {
+            f.on_sample(sample);
+        }
+    }
+
+    fn on_status(&mut self, s: &VehicleStatus) {
+        // Changes of the flags go out at once (the series shows the exact
+        // instant); the rest at the plot rate.
+        let flags = (s.armed, s.mode, s.landed, s.link_lost);
+        let changed = self.last_flags != Some(flags);
+        let due = self.status.due(s.t);
+        if changed || due {
+            self.last_flags = Some(flags);
+            self.send_all(DaemonMsg::Status(*s));
+        }
+    }
+
+    fn on_plan(&mut self, plan: &Plan) {
+        self.send_all(DaemonMsg::Plan(plan.clone()));
+    }
+
+    fn on_event(&mut self, t: f64, level: EventLevel, text: &str) {
+        for f in self.groups.iter_mut().filter_map(|g| g.feed.as_mut()) {
+            f.event(t, event_level(level), text);
+        }
+    }
+
+    fn finish(&mut self, _t: f64) {
+        if self.finished {
+            return;
+        }
+        self.finished = true;
+        for g in &mut self.groups {
+            if let Some(f) = g.feed.take() {
+                f.finish();
+            }
+        }
+        // All threads flush at once; a stalled live stream is waited for
+        // briefly and left behind.
+        for g in &self.groups {
+            if let Some(r) = &g.recorder {
+                r.request_shutdown();
+            }
+        }
+        for g in &mut self.groups {
+            let Some(r) = g.recorder.take() else { continue };
+            let timeout = if g.live_only {
+                LIVE_FINISH_TIMEOUT
+            } else {
+                FINISH_TIMEOUT
+            };
+            let before = r.stats();
+            match r.finish_within(timeout) {
+                Ok(s) => eprintln!(
+                    "telemetry: {}: {} messages logged, {} dropped; finished",
+                    g.label, s.logged, s.dropped
+                ),
+                Err(e) => eprintln!(
+                    "warning: telemetry: {}: {} messages logged, {} dropped: {e}",
+                    g.label, before.logged, before.dropped
+                ),
+            }
+        }
+        self.web = None;
+    }
+}
+
+impl Drop for DaemonTelemetry {
+    fn drop(&mut self) {
+        self.finish(f64::NAN);
+    }
+}
+
+/// Writer-side state of the daemon's entities (on the logging thread).
+#[derive(Default)]
+pub(crate) struct DaemonScene {
+    styled: bool,
+}
+
+const MODES: [FlightMode; 6] = [
+    FlightMode::Hold,
+    FlightMode::Mission,
+    FlightMode::Takeoff,
+    FlightMode::Land,
+    FlightMode::Rtl,
+    FlightMode::Offboard,
+];
+
+fn mode_code(m: FlightMode) -> f64 {
+    MODES.iter().position(|x| *x == m).unwrap_or(0) as f64
+}
+
+fn landed_code(l: LandedState) -> f64 {
+    match l {
+        LandedState::OnGround => 0.0,
+        LandedState::Takeoff => 1.0,
+        LandedState::InAir => 2.0,
+        LandedState::Landing => 3.0,
+    }
+}
+
+type Check<'a> = &'a dyn Fn(Result<(), rerun::RecordingStreamError>);
+
+fn f32x3(p: &[f64; 3]) -> [f32; 3] {
+    [p[0] as f32, p[1] as f32, p[2] as f32]
+}
+
+impl DaemonScene {
+    /// Log one daemon message (on the logging thread).
+    pub(crate) fn write(&mut self, rec: &RecordingStream, msg: DaemonMsg, check: Check<'_>) {
+        match msg {
+            DaemonMsg::Status(s) => self.status(rec, &s, check),
+            DaemonMsg::Plan(p) => plan(rec, &p, check),
+        }
+    }
+
+    fn status(&mut self, rec: &RecordingStream, s: &VehicleStatus, check: Check<'_>) {
+        if !self.styled {
+            self.styled = true;
+            let modes: Vec<String> = MODES
+                .iter()
+                .enumerate()
+                .map(|(i, m)| format!("{i} {}", m.name()))
+                .collect();
+            let styles: [(&str, String, [u8; 3]); 7] = [
+                ("status/armed", "armed".to_string(), [220, 50, 50]),
+                (
+                    "status/mode",
+                    format!("mode ({})", modes.join(", ")),
+                    [40, 80, 220],
+                ),
+                (
+                    "status/landed",
+                    "landed (0 ground, 1 takeoff, 2 air, 3 landing)".to_string(),
+                    [40, 160, 40],
+                ),
+                ("status/link_lost", "link lost".to_string(), [200, 140, 0]),
+                (
+                    "battery/remaining_pct",
+                    "remaining %".to_string(),
+                    [40, 160, 40],
+                ),
+                ("battery/voltage_v", "voltage V".to_string(), [40, 80, 220]),
+                ("battery/current_a", "current A".to_string(), [220, 50, 50]),
+            ];
+            for (path, name, color) in styles {
+                check(
+                    rec.log_static(
+                        path,
+                        &rerun::SeriesLines::new()
+                            .with_names([name])
+                            .with_colors([color]),
+                    ),
+                );
+            }
+        }
+        rec.set_duration_secs(TIMELINE, s.t);
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
+        for (path, v) in [
+            ("status/armed", flag(s.armed)),
+            ("status/mode", mode_code(s.mode)),
+            ("status/landed", landed_code(s.landed)),
+            ("status/link_lost", flag(s.link_lost)),
+            ("battery/remaining_pct", 100.0 * s.battery_remaining),
+            ("battery/voltage_v", s.battery_voltage),
+            ("battery/current_a", s.battery_current),
+        ] {
+            check(rec.log(path, &rerun::Scalars::single(v)));
+        }
+    }
+}
+
+/// Points of a circle of `radius` around `c` at height `z`.
+fn circle(c: &[f64; 3], radius: f64, z: f64) -> Vec<[f32; 3]> {
+    (0..=64)
+        .map(|i| {
+            let a = i as f64 / 64.0 * std::f64::consts::TAU;
+            [
+                (c[0] + radius * a.cos()) as f32,
+                (c[1] + radius * a.sin()) as f32,
+                z as f32,
+            ]
+        })
+        .collect()
+}
+
+/// The geofence as line strips: the cylinder's rims and eight walls'
+/// edges (radius only: walls `VISUAL_HEIGHT` high; ceiling only: a square
+/// at the ceiling around home and the plan).
+fn fence_strips(p: &Plan) -> Vec<Vec<[f32; 3]>> {
+    const VISUAL_HEIGHT: f64 = 10.0;
+    let Some(f) = p.geofence else {
+        return Vec::new();
+    };
+    let h = p.home;
+    let mut strips = Vec::new();
+    if f.max_horizontal > 0.0 {
+        let top = h[2]
+            + if f.max_vertical > 0.0 {
+                f.max_vertical
+            } else {
+                VISUAL_HEIGHT
+            };
+        strips.push(circle(&h, f.max_horizontal, h[2]));
+        strips.push(circle(&h, f.max_horizontal, top));
+        for i in 0..8 {
+            let a = i as f64 / 8.0 * std::f64::consts::TAU;
+            let (x, y) = (
+                h[0] + f.max_horizontal * a.cos(),
+                h[1] + f.max_horizontal * a.sin(),
+            );
+            strips.push(vec![
+                [x as f32, y as f32, h[2] as f32],
+                [x as f32, y as f32, top as f32],
+            ]);
+        }
+    } else if f.max_vertical > 0.0 {
+        let reach = p
+            .points
+            .iter()
+            .map(|q| (q.position[0] - h[0]).hypot(q.position[1] - h[1]))
+            .fold(VISUAL_HEIGHT, f64::max);
+        let z = (h[2] + f.max_vertical) as f32;
+        let (x0, x1) = ((h[0] - reach) as f32, (h[0] + reach) as f32);
+        let (y0, y1) = ((h[1] - reach) as f32, (h[1] + reach) as f32);
+        strips.push(vec![
+            [x0, y0, z],
+            [x1, y0, z],
+            [x1, y1, z],
+            [x0, y1, z],
+            [x0, y0, z],
+        ]);
+    }
+    strips
+}
+
+/// Log home, the mission and the geofence at the plan's time (temporal,
+/// not static: each change replaces the previous one from then on).
+fn plan(rec: &RecordingStream, p: &Plan, check: Check<'_>) {
+    rec.set_duration_secs(TIMELINE, p.t);
+    check(
+        rec.log(
+            "world/home",
+            &rerun::Points3D::new([f32x3(&p.home)])
+                .with_radii([0.05])
+                .with_colors([[30, 160, 60]])
+                .with_labels(["home"]),
+        ),
+    );
+    if p.points.is_empty() {
+        check(rec.log("world/mission", &rerun::Clear::recursive()));
+    } else {
+        let pts: Vec<[f32; 3]> = p.points.iter().map(|q| f32x3(&q.position)).collect();
+        check(
+            rec.log(
+                "world/mission/waypoints",
+                &rerun::Points3D::new(pts.clone())
+                    .with_radii([0.06])
+                    .with_colors([[250, 170, 30]])
+                    .with_labels(p.points.iter().map(|q| format!("{} {}", q.seq, q.kind))),
+            ),
+        );
+        let mut path = vec![f32x3(&p.home)];
+        path.extend(pts);
+        check(
+            rec.log(
+                "world/mission/plan",
+                &rerun::LineStrips3D::new([path])
+                    .with_colors([[250, 170, 30]])
+                    .with_radii([0.01]),
+            ),
+        );
+    }
+    let fence = fence_strips(p);
+    if fence.is_empty() {
+        check(rec.log("world/geofence", &rerun::Clear::flat()));
+    } else {
+        let n = fence.len();
+        check(
+            rec.log(
+                "world/geofence",
+                &rerun::LineStrips3D::new(fence)
+                    .with_colors(vec![[230_u8, 60, 50]; n])
+                    .with_radii([0.01]),
+            ),
+        );
+    }
+    let text = format!(
+        "plan: {} mission items ({} placed), home ({:.2}, {:.2}, {:.2}){}",
+        p.items,
+        p.points.len(),
+        p.home[0],
+        p.home[1],
+        p.home[2],
+        match p.geofence {
+            Some(f) => format!(
+                ", geofence radius {} m, ceiling {} m",
+                f.max_horizontal, f.max_vertical
+            ),
+            None => String::new(),
+        }
+    );
+    check(rec.log(
+        "events",
+        &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::INFO),
+    ));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::observer::{Geofence, PlanPoint};
+    use crate::telemetry::tests::{entities, series};
+    use crate::telemetry::APP_ID;
+
+    fn status(t: f64, armed: bool, mode: FlightMode) -> VehicleStatus {
+        VehicleStatus {
+            t,
+            armed,
+            mode,
+            landed: LandedState::OnGround,
+            link_lost: false,
+            battery_remaining: 1.0 - 0.01 * t,
+            battery_voltage: 12.6,
+            battery_current: 3.0,
+        }
+    }
+
+    fn plan(t: f64, n: usize) -> Plan {
+        Plan {
+            t,
+            home: [0.0; 3],
+            points: (0..n)
+                .map(|i| PlanPoint {
+                    seq: i as u16,
+                    kind: "WAYPOINT",
+                    position: [i as f64, 0.0, 2.0],
+                })
+                .collect(),
+            items: n,
+            geofence: None,
+        }
+    }
+
+    /// What the flight thread reports ends up in the recording at the sim
+    /// times it happened: the mission on each change, the flags the
+    /// instant they change (between plot-rate samples), events.
+    #[test]
+    fn daemon_status_plan_and_events_are_logged_when_they_happen() {
+        let (rec, storage) = rerun::RecordingStreamBuilder::new(APP_ID)
+            .memory()
+            .expect("memory sink");
+        let recorder = Recorder::with_stream(rec, 4096, vec![String::new()]);
+        let info = FlightInfo {
+            label: "serve".into(),
+            mission: "live".into(),
+            vehicle: crate::model::Params::hummingbird().vehicle,
+            start: [0.0; 3],
+            waypoints: Vec::new(),
+            input_limits: None,
+            settings: serde_json::Value::Null,
+            params: serde_json::Value::Null,
+        };
+        let feed = recorder.flight("", &info, &Rates::default());
+        let mut tel = DaemonTelemetry {
+            groups: vec![Group {
+                label: "memory".into(),
+                live_only: false,
+                recorder: Some(recorder),
+                feed: Some(feed),
+            }],
+            status: Decimator::new(50.0),
+            last_flags: None,
+            web: None,
+            web_url: None,
+            finished: false,
+        };
+        tel.on_plan(&plan(0.0, 0));
+        for k in 0..=300 {
+            let t = k as f64 * 0.001;
+            // Armed from 0.124 s: not on the 50 Hz grid.
+            let armed = t >= 0.1235;
+            let mode = if t >= 0.2 {
+                FlightMode::Mission
+            } else {
+                FlightMode::Hold
+            };
+            tel.on_status(&status(t, armed, mode));
+        }
+        tel.on_plan(&plan(0.15, 3));
+        tel.on_plan(&plan(0.25, 2));
+        tel.on_event(0.26, EventLevel::Warning, "command 400 refused: DENIED");
+        tel.on_plan(&plan(0.28, 0));
+        tel.finish(0.3);
+        let msgs = storage.take();
+        let names = entities(&msgs);
+        for e in [
+            "/status/armed",
+            "/status/mode",
+            "/battery/remaining_pct",
+            "/world/home",
+        ] {
+            assert!(names.contains(e), "missing {e}: {names:?}");
+        }
+        let armed: Vec<(f64, Vec<rerun::components::Scalar>)> = series(
+            &msgs,
+            "/status/armed",
+            rerun::Scalars::descriptor_scalars().component,
+        );
+        // 50 Hz samples (0, 0.02, ..., 0.3) plus the change at 0.124 and
+        // the mode change at 0.2 (on the grid already): 16 + 1.
+        assert_eq!(armed.len(), 17, "{armed:?}");
+        let first_armed = armed.iter().find(|(_, v)| v[0].0 .0 == 1.0).expect("armed");
+        assert!((first_armed.0 - 0.124).abs() < 1e-9, "{}", first_armed.0);
+        let wps: Vec<(f64, Vec<rerun::components::Position3D>)> = series(
+            &msgs,
+            "/world/mission/waypoints",
+            rerun::Points3D::descriptor_positions().component,
+        );
+        let counts: Vec<(f64, usize)> = wps.iter().map(|(t, v)| (*t, v.len())).collect();
+        assert_eq!(counts.len(), 2, "{counts:?}");
+        assert!((counts[0].0 - 0.15).abs() < 1e-9 && counts[0].1 == 3);
+        assert!((counts[1].0 - 0.25).abs() < 1e-9 && counts[1].1 == 2);
+        let texts: Vec<(f64, Vec<rerun::components::Text>)> = series(
+            &msgs,
+            "/events",
+            rerun::TextLog::descriptor_text().component,
+        );
+        assert!(
+            texts
+                .iter()
+                .any(|(t, v)| (*t - 0.26).abs() < 1e-9 && v[0].as_str().contains("refused")),
+            "{texts:?}"
+        );
+        // The clear at 0.28 s reaches the mission's entities.
+        let cleared = msgs.iter().any(|m| match m {
+            rerun::log::LogMsg::ArrowMsg(_, a) => rerun::log::Chunk::from_arrow_msg(a)
+                .map(|c| c.entity_path().to_string() == "/world/mission")
+                .unwrap_or(false),
+            _ => false,
+        });
+        assert!(cleared, "no Clear on /world/mission");
+    }
+
+    #[test]
+    fn web_url_parameter_is_percent_encoded() {
+        assert_eq!(
+            percent_encode("rerun+http://127.0.0.1:9876/proxy"),
+            "rerun%2Bhttp%3A%2F%2F127%2E0%2E0%2E1%3A9876%2Fproxy"
+        );
+    }
+
+    #[test]
+    fn sinks_split_by_how_they_fail() {
+        let mut a = ServeTelemetryArgs {
+            rrd: Some("x.rrd".into()),
+            connect: Some("rerun+http://127.0.0.1:1/proxy".into()),
+            ..Default::default()
+        };
+        let g = a.groups();
+        assert_eq!(g.len(), 2);
+        assert_eq!(
+            g[0].0.len(),
+            2,
+            "file and server share the non-blocking thread"
+        );
+        assert!(!g[0].1 && g[1].1);
+        a.no_rerun_serve = true;
+        a.rrd = None;
+        assert_eq!(a.groups().len(), 1);
+        a.connect = None;
+        assert!(a.groups().is_empty());
+    }
+
+    #[test]
+    fn geofence_strips_follow_the_limits() {
+        let mut p = Plan {
+            t: 0.0,
+            home: [1.0, 2.0, 0.0],
+            points: vec![PlanPoint {
+                seq: 0,
+                kind: "WAYPOINT",
+                position: [30.0, 2.0, 3.0],
+            }],
+            items: 1,
+            geofence: None,
+        };
+        assert!(fence_strips(&p).is_empty());
+        p.geofence = Some(Geofence {
+            max_horizontal: 5.0,
+            max_vertical: 4.0,
+        });
+        let s = fence_strips(&p);
+        assert_eq!(s.len(), 2 + 8);
+        // Every rim point lies 5 m from home; the top rim at the ceiling.
+        for q in &s[1] {
+            let d = ((q[0] - 1.0) as f64).hypot((q[1] - 2.0) as f64);
+            assert!((d - 5.0).abs() < 1e-4 && (q[2] - 4.0).abs() < 1e-6);
+        }
+        p.geofence = Some(Geofence {
+            max_horizontal: 0.0,
+            max_vertical: 4.0,
+        });
+        let s = fence_strips(&p);
+        assert_eq!(s.len(), 1);
+        // The square reaches past the farthest waypoint (29 m from home).
+        assert!(s[0].iter().any(|q| q[0] >= 30.0));
+    }
+}
