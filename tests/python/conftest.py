@@ -120,6 +120,7 @@ class Ground:
         self.m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{d.gcs_port}", source_system=255)
         hb = self.m.wait_heartbeat(timeout=15)
         assert hb is not None, "no heartbeat from the daemon"
+        self.reached = set()
 
     def wait(self, types, cond=lambda x: True, timeout=20.0):
         end = time.time() + timeout
@@ -156,9 +157,32 @@ class Ground:
         assert self.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
         assert self.command(ml.MAV_CMD_MISSION_START) == 0
 
+    def _note(self, x):
+        if x is not None and x.get_type() == "MISSION_ITEM_REACHED":
+            self.reached.add(x.seq)
+        return x
+
     def sim_time(self, timeout=5.0) -> float:
-        """The daemon's sim time, s (GLOBAL_POSITION_INT.time_boot_ms)."""
-        return self.wait(["GLOBAL_POSITION_INT"], timeout=timeout).time_boot_ms / 1000.0
+        """The daemon's sim time now, s (the newest GLOBAL_POSITION_INT's
+        time_boot_ms: older ones still queued are skipped; items reached
+        on the way are noted in `reached`)."""
+        last = None
+        while True:
+            x = self._note(self.m.recv_msg())
+            if x is None:
+                break
+            if x.get_type() == "GLOBAL_POSITION_INT":
+                last = x
+        if last is None:
+            last = self.wait(["GLOBAL_POSITION_INT"], timeout=timeout)
+        return last.time_boot_ms / 1000.0
+
+    def wait_reached(self, seqs, timeout):
+        """Wait until every seq in `seqs` has been reached (MISSION_ITEM_REACHED)."""
+        end = time.time() + timeout
+        while time.time() < end and not set(seqs) <= self.reached:
+            self._note(self.m.recv_match(type="MISSION_ITEM_REACHED", blocking=True, timeout=0.5))
+        return set(seqs) <= self.reached
 
 
 def read_rrd(path):
@@ -174,11 +198,30 @@ def rrd_column(store, entity, component):
     name = f"{entity}:{component}"
     if name not in tbl.column_names:
         return [], []
-    times = [t.total_seconds() if hasattr(t, "total_seconds") else t * 1e-9
-             for t in tbl.column("sim_time").to_pylist()]
+    import pyarrow as pa
+
+    # Nanoseconds as integers: timedelta cannot hold them all.
+    times = [None if t is None else t * 1e-9
+             for t in tbl.column("sim_time").cast(pa.int64()).to_pylist()]
     pairs = sorted((t, v) for t, v in zip(times, tbl.column(name).to_pylist())
                    if v is not None and t is not None)
     return [p[0] for p in pairs], [p[1] for p in pairs]
+
+
+def rrd_events(store, entity="/events"):
+    """[(sim_time seconds, text)] of a text log, every entry: indexed by
+    log_time, since entries that share a sim_time collapse to one row on
+    the sim_time index."""
+    import pyarrow as pa
+
+    tbl = store.reader(index="log_time", contents=entity).to_arrow_table()
+    name = f"{entity}:TextLog:text"
+    if name not in tbl.column_names:
+        return []
+    times = tbl.column("sim_time").cast(pa.int64()).to_pylist()
+    out = [(t * 1e-9, v[0]) for t, v in zip(times, tbl.column(name).to_pylist())
+           if t is not None and v]
+    return sorted(out)
 
 
 def rrd_verify(path):

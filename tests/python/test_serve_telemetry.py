@@ -18,7 +18,8 @@ import threading
 import time
 
 import pytest
-from conftest import Ground, free_port, read_rrd, rerun_cli, rrd_column, rrd_verify
+from conftest import (Ground, free_port, read_rrd, rerun_cli, rrd_column, rrd_events,
+                      rrd_verify)
 
 pytest.importorskip("rerun.experimental")
 
@@ -57,8 +58,8 @@ def wait_for_file(path, min_bytes, timeout=30.0):
 
 
 def events(store):
-    """Texts of the daemon's event log with their sim times."""
-    return list(zip(*rrd_column(store, "/events", "TextLog:text")))
+    """[(sim time, text)] of the daemon's event log."""
+    return rrd_events(store)
 
 
 def test_live_client_receives_and_leaves_flight_undisturbed(serve, tmp_path):
@@ -82,18 +83,28 @@ def test_live_client_receives_and_leaves_flight_undisturbed(serve, tmp_path):
     assert g.command(42424) == g.mavutil.mavlink.MAV_RESULT_UNSUPPORTED
     g.upload(SQUARE, hold_s=0.5)
     g.arm_and_start_mission()
-    reached = set()
-    end = time.time() + 60
-    while time.time() < end and 2 not in reached:
-        x = g.m.recv_match(type="MISSION_ITEM_REACHED", blocking=True, timeout=0.5)
-        if x:
-            reached.add(x.seq)
-    assert 2 in reached, reached
+    assert g.wait_reached([0, 1, 2], timeout=60), g.reached
     time.sleep(0.5)
-    stop(client, signal.SIGINT)
-    left_at = g.sim_time()
+    client.send_signal(signal.SIGINT)  # waited for below: keep reading the link now
+    left_at, wall0 = g.sim_time(), time.time()
+    reached_before = set(g.reached)
 
+    # After the client left, the flight goes on: the remaining items are
+    # reached and sim time keeps to the wall clock at `speed`.
+    assert g.wait_reached(range(len(SQUARE)), timeout=60), g.reached
+    assert len(SQUARE) - 1 not in reached_before, "the mission ended before the client left"
+    while time.time() - wall0 < 3.0:
+        g.sim_time()
+        time.sleep(0.2)
+    sim1, wall1 = g.sim_time(), time.time()
+    sim0 = left_at
+    ratio = (sim1 - sim0) / (wall1 - wall0)
+    assert 0.8 * speed < ratio < 1.2 * speed, f"sim/wall {ratio:.2f} at speed {speed}"
+
+    # (Read after the flight: reading while it flies would overflow the
+    # ground's UDP buffer and lose MISSION_ITEM_REACHED.)
     # The client saw the flight live: armed, the mission, the vehicle in the air.
+    client.wait(timeout=30)
     live = read_rrd(client_rrd)
     _, armed = rrd_column(live, "/status/armed", "Scalars:scalars")
     assert [1.0] in armed, "the client never saw the vehicle armed"
@@ -101,21 +112,8 @@ def test_live_client_receives_and_leaves_flight_undisturbed(serve, tmp_path):
     assert wps and len(wps[-1]) == len(SQUARE), wps[-1:] if wps else wps
     _, pos = rrd_column(live, "/world/vehicle", "Transform3D:translation")
     assert max(p[0][2] for p in pos) > 1.5, "the client saw no vehicle in the air"
-    texts = [t[0] for _, t in events(live)]
-    assert any("reached" in t.lower() for t in texts), texts[-20:]
-
-    # After the client left, the flight goes on: the remaining items are
-    # reached and sim time keeps to the wall clock at `speed`.
-    wall0, sim0 = time.time(), left_at
-    while time.time() < end and len(reached) < len(SQUARE):
-        x = g.m.recv_match(type="MISSION_ITEM_REACHED", blocking=True, timeout=0.5)
-        if x:
-            reached.add(x.seq)
-    assert reached == set(range(len(SQUARE))), reached
-    time.sleep(max(0.0, 3.0 - (time.time() - wall0)))
-    sim1, wall1 = g.sim_time(), time.time()
-    ratio = (sim1 - sim0) / (wall1 - wall0)
-    assert 0.8 * speed < ratio < 1.2 * speed, f"sim/wall {ratio:.2f} at speed {speed}"
+    texts = [t for _, t in events(live)]
+    assert "Mission item 1 reached" in texts, texts[-20:]
 
     rc, took = stop(d.proc)
     log = d.log.read_text()
@@ -125,8 +123,8 @@ def test_live_client_receives_and_leaves_flight_undisturbed(serve, tmp_path):
     assert code == 0, out
     store = read_rrd(rrd)
     after = [t for s, t in events(store) if s > left_at]
-    assert any("reached" in t[0].lower() for t in after), after[-10:]
-    texts = [t[0] for _, t in events(store)]
+    assert f"Mission item {len(SQUARE) - 1} reached" in after, after[-10:]
+    texts = [t for _, t in events(store)]
     assert any("42424 refused" in t for t in texts), texts[:30]
     _, fence = rrd_column(store, "/world/geofence", "LineStrips3D:strips")
     assert fence and len(fence[-1]) == 10, fence[-1:] if fence else fence
