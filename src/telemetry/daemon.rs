@@ -39,7 +39,8 @@ use crate::autopilot::{FlightMode, LandedState};
 use crate::daemon::observer::{DaemonObserver, EventLevel, Plan, VehicleStatus};
 use crate::sim::{Hold, Observer, Sample};
 use rerun::blueprint::{
-    Blueprint, Horizontal, Spatial3DView, TextLogView, TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, TextLogView,
+    TimeSeriesView, Vertical,
 };
 use rerun::RecordingStream;
 use std::path::PathBuf;
@@ -231,7 +232,8 @@ pub struct DaemonTelemetry {
 }
 
 /// The viewer layout of `coreg serve`: the 3D view and events on the left;
-/// position, inputs, sampling rate, battery and status plots on the right.
+/// position, inputs, sampling rate, battery and status plots on the right;
+/// the blueprint and selection panels collapsed.
 pub fn daemon_blueprint() -> Blueprint {
     let plot = |title: &str, contents: &[&str]| {
         TimeSeriesView::new(title).with_contents(
@@ -255,7 +257,11 @@ pub fn daemon_blueprint() -> Blueprint {
             .into(),
     ])
     .with_row_shares([0.75, 0.25]);
+    // The side panels start collapsed: the views get the room.
+    let collapsed = rerun::blueprint::components::PanelState::Collapsed;
     Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([0.55, 0.45]))
+        .with_blueprint_panel(BlueprintPanel::new().with_state(collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(collapsed))
 }
 
 /// Open the daemon's telemetry as `args` ask (None with `--no-telemetry`

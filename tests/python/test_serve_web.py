@@ -1,7 +1,7 @@
 """`coreg serve --web` (issue 6): the daemon serves the Rerun web viewer; a
 headless Chromium (Debian's package, installed by tools/test-python.sh)
 loads it from localhost while the vehicle hovers, and the screenshot must
-show the 3D view with the vehicle: its red front rotor and its blue trail
+show the 3D view with the vehicle: its red front rotor disc and dark arms
 in the 3D view's part of the page, which stay absent while the viewer is
 still loading or shows no data. The screenshot is kept under out/.
 
@@ -31,9 +31,9 @@ Image = pytest.importorskip("PIL.Image")
 CHROMIUM = next((p for p in ("/usr/lib/chromium/chromium", shutil.which("chromium") or "")
                  if p and os.path.exists(p)), None)
 WIDTH, HEIGHT = 1280, 800
-# Colours of src/telemetry/scene.rs and writer.rs: rotor 1 and the trail.
+# Colours of src/telemetry/scene.rs: rotor 1 and the arms.
 FRONT_ROTOR = (230, 60, 50)
-TRAIL = (30, 120, 230)
+ARMS = (40, 40, 40)
 
 
 class Browser:
@@ -103,11 +103,13 @@ def count_near(img, colour, box, tol=40):
 
 
 def analyse(png):
-    """Pixel figures of a screenshot: the 3D view is the top-left part of
-    the daemon's blueprint (55 % of the width, 75 % of the height)."""
+    """Pixel figures of the 3D view in a screenshot. The daemon's blueprint
+    collapses the side panels and gives the 3D view the left 55 % of the
+    width and 75 % of the rows between the top bar and the time panel; the
+    box below stays inside it, clear of the plots' red legend dots."""
     img = Image.open(io.BytesIO(png))
     w, h = img.size
-    view = (0, int(0.05 * h), int(0.55 * w), int(0.75 * h))
+    view = (int(0.01 * w), int(0.09 * h), int(0.54 * w), int(0.56 * h))
     grey = img.convert("L").crop(view)
     hist = grey.histogram()
     total = sum(hist)
@@ -117,12 +119,14 @@ def analyse(png):
         "size": (w, h),
         "view_std": var ** 0.5,
         "rotor_px": count_near(img, FRONT_ROTOR, view),
-        "trail_px": count_near(img, TRAIL, view),
+        "arms_px": count_near(img, ARMS, view, tol=25),
     }
 
 
 def rendered(fig):
-    return fig["view_std"] > 5 and fig["rotor_px"] >= 6 and fig["trail_px"] >= 20
+    """The view is not blank and shows the red front rotor disc and the
+    dark arms (neither colour is in the viewer's own UI in that box)."""
+    return fig["view_std"] > 5 and fig["rotor_px"] >= 40 and fig["arms_px"] >= 40
 
 
 def test_web_viewer_renders_the_vehicle(serve, tmp_path):
@@ -139,6 +143,9 @@ def test_web_viewer_renders_the_vehicle(serve, tmp_path):
     ml = g.mavutil.mavlink
     assert g.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
     assert g.command(ml.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, float("nan"), 0, 0, 1.5) == 0
+    # Open the page once the vehicle hovers: the 3D view frames the scene
+    # it first sees (home, the climb, the vehicle) and keeps that camera.
+    g.wait(["GLOBAL_POSITION_INT"], lambda x: x.relative_alt > 1300, timeout=30)
 
     out = REPO / "out"
     out.mkdir(exist_ok=True)
