@@ -345,16 +345,16 @@ impl Vehicle {
         let mut reference = out.reference;
         reference.rate_ref = Some(self.rate_ref.0);
         let mut clock = Clock(Instant::now());
-        let mut observer = self.observer.as_ref().map(|o| o.borrow_mut());
-        let mut tap = observer.as_deref_mut().map(|o| EngineTap(o.as_mut()));
-        let report = self.sim.step(
-            &mut self.ctl,
-            &mut Held(reference),
-            Some(&mut clock),
-            tap.as_mut().map(|t| t as &mut dyn crate::sim::Observer),
-        );
-        drop(tap);
-        drop(observer);
+        let report = {
+            let mut observer = self.observer.as_ref().map(|o| o.borrow_mut());
+            let mut tap = observer.as_deref_mut().map(|o| EngineTap(o.as_mut()));
+            self.sim.step(
+                &mut self.ctl,
+                &mut Held(reference),
+                Some(&mut clock),
+                tap.as_mut().map(|t| t as &mut dyn crate::sim::Observer),
+            )
+        };
         self.stats.steps += 1;
         match report {
             Some(r) => {
