@@ -204,7 +204,7 @@ fn process_cpu_s() -> f64 {
 /// (all threads) per simulated second, i.e. the share of one core logging
 /// takes at real time.
 #[cfg(feature = "telemetry")]
-fn logging_cost(
+pub fn logging_cost(
     ctx: &Context,
     m: &crate::guidance::mission::Mission,
     rounds: usize,

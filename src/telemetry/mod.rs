@@ -268,7 +268,9 @@ pub(crate) enum Msg {
         info: Box<FlightInfo>,
         rates: Rates,
     },
-    Snapshot(Snapshot),
+    /// Consecutive snapshots of one flight (batched on the flight side: one
+    /// channel hand-over and one wake-up of the logging thread per batch).
+    Snapshots(Vec<Snapshot>),
     Event {
         flight: Option<u32>,
         t: f64,
@@ -530,7 +532,7 @@ impl Recorder {
         // Files are finalised; give the live sinks a moment to shut down.
         let deadline = Instant::now() + RELEASE_TIMEOUT;
         while !self.shared.released.load(Ordering::Acquire) && Instant::now() < deadline {
-            std::thread::sleep(Duration::from_millis(5));
+            std::thread::sleep(Duration::from_millis(1));
         }
         let released = self.shared.released.load(Ordering::Acquire);
         let mut err = self
@@ -695,12 +697,19 @@ impl RunningMetrics {
     }
 }
 
+/// Most snapshots a feed hands over in one message.
+const SNAPSHOT_BATCH: usize = 32;
+/// Longest span of simulated time one batch covers, s: at real time this
+/// bounds how far a live viewer lags behind the flight.
+const SNAPSHOT_BATCH_SPAN: f64 = 0.1;
+
 /// Counters of one flight's feed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FeedStats {
     /// Snapshots and events handed to the logging thread.
     pub sent: u64,
-    /// Snapshots and events dropped because the channel was full.
+    /// Snapshots and events dropped because the channel was full (a
+    /// dropped batch counts each of its snapshots).
     pub dropped: u64,
 }
 
@@ -726,6 +735,8 @@ pub struct FlightFeed {
     /// Wait this long for room in a full channel before dropping (offline
     /// flights, e.g. experiments); `None`: drop at once (live flights).
     backpressure: Option<Duration>,
+    /// Snapshots not yet handed over ([`SNAPSHOT_BATCH`], [`SNAPSHOT_BATCH_SPAN`]).
+    pending: Vec<Snapshot>,
 }
 
 impl FlightFeed {
@@ -753,6 +764,7 @@ impl FlightFeed {
             stats: FeedStats::default(),
             metrics: RunningMetrics::new(1000.0),
             backpressure: None,
+            pending: Vec::new(),
         }
     }
 
@@ -770,8 +782,9 @@ impl FlightFeed {
         &self.metrics
     }
 
-    /// Hand `msg` to the logging thread (never blocks without backpressure).
-    fn send(&mut self, msg: Msg) -> bool {
+    /// Hand `msg` (`count` snapshots or one event) to the logging thread
+    /// (never blocks without backpressure).
+    fn send(&mut self, msg: Msg, count: u64) -> bool {
         let ok = match self.backpressure {
             None => self.shared.try_send(msg),
             Some(d) => {
@@ -783,11 +796,21 @@ impl FlightFeed {
             }
         };
         if ok {
-            self.stats.sent += 1;
+            self.stats.sent += count;
         } else {
-            self.stats.dropped += 1;
+            self.stats.dropped += count;
         }
         ok
+    }
+
+    /// Hand the pending snapshots over as one message.
+    fn flush(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(SNAPSHOT_BATCH));
+        let n = batch.len() as u64;
+        self.send(Msg::Snapshots(batch), n);
     }
 
     fn snapshot(&self, s: &Sample, streams: u8) -> Snapshot {
@@ -819,12 +842,15 @@ impl FlightFeed {
 
     /// A text event of this flight at simulated time `t`. Never blocks.
     pub fn event(&mut self, t: f64, level: Level, text: impl Into<String>) {
-        self.send(Msg::Event {
-            flight: Some(self.flight),
-            t,
-            level,
-            text: text.into(),
-        });
+        self.send(
+            Msg::Event {
+                flight: Some(self.flight),
+                t,
+                level,
+                text: text.into(),
+            },
+            1,
+        );
     }
 
     pub fn stats(&self) -> FeedStats {
@@ -846,11 +872,16 @@ impl FlightFeed {
             let missing = self.enabled & !done;
             if missing != 0 {
                 let snap = self.snapshot(&s, missing);
-                if self.shared.send_within(Msg::Snapshot(snap), wait) {
-                    self.stats.sent += 1;
-                } else {
-                    self.stats.dropped += 1;
-                }
+                self.pending.push(snap);
+            }
+        }
+        if !self.pending.is_empty() {
+            let batch = std::mem::take(&mut self.pending);
+            let n = batch.len() as u64;
+            if self.shared.send_within(Msg::Snapshots(batch), wait) {
+                self.stats.sent += n;
+            } else {
+                self.stats.dropped += n;
             }
         }
         self.shared.send_within(
@@ -912,8 +943,11 @@ impl Observer for FlightFeed {
         self.last = Some(*sample);
         if streams != 0 {
             let snap = self.snapshot(sample, streams);
-            if self.send(Msg::Snapshot(snap)) {
-                self.last_sent = Some((t, streams));
+            self.pending.push(snap);
+            self.last_sent = Some((t, streams));
+            let first = self.pending[0].t;
+            if self.pending.len() >= SNAPSHOT_BATCH || t - first >= SNAPSHOT_BATCH_SPAN {
+                self.flush();
             }
         }
     }

@@ -274,7 +274,8 @@ fn flight_recording_reads_back() {
 }
 
 /// With nothing draining the channel, `on_sample` never blocks: the first
-/// `queue` snapshots go in and every later one is dropped and counted.
+/// `queue` messages (batches of snapshots, events) go in and every later one
+/// is dropped and counted.
 #[test]
 fn full_channel_drops_instead_of_blocking() {
     let queue = 16;
@@ -322,13 +323,18 @@ fn full_channel_drops_instead_of_blocking() {
         feed.on_sample(&s);
     }
     let elapsed = started.elapsed();
-    // Each waypoint change is a text event through the same channel.
+    // Each waypoint change is a text event through the same channel; the
+    // snapshots (one per sample at an infinite plot rate) travel in batches
+    // of SNAPSHOT_BATCH (0.1 s of 1 ms samples is more than a batch).
     let total = n as u64 + waypoint_changes;
     assert_eq!(waypoint_changes, 2);
+    let messages = (n / SNAPSHOT_BATCH) as u64 + waypoint_changes;
     let stats = shared.stats();
     assert_eq!(stats.sent, queue as u64);
-    assert_eq!(stats.sent + stats.dropped, total);
-    assert_eq!(feed.stats().sent + feed.stats().dropped, total);
+    assert_eq!(stats.sent + stats.dropped, messages);
+    let feed_stats = feed.stats();
+    assert_eq!(feed_stats.sent + feed_stats.dropped, total);
+    assert!(feed_stats.dropped > 0);
     // 20k non-blocking calls take microseconds each, far below a second.
     assert!(
         elapsed < Duration::from_secs(2),
@@ -388,78 +394,25 @@ fn flights_share_one_recording_under_prefixes() {
 }
 
 /// Benchmark figure for the resolution report (not part of the test run):
-/// lockstep wall time of a 20 s, 1 kHz DLQR flight of the five-waypoint
-/// mission with logging to an `.rrd` file against without, alternated three
-/// times in one process; prints the ratio of the best times.
+/// the logging-cost part of `coreg bench` alone
+/// ([`crate::experiments::bench::logging_cost`]: 20 s lockstep flights with
+/// and without an `.rrd`, three rounds), printed as JSON.
 /// `cargo test --release telemetry::tests::logging_cost -- --ignored --nocapture`
 #[test]
 #[ignore]
 fn logging_cost_ratio() {
-    let params = Params::hummingbird();
-    let m = Mission::load(Path::new("missions/five_waypoint.toml")).expect("mission loads");
-    let spec = ControllerSpec::Dlqr { rate_hz: 1000.0 };
-    let dir = std::env::temp_dir().join(format!("coreg-telemetry-bench-{}", std::process::id()));
-    let run = |log: bool| -> (Duration, u64) {
-        let mut controller = spec.build(&params).expect("controller");
-        let mut reference = TimedWaypoints::new(&m, None);
-        let cfg = EngineConfig {
-            t_stop: 20.0,
-            ..EngineConfig::default()
-        };
-        let started = Instant::now();
-        let mut dropped = 0;
-        if log {
-            let args = TelemetryArgs {
-                rrd: Some(dir.join("bench.rrd")),
-                ..TelemetryArgs::default()
-            };
-            let info = FlightInfo::new("DLQR @ 1000 Hz", &m, &params, serde_json::Value::Null);
-            let mut logger = start_for_flight(&args, "bench", None, &info)
-                .expect("start")
-                .expect("sink");
-            let opened = started.elapsed();
-            let mut engine = Engine::new(&params.vehicle, cfg).with_observer(&mut logger);
-            let rec = engine.run(controller.as_mut(), &mut reference, PhysState::zeros());
-            assert!(rec.outcome.completed());
-            let flown = started.elapsed();
-            let (feed, _) = logger.finish().expect("finish");
-            println!(
-                "  with logging: open {:.3} s, flight loop {:.3} s, finish {:.3} s",
-                opened.as_secs_f64(),
-                (flown - opened).as_secs_f64(),
-                (started.elapsed() - flown).as_secs_f64()
-            );
-            dropped = feed.dropped;
-        } else {
-            let mut engine = Engine::new(&params.vehicle, cfg);
-            let rec = engine.run(controller.as_mut(), &mut reference, PhysState::zeros());
-            assert!(rec.outcome.completed());
-        }
-        (started.elapsed(), dropped)
-    };
-    let (mut off, mut on) = (Duration::MAX, Duration::MAX);
-    for round in 0..3 {
-        let a = run(false).0;
-        let (b, dropped) = run(true);
-        println!(
-            "round {round}: off {:.3} s, on {:.3} s (file, dropped {dropped})",
-            a.as_secs_f64(),
-            b.as_secs_f64()
-        );
-        off = off.min(a);
-        on = on.min(b);
-    }
-    let size = std::fs::metadata(dir.join("bench.rrd"))
-        .map(|m| m.len())
-        .unwrap_or(0);
-    println!(
-        "logging cost: best off {:.3} s, best on {:.3} s, ratio on/off {:.3}; rrd {} KiB",
-        off.as_secs_f64(),
-        on.as_secs_f64(),
-        on.as_secs_f64() / off.as_secs_f64(),
-        size / 1024
+    let ctx = crate::experiments::runner::Context::new(
+        Params::hummingbird(),
+        Path::new("missions"),
+        &std::env::temp_dir(),
     );
-    let _ = std::fs::remove_dir_all(&dir);
+    let m = ctx.mission("five_waypoint").expect("mission loads");
+    let v = crate::experiments::bench::logging_cost(&ctx, &m, 3).expect("bench runs");
+    println!("{}", serde_json::to_string_pretty(&v).expect("json"));
+    for f in v["flights"].as_object().expect("flights").values() {
+        assert_eq!(f["dropped"], 0);
+        assert!(f["ratio_on_off"].as_f64().expect("ratio") > 0.0);
+    }
 }
 
 /// The in-process gRPC server listens while the recording is open, a busy

@@ -13,7 +13,7 @@ use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The timeline every message is placed on, seconds of simulated time.
 pub const TIMELINE: &str = "sim_time";
@@ -240,9 +240,11 @@ struct FlightState {
     piece: Vec<[f32; 3]>,
     piece_index: usize,
     limits_logged: bool,
-    /// Plot rows not yet sent: times and one row of [`N_SCALARS`] values each.
+    /// Plot rows not yet sent: times and one row of [`N_SCALARS`] values
+    /// each, and when the oldest was buffered.
     times: Vec<f64>,
     rows: Vec<[f64; N_SCALARS]>,
+    rows_since: Option<Instant>,
 }
 
 /// Scalar series per plot snapshot, in the order of [`Paths::scalars`].
@@ -250,10 +252,13 @@ const N_SCALARS: usize = 32;
 
 /// Plot rows buffered per flight before they go out as one column chunk per
 /// entity (`send_columns`): one call per entity instead of one `log` per
-/// value, which is what makes logging cheap next to a lockstep flight. The
-/// buffer is also sent whenever the channel runs empty, so a live viewer
-/// lags by at most one message burst.
-const BATCH_ROWS: usize = 128;
+/// value, which is what makes logging cheap next to a lockstep flight; each
+/// chunk carries fixed costs (schema, metadata, encoding), so bigger is
+/// cheaper. The buffer is also sent whenever the channel runs empty or its
+/// oldest row is [`BATCH_MAX_AGE`] old, so a live viewer lags little.
+const BATCH_ROWS: usize = 1024;
+/// Longest a plot row waits in the buffer (wall clock).
+const BATCH_MAX_AGE: Duration = Duration::from_millis(200);
 
 struct Writer {
     rec: RecordingStream,
@@ -388,6 +393,7 @@ impl Writer {
                 limits_logged: false,
                 times: Vec::with_capacity(BATCH_ROWS),
                 rows: Vec::with_capacity(BATCH_ROWS),
+                rows_since: None,
             },
         );
     }
@@ -488,7 +494,8 @@ impl Writer {
             ];
             f.times.push(s.t);
             f.rows.push(row);
-            if f.times.len() >= BATCH_ROWS {
+            let since = *f.rows_since.get_or_insert_with(Instant::now);
+            if f.times.len() >= BATCH_ROWS || since.elapsed() >= BATCH_MAX_AGE {
                 self.send_rows(&mut f);
             }
         }
@@ -511,6 +518,7 @@ impl Writer {
         }
         f.times.clear();
         f.rows.clear();
+        f.rows_since = None;
     }
 
     /// Send every flight's buffered plot rows.
@@ -597,7 +605,11 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
                 info,
                 rates,
             } => w.begin(flight, prefix, info, rates),
-            Msg::Snapshot(s) => w.snapshot(&s),
+            Msg::Snapshots(batch) => {
+                for s in &batch {
+                    w.snapshot(s);
+                }
+            }
             Msg::Event {
                 flight,
                 t,
