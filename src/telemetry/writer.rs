@@ -245,6 +245,15 @@ struct FlightState {
     times: Vec<f64>,
     rows: Vec<[f64; N_SCALARS]>,
     rows_since: Option<Instant>,
+    /// Pose rows not yet sent (vehicle transform, reference point, trail).
+    pose_times: Vec<f64>,
+    pose_pos: Vec<[f32; 3]>,
+    pose_quat: Vec<rerun::Quaternion>,
+    pose_ref: Vec<[f32; 3]>,
+    pose_trail: Vec<Vec<[f32; 3]>>,
+    /// Path rows not yet sent, all of piece `piece_index`.
+    path_times: Vec<f64>,
+    path_strips: Vec<Vec<[f32; 3]>>,
 }
 
 /// Scalar series per plot snapshot, in the order of [`Paths::scalars`].
@@ -259,6 +268,9 @@ const N_SCALARS: usize = 32;
 const BATCH_ROWS: usize = 1024;
 /// Longest a plot row waits in the buffer (wall clock).
 const BATCH_MAX_AGE: Duration = Duration::from_millis(200);
+/// Pose and path rows buffered per flight (each holds a strip of up to
+/// `trail_points` or `path_piece_points` points, so fewer than plot rows).
+const BATCH_POSE_ROWS: usize = 256;
 
 struct Writer {
     rec: RecordingStream,
@@ -345,6 +357,25 @@ impl Writer {
                     .with_colors([[30, 160, 60]]),
             ),
         );
+        // Styling of the time-varying 3D entities, once: their rows then
+        // carry only positions (sent as columns, see `send_rows`).
+        self.check(
+            rec.log_static(
+                paths.reference.clone(),
+                &rerun::Points3D::update_fields()
+                    .with_radii([0.03])
+                    .with_colors([[200, 40, 200]]),
+            ),
+        );
+        self.check(
+            rec.log_static(
+                paths.trail.clone(),
+                &rerun::LineStrips3D::update_fields()
+                    .with_colors([[30, 120, 230]])
+                    .with_radii([0.008]),
+            ),
+        );
+        self.path_style(&paths.path_prefix, 0);
         let settings = serde_json::to_string_pretty(&info.settings).unwrap_or_default();
         let params = serde_json::to_string_pretty(&info.params).unwrap_or_default();
         let doc = format!(
@@ -391,6 +422,13 @@ impl Writer {
                 piece: Vec::new(),
                 piece_index: 0,
                 limits_logged: false,
+                pose_times: Vec::new(),
+                pose_pos: Vec::new(),
+                pose_quat: Vec::new(),
+                pose_ref: Vec::new(),
+                pose_trail: Vec::new(),
+                path_times: Vec::new(),
+                path_strips: Vec::new(),
                 times: Vec::with_capacity(BATCH_ROWS),
                 rows: Vec::with_capacity(BATCH_ROWS),
                 rows_since: None,
@@ -419,57 +457,38 @@ impl Writer {
         let pos = [x[0] as f32, x[1] as f32, x[2] as f32];
         if s.streams & POSE != 0 {
             let [qx, qy, qz, qw] = scene::body_to_world_quaternion(x[3], x[4], x[5]);
-            let q = rerun::Quaternion::from_xyzw([qx as f32, qy as f32, qz as f32, qw as f32]);
-            self.check(self.rec.log(
-                f.paths.vehicle.clone(),
-                &rerun::Transform3D::from_translation_rotation(pos, q),
-            ));
-            let r = [
-                s.ref_pos[0] as f32,
-                s.ref_pos[1] as f32,
-                s.ref_pos[2] as f32,
-            ];
-            self.check(
-                self.rec.log(
-                    f.paths.reference.clone(),
-                    &rerun::Points3D::new([r])
-                        .with_radii([0.03])
-                        .with_colors([[200, 40, 200]]),
-                ),
-            );
             if f.trail.len() >= f.rates.trail_points {
                 f.trail.pop_front();
             }
             f.trail.push_back(pos);
-            let strip: Vec<[f32; 3]> = f.trail.iter().copied().collect();
-            self.check(
-                self.rec.log(
-                    f.paths.trail.clone(),
-                    &rerun::LineStrips3D::new([strip])
-                        .with_colors([[30, 120, 230]])
-                        .with_radii([0.008]),
-                ),
-            );
+            f.pose_times.push(s.t);
+            f.pose_pos.push(pos);
+            f.pose_quat.push(rerun::Quaternion::from_xyzw([
+                qx as f32, qy as f32, qz as f32, qw as f32,
+            ]));
+            f.pose_ref.push([
+                s.ref_pos[0] as f32,
+                s.ref_pos[1] as f32,
+                s.ref_pos[2] as f32,
+            ]);
+            f.pose_trail.push(f.trail.iter().copied().collect());
+            f.rows_since.get_or_insert_with(Instant::now);
         }
         if s.streams & PATH != 0 {
             if f.piece.len() >= f.rates.path_piece_points {
                 // Close this piece (it keeps its last value) and start the
                 // next at its end point, so that the pieces join up.
+                self.send_path_rows(&mut f);
                 let last = f.piece[f.piece.len() - 1];
                 f.piece.clear();
                 f.piece.push(last);
                 f.piece_index += 1;
+                self.path_style(&f.paths.path_prefix, f.piece_index);
             }
             f.piece.push(pos);
-            let path = format!("{}/{:04}", f.paths.path_prefix, f.piece_index);
-            self.check(
-                self.rec.log(
-                    path,
-                    &rerun::LineStrips3D::new([f.piece.clone()])
-                        .with_colors([[20, 20, 20]])
-                        .with_radii([0.005]),
-                ),
-            );
+            f.path_times.push(s.t);
+            f.path_strips.push(f.piece.clone());
+            f.rows_since.get_or_insert_with(Instant::now);
         }
         if s.streams & PLOTS != 0 {
             if !f.limits_logged {
@@ -494,16 +513,94 @@ impl Writer {
             ];
             f.times.push(s.t);
             f.rows.push(row);
-            let since = *f.rows_since.get_or_insert_with(Instant::now);
-            if f.times.len() >= BATCH_ROWS || since.elapsed() >= BATCH_MAX_AGE {
-                self.send_rows(&mut f);
-            }
+            f.rows_since.get_or_insert_with(Instant::now);
+        }
+        let full = f.times.len() >= BATCH_ROWS
+            || f.pose_times.len() >= BATCH_POSE_ROWS
+            || f.path_times.len() >= BATCH_POSE_ROWS;
+        if full || f.rows_since.is_some_and(|t| t.elapsed() >= BATCH_MAX_AGE) {
+            self.send_rows(&mut f);
         }
         self.flights.insert(s.flight, f);
     }
 
-    /// Send a flight's buffered plot rows as one column chunk per entity.
+    /// Styling of one piece of the full path, once per piece.
+    fn path_style(&self, path_prefix: &str, piece: usize) {
+        self.check(
+            self.rec.log_static(
+                format!("{path_prefix}/{piece:04}"),
+                &rerun::LineStrips3D::update_fields()
+                    .with_colors([[20, 20, 20]])
+                    .with_radii([0.005]),
+            ),
+        );
+    }
+
+    fn send_columns<I>(&self, path: impl Into<EntityPath>, times: &[f64], columns: I)
+    where
+        I: IntoIterator<Item = rerun::SerializedComponentColumn>,
+    {
+        let time = rerun::TimeColumn::new_duration_secs(TIMELINE, times.iter().copied());
+        self.check(self.rec.send_columns(path, [time], columns));
+    }
+
+    /// Send a flight's buffered path rows (one piece) as one column chunk.
+    fn send_path_rows(&self, f: &mut FlightState) {
+        if f.path_times.is_empty() {
+            return;
+        }
+        let entity = format!("{}/{:04}", f.paths.path_prefix, f.piece_index);
+        match rerun::LineStrips3D::update_fields()
+            .with_strips(f.path_strips.drain(..))
+            .columns_of_unit_batches()
+        {
+            Ok(cols) => self.send_columns(entity, &f.path_times, cols),
+            Err(e) => self.check::<(), _>(Err(e)),
+        }
+        f.path_times.clear();
+    }
+
+    /// Send a flight's buffered pose rows as one column chunk per entity.
+    fn send_pose_rows(&self, f: &mut FlightState) {
+        if f.pose_times.is_empty() {
+            return;
+        }
+        type Columns = Result<Vec<rerun::SerializedComponentColumn>, rerun::SerializationError>;
+        let transforms: Columns = rerun::Transform3D::update_fields()
+            .with_many_translation(f.pose_pos.iter().copied())
+            .with_many_quaternion(f.pose_quat.iter().copied())
+            .columns_of_unit_batches()
+            .map(Iterator::collect);
+        let refs: Columns = rerun::Points3D::update_fields()
+            .with_positions(f.pose_ref.iter().copied())
+            .columns_of_unit_batches()
+            .map(Iterator::collect);
+        let trails: Columns = rerun::LineStrips3D::update_fields()
+            .with_strips(f.pose_trail.drain(..))
+            .columns_of_unit_batches()
+            .map(Iterator::collect);
+        for (path, cols) in [
+            (&f.paths.vehicle, transforms),
+            (&f.paths.reference, refs),
+            (&f.paths.trail, trails),
+        ] {
+            match cols {
+                Ok(cols) => self.send_columns(path.clone(), &f.pose_times, cols),
+                Err(e) => self.check::<(), _>(Err(e)),
+            }
+        }
+        f.pose_times.clear();
+        f.pose_pos.clear();
+        f.pose_quat.clear();
+        f.pose_ref.clear();
+    }
+
+    /// Send a flight's buffered rows: plots as one column chunk per entity,
+    /// poses and path likewise.
     fn send_rows(&self, f: &mut FlightState) {
+        self.send_pose_rows(f);
+        self.send_path_rows(f);
+        f.rows_since = None;
         if f.times.is_empty() {
             return;
         }
