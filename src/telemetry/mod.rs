@@ -8,10 +8,14 @@
 //! listening stalls once its buffers fill, see the research note), so it never
 //! runs on the flight thread. A [`FlightFeed`] (the engine's
 //! [`Observer`](crate::sim::Observer)) decimates the flight per stream and
-//! hands snapshots to one logging thread per [`Recorder`] through a bounded
-//! channel with `try_send`: when the channel is full the snapshot is dropped
-//! and counted, the flight goes on. Rerun's time is thread-local, so the
-//! logging thread sets `sim_time` itself from each message.
+//! hands snapshots, in batches of at most 32 or 0.1 s of simulated time, to
+//! one logging thread per [`Recorder`] through a bounded channel with
+//! `try_send`: when the channel is full the batch is dropped and counted,
+//! the flight goes on (an experiment's feeds wait instead, bounded, see
+//! [`FlightFeed::with_backpressure`]). The logging thread buffers rows per
+//! flight and sends them as column chunks (`send_columns`), which is what
+//! keeps its cost low next to a lockstep flight. Rerun's time is
+//! thread-local, so the logging thread sets `sim_time` itself from each message.
 //!
 //! # Entity paths (one flight; with several flights each sits under `flights/<name>/`)
 //!
