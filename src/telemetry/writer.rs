@@ -11,7 +11,7 @@ use rerun::sink::{FileSink, GrpcSink, LogSink};
 use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder};
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::Ordering;
-use std::sync::mpsc::{Receiver, TryRecvError};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -263,11 +263,11 @@ const N_SCALARS: usize = 32;
 /// entity (`send_columns`): one call per entity instead of one `log` per
 /// value, which is what makes logging cheap next to a lockstep flight; each
 /// chunk carries fixed costs (schema, metadata, encoding), so bigger is
-/// cheaper. The buffer is also sent whenever the channel runs empty or its
-/// oldest row is [`BATCH_MAX_AGE`] old, so a live viewer lags little.
+/// cheaper. The buffer is also sent once its oldest row is
+/// [`BATCH_MAX_AGE`] old (wall clock), so a live viewer lags little.
 const BATCH_ROWS: usize = 1024;
-/// Longest a plot row waits in the buffer (wall clock).
-const BATCH_MAX_AGE: Duration = Duration::from_millis(200);
+/// Longest a row waits in the buffer (wall clock): the live viewer's lag.
+const BATCH_MAX_AGE: Duration = Duration::from_millis(100);
 /// Pose and path rows buffered per flight (each holds a strip of up to
 /// `trail_points` or `path_piece_points` points, so fewer than plot rows).
 const BATCH_POSE_ROWS: usize = 256;
@@ -618,6 +618,11 @@ impl Writer {
         f.rows_since = None;
     }
 
+    /// When the oldest row still buffered (any flight) was buffered.
+    fn oldest_row(&self) -> Option<Instant> {
+        self.flights.values().filter_map(|f| f.rows_since).min()
+    }
+
     /// Send every flight's buffered plot rows.
     fn send_all_rows(&mut self) {
         let mut flights = std::mem::take(&mut self.flights);
@@ -683,17 +688,22 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
         global_events: EntityPath::from("events"),
     };
     loop {
-        let msg = match rx.try_recv() {
-            Ok(m) => m,
-            Err(TryRecvError::Empty) => {
-                // Idle: send what is buffered before waiting.
-                w.send_all_rows();
-                match rx.recv() {
-                    Ok(m) => m,
-                    Err(_) => break,
+        // Idle: wait for the next message, but no longer than until the
+        // oldest buffered row is due (so a live viewer lags at most
+        // BATCH_MAX_AGE, and a fast producer still gets big chunks).
+        let msg = match w.oldest_row() {
+            None => match rx.recv() {
+                Ok(m) => m,
+                Err(_) => break,
+            },
+            Some(since) => match rx.recv_timeout(BATCH_MAX_AGE.saturating_sub(since.elapsed())) {
+                Ok(m) => m,
+                Err(RecvTimeoutError::Timeout) => {
+                    w.send_all_rows();
+                    continue;
                 }
-            }
-            Err(TryRecvError::Disconnected) => break,
+                Err(RecvTimeoutError::Disconnected) => break,
+            },
         };
         match msg {
             Msg::Begin {
