@@ -1438,7 +1438,8 @@ fn unknown_frames_are_unsupported_frame_in_both_encodings() {
 
 #[test]
 fn undecodable_commands_and_mission_types_get_their_codes() {
-    let cases: [(&str, fn(&mut Vec<u8>), MavMissionResult); 4] = [
+    type Patch = fn(&mut Vec<u8>);
+    let cases: [(&str, Patch, MavMissionResult); 4] = [
         (
             "unknown command",
             |p| p[30..32].copy_from_slice(&50_000u16.to_le_bytes()),
