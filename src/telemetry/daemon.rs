@@ -25,6 +25,7 @@
 //! |---|---|
 //! | `world/mission/waypoints`, `world/mission/plan` | the mission's positioned items (labels `seq KIND`) and the planned path from home; re-logged on every upload, replacement or clear |
 //! | `world/home` | home |
+//! | `world/ground` | static 4 m square around the origin (keeps a take-off inside the first 3D framing) |
 //! | `world/geofence` | the `GF_MAX_HOR_DIST` / `GF_MAX_VER_DIST` cylinder around home, if set |
 //! | `status/{armed,mode,landed,link_lost}` | 0/1 flags and mode / landed-state codes (names in the series legend) |
 //! | `battery/{remaining_pct,voltage_v,current_a}` | the simulated pack |
@@ -527,6 +528,9 @@ impl Drop for DaemonTelemetry {
     }
 }
 
+/// Half the side of the static ground square around home, m.
+const GROUND_HALF_SIZE: f32 = 2.0;
+
 /// Writer-side state of the daemon's entities (on the logging thread).
 #[derive(Default)]
 pub(crate) struct DaemonScene {
@@ -573,6 +577,23 @@ impl DaemonScene {
     fn status(&mut self, rec: &RecordingStream, s: &VehicleStatus, check: Check<'_>) {
         if !self.styled {
             self.styled = true;
+            // A ground square around home: the 3D view frames the scene it
+            // first sees, so this keeps a take-off in the picture.
+            let h = GROUND_HALF_SIZE;
+            check(
+                rec.log_static(
+                    "world/ground",
+                    &rerun::LineStrips3D::new([[
+                        [-h, -h, 0.0],
+                        [h, -h, 0.0],
+                        [h, h, 0.0],
+                        [-h, h, 0.0],
+                        [-h, -h, 0.0],
+                    ]])
+                    .with_colors([[150_u8, 150, 150]])
+                    .with_radii([0.005]),
+                ),
+            );
             let modes: Vec<String> = MODES
                 .iter()
                 .enumerate()
