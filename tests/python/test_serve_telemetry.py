@@ -230,3 +230,6 @@ def test_teed_file_survives_a_viewer_that_never_answers(serve, tmp_path, viewer)
     assert len(t) >= 0.98 * 50 * stats["sim_time"], (len(t), stats["sim_time"])
     live = [ln for ln in log.splitlines() if "streaming to" in ln and "dropped" in ln]
     print(f"{viewer} viewer: {live}")
+    # The scenario did stall the live stream (so the file was tested against it).
+    dropped = int(live[0].split(" dropped")[0].split()[-1]) if live else 0
+    assert dropped > 0, f"the dead viewer's stream never fell behind: {live}"
