@@ -187,6 +187,7 @@ fn start_telemetry(
         }),
         params: serde_json::to_value(&cfg.params).unwrap_or(serde_json::Value::Null),
         metric_rate_max: cfg.params.cyber.as_ref().map_or(1000.0, |c| c.rate_max),
+        trajectory: Vec::new(),
     };
     let name = format!("coreg serve (sysid {})", cfg.sysid);
     let mut targs = (*args.telemetry).clone();

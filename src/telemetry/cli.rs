@@ -6,8 +6,9 @@ use super::{
     scene, FeedStats, FlightFeed, FlightInfo, Rates, Recorder, RecorderConfig, Sink, Stats,
     TelemetryError,
 };
-use crate::experiments::flight::FlightSettings;
+use crate::experiments::flight::{trajectory_reference, FlightSettings, ReferenceMode};
 use crate::experiments::runner::{FlightObserver, FlightObservers};
+use crate::guidance::lspb::SegmentKind;
 use crate::guidance::mission::Mission;
 use crate::model::rotors::{ChannelLimits, SaturationMode};
 use crate::model::Params;
@@ -278,6 +279,20 @@ pub fn flight_info(params: &Params, mission: &Mission, settings: &FlightSettings
     let mut info = FlightInfo::new(&label, mission, params, settings_json);
     if settings.saturation == SaturationMode::Channel {
         info.input_limits = Some(ChannelLimits::from_vehicle(&params.vehicle));
+    }
+    if let ReferenceMode::Trajectory { timing, pseudo } = &settings.reference {
+        // The flight itself reports a trajectory that cannot be planned.
+        if let Ok(r) = trajectory_reference(params, mission, settings, *timing, *pseudo) {
+            info.trajectory = r
+                .trajectory()
+                .sampled_pieces(0.02)
+                .into_iter()
+                .map(|(kind, pts)| {
+                    let blend = kind == SegmentKind::Blend;
+                    (blend, pts.iter().map(|v| [v[0], v[1], v[2]]).collect())
+                })
+                .collect();
+        }
     }
     info
 }

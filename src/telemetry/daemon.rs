@@ -838,6 +838,7 @@ mod tests {
             settings: serde_json::Value::Null,
             params: serde_json::Value::Null,
             metric_rate_max: 1000.0,
+            trajectory: Vec::new(),
         };
         let feed = recorder.flight("", &info, &Rates::default());
         let mut tel = DaemonTelemetry {

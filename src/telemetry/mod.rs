@@ -26,6 +26,7 @@
 //! | `world/trail` | bounded trail: the last `trail_points` poses |
 //! | `world/path/NNNN` | the decimated full path in bounded pieces of `path_piece_points` (consecutive pieces share their end point) |
 //! | `world/mission/{waypoints,plan}`, `world/home` | static mission: waypoints and the planned straight-line path |
+//! | `world/mission/trajectory/{blends,linear}` | static, `trajectory`-mode flights: the planned LSPB trajectory, blends red, linear segments blue (Figs. 5.2-5.5) |
 //! | `world/reference` | current reference point |
 //! | `state/position/{x,y,z,x_ref,y_ref,z_ref}`, `state/velocity/...`, `state/attitude/{phi,theta,psi}` | m, m/s, rad |
 //! | `control/input/{tau_phi,tau_theta,tau_psi,thrust_dev}` (+ `_min`/`_max` with channel saturation) | `U_p`, thesis eq. 3.2 |
@@ -206,6 +207,10 @@ pub struct FlightInfo {
     /// `x_c,max` of the running CR metric, Hz (the params' `cyber.rate_max`,
     /// else 1000, as the offline metrics of a flight use).
     pub metric_rate_max: f64,
+    /// The planned LSPB trajectory of a `trajectory`-mode flight (thesis
+    /// ch. 5), as pieces in time order: `(is_blend, points)`. Drawn with the
+    /// blends coloured apart (red) from the linear segments (blue).
+    pub trajectory: Vec<(bool, Vec<[f64; 3]>)>,
 }
 
 impl FlightInfo {
@@ -228,6 +233,7 @@ impl FlightInfo {
             settings,
             params: serde_json::to_value(params).unwrap_or(serde_json::Value::Null),
             metric_rate_max: params.cyber.as_ref().map(|c| c.rate_max).unwrap_or(1000.0),
+            trajectory: Vec::new(),
         }
     }
 }

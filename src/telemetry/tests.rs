@@ -484,3 +484,51 @@ fn serve_sink_listens_and_bad_input_is_refused() {
             .is_none()
     );
 }
+
+/// A `trajectory`-mode flight's recording carries its LSPB trajectory with
+/// blends and linear segments as separate entities (coloured apart); a
+/// `timed` one has neither.
+#[test]
+fn trajectory_flights_draw_blends_apart_from_linear_segments() {
+    use crate::experiments::flight::{FlightSettings, ReferenceMode};
+    use crate::guidance::trajectory::TrajectoryTiming;
+    let params = Params::hummingbird();
+    let m = mission();
+    let dir = std::env::temp_dir().join(format!("coreg-telemetry-traj-{}", std::process::id()));
+    for trajectory in [true, false] {
+        let mut settings = FlightSettings::for_mission(&m, ControllerSpec::Dlqr { rate_hz: 100.0 });
+        if trajectory {
+            settings.reference = ReferenceMode::Trajectory {
+                timing: TrajectoryTiming::Minimum,
+                pseudo: false,
+            };
+        }
+        let info = cli::flight_info(&params, &m, &settings);
+        assert_eq!(!info.trajectory.is_empty(), trajectory);
+        let blends = info.trajectory.iter().filter(|(b, _)| *b).count();
+        let linear = info.trajectory.len() - blends;
+        if trajectory {
+            // Two legs: start, corner and end blends; the short second leg
+            // never reaches cruise speed, so at least one linear segment.
+            assert_eq!(blends, 3, "{:?}", info.trajectory);
+            assert!(linear >= 1, "{:?}", info.trajectory);
+        }
+        let path = dir.join(format!("traj-{trajectory}.rrd"));
+        let args = TelemetryArgs {
+            rrd: Some(path.clone()),
+            ..TelemetryArgs::default()
+        };
+        let logger = start_for_flight(&args, "trajectory", None, &info)
+            .expect("telemetry starts")
+            .expect("a file sink is on");
+        logger.finish().expect("telemetry finishes");
+        let names = entities(&decode_file(&path));
+        for e in [
+            "/world/mission/trajectory/blends",
+            "/world/mission/trajectory/linear",
+        ] {
+            assert_eq!(names.contains(e), trajectory, "{e} in {names:?}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

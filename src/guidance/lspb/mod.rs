@@ -368,6 +368,29 @@ impl LspbTrajectory {
         &self.segments
     }
 
+    /// The trajectory as drawable pieces, one per segment in time order:
+    /// its kind and positions sampled at most `max_dt` apart, both ends
+    /// included (consecutive pieces share their end point). For viewers that
+    /// colour blends apart from linear segments, as Figs. 5.2-5.5 do.
+    pub fn sampled_pieces(&self, max_dt: f64) -> Vec<(SegmentKind, Vec<Vec3>)> {
+        let max_dt = if max_dt.is_finite() && max_dt > 0.0 {
+            max_dt
+        } else {
+            0.01
+        };
+        self.segments
+            .iter()
+            .map(|seg| {
+                let span = seg.t1 - seg.t0;
+                let n = ((span / max_dt).ceil() as usize).clamp(1, 10_000);
+                let points = (0..=n)
+                    .map(|k| seg.eval(seg.t0 + span * k as f64 / n as f64).0)
+                    .collect();
+                (seg.kind, points)
+            })
+            .collect()
+    }
+
     /// The given points (start, then waypoints; consecutive duplicates merged).
     pub fn waypoints(&self) -> &[Vec3] {
         &self.waypoints

@@ -313,3 +313,46 @@ fn speed_timing_lengthens_legs_too_short_to_touch() {
     .unwrap();
     assert_eq!(long.scale(), 1.0);
 }
+
+/// The drawable pieces cover the trajectory in time order: one per segment,
+/// each starting where the previous ended, from the first
+/// point to the last, and every sample on the trajectory itself.
+#[test]
+fn sampled_pieces_cover_the_trajectory() {
+    let pts = [
+        x(0.0),
+        x(2.0),
+        Vec3::new(2.0, 2.0, 0.0),
+        Vec3::new(2.0, 2.0, 1.0),
+    ];
+    let traj = LspbTrajectory::plan(&pts, &lim2(), &MissionTiming::Speed, false).expect("plans");
+    let pieces = traj.sampled_pieces(0.05);
+    assert_eq!(pieces.len(), traj.segments().len());
+    assert_eq!(
+        pieces[0].0,
+        SegmentKind::Blend,
+        "starts with the start blend"
+    );
+    assert!(pieces.iter().any(|p| p.0 == SegmentKind::Linear));
+    for w in pieces.windows(2) {
+        let end = *w[0].1.last().expect("non-empty piece");
+        let gap = (end - w[1].1[0]).norm();
+        assert!(gap < 1e-6, "pieces join: gap {gap:e} m");
+    }
+    assert!(close(pieces[0].1[0], pts[0], 1e-9));
+    let last = *pieces
+        .last()
+        .and_then(|p| p.1.last())
+        .expect("a last point");
+    assert!(close(last, pts[3], 1e-9), "ends at the last point: {last}");
+    for (seg, (_, points)) in traj.segments().iter().zip(&pieces) {
+        let steps = (points.len() - 1) as f64;
+        assert!(
+            (seg.t1 - seg.t0) / steps <= 0.05 + 1e-12,
+            "spacing within max_dt"
+        );
+        let mid = points.len() / 2;
+        let t = seg.t0 + (seg.t1 - seg.t0) * mid as f64 / steps;
+        assert!(close(points[mid], traj.sample(t).0, 1e-9));
+    }
+}
