@@ -210,6 +210,12 @@ impl Autopilot {
         })
     }
 
+    /// The LSPB trajectory flown in trajectory mode (`CPS_MIS_MODE` 2) and
+    /// the sim time it started, s; `None` outside a planned segment.
+    pub fn active_trajectory(&self) -> Option<(f64, &LspbTrajectory)> {
+        self.run.as_ref().map(|r| (r.t0, r.reference.trajectory()))
+    }
+
     /// Current flight mode.
     pub fn mode(&self) -> FlightMode {
         self.mode

@@ -72,6 +72,10 @@ pub struct Plan {
     pub items: usize,
     /// `None` when both limits are off.
     pub geofence: Option<Geofence>,
+    /// The LSPB trajectory segment being flown in trajectory mode, as
+    /// pieces in time order `(is_blend, points)` (local ENU, m); empty
+    /// otherwise.
+    pub trajectory: Vec<(bool, Vec<[f64; 3]>)>,
 }
 
 /// Receives what a running daemon does. All methods are called on the

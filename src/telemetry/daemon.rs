@@ -748,6 +748,32 @@ fn plan(rec: &RecordingStream, p: &Plan, check: Check<'_>) {
             ),
         );
     }
+    // Trajectory mode: the segment being flown, blends red, linear blue
+    // (Figs. 5.2-5.5).
+    if p.trajectory.is_empty() {
+        check(rec.log("world/mission/trajectory", &rerun::Clear::recursive()));
+    }
+    for (blend, path, colour) in [
+        (true, "world/mission/trajectory/blends", [220, 40, 40]),
+        (false, "world/mission/trajectory/linear", [40, 90, 220]),
+    ] {
+        let strips: Vec<Vec<[f32; 3]>> = p
+            .trajectory
+            .iter()
+            .filter(|(b, _)| *b == blend)
+            .map(|(_, pts)| pts.iter().map(f32x3).collect())
+            .collect();
+        if !strips.is_empty() {
+            check(
+                rec.log(
+                    path,
+                    &rerun::LineStrips3D::new(strips)
+                        .with_colors([colour])
+                        .with_radii([0.012]),
+                ),
+            );
+        }
+    }
     let fence = fence_strips(p);
     if fence.is_empty() {
         check(rec.log("world/geofence", &rerun::Clear::flat()));
@@ -816,6 +842,7 @@ mod tests {
                 .collect(),
             items: n,
             geofence: None,
+            trajectory: Vec::new(),
         }
     }
 
@@ -867,6 +894,14 @@ mod tests {
             tel.on_status(&status(t, armed, mode));
         }
         tel.on_plan(&plan(0.15, 3));
+        // A trajectory segment in flight: two blends and the linear part.
+        let mut flying = plan(0.2, 3);
+        flying.trajectory = vec![
+            (true, vec![[0.0, 0.0, 2.0], [0.2, 0.0, 2.0]]),
+            (false, vec![[0.2, 0.0, 2.0], [1.8, 0.0, 2.0]]),
+            (true, vec![[1.8, 0.0, 2.0], [2.0, 0.0, 2.0]]),
+        ];
+        tel.on_plan(&flying);
         tel.on_plan(&plan(0.25, 2));
         tel.on_event(0.26, EventLevel::Warning, "command 400 refused: DENIED");
         tel.on_plan(&plan(0.28, 0));
@@ -896,10 +931,24 @@ mod tests {
             "/world/mission/waypoints",
             rerun::Points3D::descriptor_positions().component,
         );
+        let blends: Vec<(f64, Vec<rerun::components::LineStrip3D>)> = series(
+            &msgs,
+            "/world/mission/trajectory/blends",
+            rerun::LineStrips3D::descriptor_strips().component,
+        );
+        assert_eq!(blends.len(), 1, "{blends:?}");
+        assert_eq!((blends[0].0, blends[0].1.len()), (0.2, 2));
+        let linear: Vec<(f64, Vec<rerun::components::LineStrip3D>)> = series(
+            &msgs,
+            "/world/mission/trajectory/linear",
+            rerun::LineStrips3D::descriptor_strips().component,
+        );
+        assert_eq!(linear.len(), 1, "{linear:?}");
         let counts: Vec<(f64, usize)> = wps.iter().map(|(t, v)| (*t, v.len())).collect();
-        assert_eq!(counts.len(), 2, "{counts:?}");
+        assert_eq!(counts.len(), 3, "{counts:?}");
         assert!((counts[0].0 - 0.15).abs() < 1e-9 && counts[0].1 == 3);
-        assert!((counts[1].0 - 0.25).abs() < 1e-9 && counts[1].1 == 2);
+        assert!((counts[1].0 - 0.2).abs() < 1e-9 && counts[1].1 == 3);
+        assert!((counts[2].0 - 0.25).abs() < 1e-9 && counts[2].1 == 2);
         let texts: Vec<(f64, Vec<rerun::components::Text>)> = series(
             &msgs,
             "/events",
@@ -963,6 +1012,7 @@ mod tests {
             }],
             items: 1,
             geofence: None,
+            trajectory: Vec::new(),
         };
         assert!(fence_strips(&p).is_empty());
         p.geofence = Some(Geofence {

@@ -5,6 +5,7 @@
 use super::Vehicle;
 use crate::autopilot::NavItem;
 use crate::daemon::observer::{EventLevel, Geofence, Plan, PlanPoint, VehicleStatus};
+use crate::guidance::lspb::SegmentKind;
 use crate::mavlink::dialect::*;
 
 /// What a change of the plan is detected by (cheap to compare every step).
@@ -14,6 +15,8 @@ pub(super) struct PlanKey {
     items: usize,
     home: [u64; 3],
     fence: [u64; 2],
+    /// Start time of the trajectory segment flown, if any.
+    trajectory: Option<u64>,
 }
 
 /// STATUSTEXT severity to event level.
@@ -37,6 +40,7 @@ impl Vehicle {
             items: self.ap.mission().len(),
             home: [h.x.to_bits(), h.y.to_bits(), h.z.to_bits()],
             fence: [p.gf_max_hor_dist.to_bits(), p.gf_max_ver_dist.to_bits()],
+            trajectory: self.ap.active_trajectory().map(|(t0, _)| t0.to_bits()),
         }
     }
 
@@ -90,6 +94,19 @@ impl Vehicle {
             points,
             items: self.ap.mission().len(),
             geofence: fence,
+            trajectory: self
+                .ap
+                .active_trajectory()
+                .map(|(_, traj)| {
+                    traj.sampled_pieces(0.02)
+                        .into_iter()
+                        .map(|(kind, pts)| {
+                            let blend = kind == SegmentKind::Blend;
+                            (blend, pts.iter().map(|v| [v[0], v[1], v[2]]).collect())
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
         }
     }
 
