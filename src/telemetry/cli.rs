@@ -49,6 +49,30 @@ pub struct TelemetryArgs {
     /// Start the `rerun` viewer on PATH (pip install rerun-sdk==0.36.3) and stream to it.
     #[arg(long)]
     pub rerun_spawn: bool,
+    #[command(flatten)]
+    pub decimation: DecimationArgs,
+}
+
+impl Default for TelemetryArgs {
+    fn default() -> Self {
+        TelemetryArgs {
+            rrd: None,
+            no_rrd: false,
+            rerun_serve: None,
+            rerun_bind: "127.0.0.1".into(),
+            rerun_server_memory: 512,
+            rerun_linger: None,
+            rerun_connect: None,
+            rerun_spawn: false,
+            decimation: DecimationArgs::default(),
+        }
+    }
+}
+
+/// Per-stream decimation and the logging queue, shared by the telemetry
+/// flags of `fly`, `experiment` and `serve`.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct DecimationArgs {
     /// Rate of the time-series plots, Hz of simulated time (0: off).
     #[arg(long, value_name = "HZ", default_value_t = Rates::default().plots_hz)]
     pub rerun_plot_hz: f64,
@@ -63,18 +87,10 @@ pub struct TelemetryArgs {
     pub rerun_queue: usize,
 }
 
-impl Default for TelemetryArgs {
+impl Default for DecimationArgs {
     fn default() -> Self {
         let r = Rates::default();
-        TelemetryArgs {
-            rrd: None,
-            no_rrd: false,
-            rerun_serve: None,
-            rerun_bind: "127.0.0.1".into(),
-            rerun_server_memory: 512,
-            rerun_linger: None,
-            rerun_connect: None,
-            rerun_spawn: false,
+        DecimationArgs {
             rerun_plot_hz: r.plots_hz,
             rerun_pose_hz: r.pose_hz,
             rerun_path_hz: r.path_hz,
@@ -83,8 +99,8 @@ impl Default for TelemetryArgs {
     }
 }
 
-impl TelemetryArgs {
-    /// The decimation rates these flags ask for.
+impl DecimationArgs {
+    /// The decimation rates these flags ask for (validated).
     pub fn rates(&self) -> Result<Rates, TelemetryError> {
         let r = Rates {
             plots_hz: self.rerun_plot_hz,
@@ -94,6 +110,13 @@ impl TelemetryArgs {
         };
         r.validate()?;
         Ok(r)
+    }
+}
+
+impl TelemetryArgs {
+    /// The decimation rates these flags ask for.
+    pub fn rates(&self) -> Result<Rates, TelemetryError> {
+        self.decimation.rates()
     }
 
     /// The sinks these flags ask for; `default_file` is used unless `--rrd`
@@ -237,7 +260,7 @@ pub fn start_for_flight(
         return Ok(None);
     }
     let mut cfg = RecorderConfig::single(name, sinks);
-    cfg.queue = args.rerun_queue;
+    cfg.queue = args.decimation.rerun_queue;
     let recorder = Recorder::start(&cfg)?;
     for e in recorder.endpoints() {
         eprintln!("telemetry: {e}");
@@ -430,7 +453,7 @@ pub fn start_for_experiment(
     let cfg = RecorderConfig {
         recording_name: name.to_string(),
         sinks,
-        queue: args.rerun_queue,
+        queue: args.decimation.rerun_queue,
         layout: Vec::new(),
     };
     let recorder = Recorder::start(&cfg)?;

@@ -31,6 +31,7 @@
 //! | `battery/{remaining_pct,voltage_v,current_a}` | the simulated pack |
 //! | `events` | every STATUSTEXT (mode changes, arming, items reached, failsafes, refusals with reason), refused COMMAND_ACKs, rate-reference changes |
 
+use super::cli::DecimationArgs;
 use super::writer::TIMELINE;
 use super::{
     Decimator, FlightFeed, FlightInfo, Level, Msg, Rates, Recorder, RecorderConfig, Sink,
@@ -94,23 +95,12 @@ pub struct ServeTelemetryArgs {
     /// and the cargo feature `web_viewer` (on by default).
     #[arg(long, value_name = "PORT", num_args = 0..=1)]
     pub web: Option<Option<u16>>,
-    /// Rate of the time-series plots, Hz of simulated time (0: off).
-    #[arg(long, value_name = "HZ", default_value_t = Rates::default().plots_hz)]
-    pub rerun_plot_hz: f64,
-    /// Rate of the 3D pose, reference and trail, Hz (0: off).
-    #[arg(long, value_name = "HZ", default_value_t = Rates::default().pose_hz)]
-    pub rerun_pose_hz: f64,
-    /// Rate of the points of the full flown path, Hz (0: off).
-    #[arg(long, value_name = "HZ", default_value_t = Rates::default().path_hz)]
-    pub rerun_path_hz: f64,
-    /// Capacity of each channel to a logging thread; beyond it messages are dropped.
-    #[arg(long, value_name = "N", default_value_t = 8192)]
-    pub rerun_queue: usize,
+    #[command(flatten)]
+    pub decimation: DecimationArgs,
 }
 
 impl Default for ServeTelemetryArgs {
     fn default() -> Self {
-        let r = Rates::default();
         ServeTelemetryArgs {
             no_telemetry: false,
             rerun_port: None,
@@ -121,10 +111,7 @@ impl Default for ServeTelemetryArgs {
             connect: None,
             spawn: false,
             web: None,
-            rerun_plot_hz: r.plots_hz,
-            rerun_pose_hz: r.pose_hz,
-            rerun_path_hz: r.path_hz,
-            rerun_queue: 8192,
+            decimation: DecimationArgs::default(),
         }
     }
 }
@@ -153,14 +140,7 @@ impl ServeTelemetryArgs {
     }
 
     fn rates(&self) -> Result<Rates, TelemetryError> {
-        let r = Rates {
-            plots_hz: self.rerun_plot_hz,
-            pose_hz: self.rerun_pose_hz,
-            path_hz: self.rerun_path_hz,
-            ..Rates::default()
-        };
-        r.validate()?;
-        Ok(r)
+        self.decimation.rates()
     }
 
     /// The sink groups, one logging thread each: `(sinks, live_only)`.
@@ -319,7 +299,7 @@ pub fn start_for_serve(
         let cfg = RecorderConfig {
             recording_name: name.to_string(),
             sinks,
-            queue: args.rerun_queue,
+            queue: args.decimation.rerun_queue,
             layout: vec![String::new()],
         };
         let opts = StartOptions {

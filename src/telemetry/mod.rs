@@ -63,8 +63,8 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 pub use cli::{
-    start_for_experiment, start_for_flight, start_for_fly, ExperimentLogger, FlightLogger,
-    TelemetryArgs,
+    start_for_experiment, start_for_flight, start_for_fly, DecimationArgs, ExperimentLogger,
+    FlightLogger, TelemetryArgs,
 };
 pub use daemon::{start_for_serve, DaemonTelemetry, ServeTelemetryArgs};
 

@@ -467,7 +467,10 @@ fn serve_sink_listens_and_bad_input_is_refused() {
         url.err()
     );
     let bad = TelemetryArgs {
-        rerun_plot_hz: -1.0,
+        decimation: DecimationArgs {
+            rerun_plot_hz: -1.0,
+            ..DecimationArgs::default()
+        },
         ..TelemetryArgs::default()
     };
     let e = start_for_flight(&bad, "x", None, &info())

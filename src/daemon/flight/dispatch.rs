@@ -704,7 +704,7 @@ mod tests {
                     "MIS_TAKEOFF_ALT",
                     "CPS_RATE_REF",
                     "NAV_ACC_RAD",
-                    "XXXXXXXXXXXXXXXXXXXX"
+                    "NAME_LONGER_THAN_16_CHARS"
                 ]),
                 hostile_f32()
             )
