@@ -178,7 +178,7 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
         "gain_source_per_step_us": {"dare": dare_step_us, "fprb": fprb_step_us, "schedule": schedule_step_us,
                                     "schedule_build_ms": sched_build_ms, "schedule_points": SCHEDULE_POINTS},
         "lockstep_20s_five_waypoint": rtf,
-        "logging_cost_lockstep_20s": logging,
+        "logging_cost_lockstep": logging,
         "experiment_table_3_3_wall_s": table_3_3_s,
         "saturation": ctx.saturation,
     }))
@@ -196,23 +196,26 @@ fn process_cpu_s() -> f64 {
     tv(u.ru_utime) + tv(u.ru_stime)
 }
 
-/// Logging cost (issue 6): the lockstep wall time of a 20 s flight of the
-/// five-waypoint mission with telemetry to an `.rrd` file (default
-/// decimation) against the same flight without, alternated `rounds` times in
-/// this run (best of each). `ratio_on_off` is the lockstep slowdown, open and
-/// finish (footer) included; `logging_cpu_per_sim_s` is the extra CPU time
-/// (all threads) per simulated second, i.e. the share of one core logging
-/// takes at real time.
+/// Logging cost (issue 6): the lockstep wall time of the five-waypoint
+/// mission flown with telemetry to an `.rrd` file (default decimation)
+/// against the same flight without, alternated `rounds` times in this run
+/// (best of each), for a 20 s and a 200 s flight.
+///
+/// `ratio_on_off` is the lockstep slowdown, opening and finishing the file
+/// included. Opening and finishing cost the same however long the flight,
+/// so the two lengths separate that fixed cost from the marginal one:
+/// `marginal_ratio` is the extra wall time per simulated second (200 s
+/// minus 20 s flight) over the flight's own. `logging_cpu_per_sim_s` is the
+/// extra CPU time (all threads) per simulated second, i.e. the share of one
+/// core logging takes at real time.
 #[cfg(feature = "telemetry")]
 pub fn logging_cost(
     ctx: &Context,
     m: &crate::guidance::mission::Mission,
     rounds: usize,
 ) -> anyhow::Result<Value> {
-    use crate::telemetry::{cli::flight_info, start_for_flight, TelemetryArgs};
     let p = &ctx.params;
     let dir = std::env::temp_dir().join(format!("coreg-bench-rrd-{}", std::process::id()));
-    let rrd = dir.join("bench.rrd");
     let mut specs = vec![("dlqr_1000hz", ControllerSpec::Dlqr { rate_hz: 1000.0 })];
     if p.cyber.is_some() {
         specs.push((
@@ -225,63 +228,88 @@ pub fn logging_cost(
     }
     let mut out = serde_json::Map::new();
     for (name, spec) in specs {
-        let mut s = ctx.settings(m, spec);
-        s.duration = 20.0;
-        let info = flight_info(p, m, &s);
-        let args = TelemetryArgs {
-            rrd: Some(rrd.clone()),
-            ..TelemetryArgs::default()
+        let short = logging_cost_of(ctx, m, &spec, 20.0, rounds, &dir)?;
+        let long = logging_cost_of(ctx, m, &spec, 200.0, rounds, &dir)?;
+        let extra = |v: &Value| {
+            v["on_wall_s"].as_f64().unwrap_or(f64::NAN)
+                - v["off_wall_s"].as_f64().unwrap_or(f64::NAN)
         };
-        let (mut off, mut on) = ((f64::INFINITY, 0.0), (f64::INFINITY, 0.0));
-        let mut phases = json!(null);
-        let (mut dropped, mut sim_s) = (0, 0.0);
-        for _ in 0..rounds.max(1) {
-            let (t, c) = (Instant::now(), process_cpu_s());
-            let f = fly(p, m, &s, false)?;
-            let (wall, cpu) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
-            sim_s = f.record.t_end;
-            if wall < off.0 {
-                off = (wall, cpu);
-            }
-
-            let (t, c) = (Instant::now(), process_cpu_s());
-            let mut logger = start_for_flight(&args, "bench", None, &info)?
-                .ok_or_else(|| anyhow::anyhow!("bench: the file sink did not start"))?;
-            let opened = t.elapsed().as_secs_f64();
-            let flight = super::flight::fly_observed(p, m, &s, false, Some(&mut logger))?;
-            let flown = t.elapsed().as_secs_f64();
-            let (feed, _) = logger.finish()?;
-            let (wall, cpu) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
-            anyhow::ensure!(
-                flight.record.t_end == sim_s,
-                "bench: the logged flight differs"
-            );
-            if wall < on.0 {
-                on = (wall, cpu);
-                dropped = feed.dropped;
-                phases =
-                    json!({"open_s": opened, "flight_s": flown - opened, "finish_s": wall - flown});
-            }
-        }
-        let rrd_bytes = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0);
+        let off = |v: &Value| v["off_wall_s"].as_f64().unwrap_or(f64::NAN);
+        let marginal = (extra(&long) - extra(&short)) / (off(&long) - off(&short));
+        let fixed = extra(&short) - marginal * off(&short);
         out.insert(
             name.into(),
-            json!({
-                "sim_s": sim_s,
-                "off_wall_s": off.0, "on_wall_s": on.0,
-                "off_real_time_factor": sim_s / off.0, "on_real_time_factor": sim_s / on.0,
-                "ratio_on_off": on.0 / off.0,
-                "on_phases": phases,
-                "off_cpu_s": off.1, "on_cpu_s": on.1,
-                "logging_cpu_per_sim_s": (on.1 - off.1) / sim_s,
-                "dropped": dropped, "rrd_bytes": rrd_bytes,
-            }),
+            json!({"flight_20s": short, "flight_200s": long,
+                   "marginal_ratio": marginal, "fixed_cost_s": fixed}),
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
-    Ok(
-        json!({"rounds": rounds, "decimation": {"plots_hz": crate::telemetry::Rates::default().plots_hz,
-        "pose_hz": crate::telemetry::Rates::default().pose_hz, "path_hz": crate::telemetry::Rates::default().path_hz},
-        "flights": out}),
-    )
+    let rates = crate::telemetry::Rates::default();
+    Ok(json!({"rounds": rounds,
+              "decimation": {"plots_hz": rates.plots_hz, "pose_hz": rates.pose_hz, "path_hz": rates.path_hz},
+              "flights": out}))
+}
+
+/// One flight length of [`logging_cost`].
+#[cfg(feature = "telemetry")]
+fn logging_cost_of(
+    ctx: &Context,
+    m: &crate::guidance::mission::Mission,
+    spec: &ControllerSpec,
+    duration: f64,
+    rounds: usize,
+    dir: &std::path::Path,
+) -> anyhow::Result<Value> {
+    use crate::telemetry::{cli::flight_info, start_for_flight, TelemetryArgs};
+    let p = &ctx.params;
+    let rrd = dir.join("bench.rrd");
+    let mut s = ctx.settings(m, spec.clone());
+    s.duration = duration;
+    let info = flight_info(p, m, &s);
+    let args = TelemetryArgs {
+        rrd: Some(rrd.clone()),
+        ..TelemetryArgs::default()
+    };
+    let (mut off, mut on) = ((f64::INFINITY, 0.0), (f64::INFINITY, 0.0));
+    let mut phases = json!(null);
+    let (mut dropped, mut sim_s) = (0, 0.0);
+    for _ in 0..rounds.max(1) {
+        let (t, c) = (Instant::now(), process_cpu_s());
+        let f = fly(p, m, &s, false)?;
+        let (wall, cpu) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
+        sim_s = f.record.t_end;
+        if wall < off.0 {
+            off = (wall, cpu);
+        }
+
+        let (t, c) = (Instant::now(), process_cpu_s());
+        let mut logger = start_for_flight(&args, "bench", None, &info)?
+            .ok_or_else(|| anyhow::anyhow!("bench: the file sink did not start"))?;
+        let opened = t.elapsed().as_secs_f64();
+        let flight = super::flight::fly_observed(p, m, &s, false, Some(&mut logger))?;
+        let flown = t.elapsed().as_secs_f64();
+        let (feed, _) = logger.finish()?;
+        let (wall, cpu) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
+        anyhow::ensure!(
+            flight.record.t_end == sim_s,
+            "bench: the logged flight differs"
+        );
+        if wall < on.0 {
+            on = (wall, cpu);
+            dropped = feed.dropped;
+            phases =
+                json!({"open_s": opened, "flight_s": flown - opened, "finish_s": wall - flown});
+        }
+    }
+    let rrd_bytes = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0);
+    Ok(json!({
+        "sim_s": sim_s,
+        "off_wall_s": off.0, "on_wall_s": on.0,
+        "off_real_time_factor": sim_s / off.0, "on_real_time_factor": sim_s / on.0,
+        "ratio_on_off": on.0 / off.0,
+        "on_phases": phases,
+        "off_cpu_s": off.1, "on_cpu_s": on.1,
+        "logging_cpu_per_sim_s": (on.1 - off.1) / sim_s,
+        "dropped": dropped, "rrd_bytes": rrd_bytes,
+    }))
 }

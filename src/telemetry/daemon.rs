@@ -32,6 +32,7 @@
 //! | `events` | every STATUSTEXT (mode changes, arming, items reached, failsafes, refusals with reason), refused COMMAND_ACKs, rate-reference changes |
 
 use super::cli::DecimationArgs;
+use super::scene;
 use super::writer::TIMELINE;
 use super::{
     Decimator, FlightFeed, FlightInfo, Level, Msg, Rates, Recorder, RecorderConfig, Sink,
@@ -41,8 +42,7 @@ use crate::autopilot::{FlightMode, LandedState};
 use crate::daemon::observer::{DaemonObserver, EventLevel, Plan, VehicleStatus};
 use crate::sim::{Hold, Observer, Sample};
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, TextLogView,
-    TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, TextLogView, Vertical,
 };
 use rerun::RecordingStream;
 use std::path::PathBuf;
@@ -213,23 +213,18 @@ pub struct DaemonTelemetry {
 }
 
 /// The viewer layout of `coreg serve`: the 3D view and events on the left;
-/// position, inputs, sampling rate, battery and status plots on the right;
-/// the blueprint and selection panels collapsed.
+/// position, inputs, sampling rate, battery, status and the running metrics
+/// on the right; the blueprint and selection panels collapsed.
 pub fn daemon_blueprint() -> Blueprint {
-    let plot = |title: &str, contents: &[&str]| {
-        TimeSeriesView::new(title).with_contents(
-            contents
-                .iter()
-                .map(|c| format!("+ /{c}"))
-                .collect::<Vec<_>>(),
-        )
-    };
+    let root = [String::new()];
+    let plot = |title: &str, contents: &[&str]| scene::plot(title, &root, contents).into();
     let right = Vertical::new([
-        plot("position", &["state/position/**"]).into(),
-        plot("inputs", &["control/input/**"]).into(),
-        plot("sampling rate", &["cyber/rate_hz", "cyber/rate_ref_hz"]).into(),
-        plot("battery", &["battery/**"]).into(),
-        plot("status", &["status/**"]).into(),
+        plot("position", &["state/position/**"]),
+        plot("inputs", &["control/input/**"]),
+        plot("sampling rate", &["cyber/rate_hz", "cyber/rate_ref_hz"]),
+        plot("battery", &["battery/**"]),
+        plot("status", &["status/**"]),
+        scene::metrics_row(&root).into(),
     ]);
     let left = Vertical::new([
         Spatial3DView::new("3D").with_origin("/world").into(),

@@ -8,7 +8,7 @@
 //! listening stalls once its buffers fill, see the research note), so it never
 //! runs on the flight thread. A [`FlightFeed`] (the engine's
 //! [`Observer`](crate::sim::Observer)) decimates the flight per stream and
-//! hands snapshots, in batches of at most 32 or 0.1 s of simulated time, to
+//! hands snapshots, in batches of at most 256 or 50 ms of wall time, to
 //! one logging thread per [`Recorder`] through a bounded channel with
 //! `try_send`: when the channel is full the batch is dropped and counted,
 //! the flight goes on (an experiment's feeds wait instead, bounded, see
@@ -28,14 +28,19 @@
 //! | `world/mission/{waypoints,plan}`, `world/home` | static mission: waypoints and the planned straight-line path |
 //! | `world/mission/trajectory/{blends,linear}` | static, `trajectory`-mode flights: the planned LSPB trajectory, blends red, linear segments blue (Figs. 5.2-5.5) |
 //! | `world/reference` | current reference point |
-//! | `state/position/{x,y,z,x_ref,y_ref,z_ref}`, `state/velocity/...`, `state/attitude/{phi,theta,psi}` | m, m/s, rad |
-//! | `control/input/{tau_phi,tau_theta,tau_psi,thrust_dev}` (+ `_min`/`_max` with channel saturation) | `U_p`, thesis eq. 3.2 |
-//! | `control/thrust/{T1..T4,T_min,T_max}` | rotor thrusts and their limits, N |
+//! | `state/position` (series x, y, z, x_ref, y_ref, z_ref), `state/velocity` (vx ... vz_ref), `state/attitude` (phi, theta, psi) | m, m/s, rad |
+//! | `control/input` (tau_phi, tau_theta, tau_psi, thrust_dev); `control/input/limits` (`_min`/`_max` of each, with channel saturation) | `U_p`, thesis eq. 3.2 |
+//! | `control/thrust` (T1 ... T4); `control/thrust/limits` (T_min, T_max) | rotor thrusts and their limits, N |
 //! | `cyber/{rate_hz,rate_ref_hz,u_c,exec_time_us,utilization}` | `x_c`, its reference, `u_c` (thesis ch. 4), control-step time and `exec_time / T_d` |
 //! | `power/total_w` | propulsion power, thesis eq. 4.5 |
 //! | `metrics/{cse,te,cr}` | running CSE (eq. 3.6), TE (eq. 4.4), CR (eq. 4.2) so far ([`RunningMetrics`]) |
 //! | `events` | text log: waypoint changes, rate-reference changes, flight end |
 //! | `info` | static text: vehicle parameters and controller settings |
+//!
+//! Related series share one entity, one instance per series (named by its
+//! `SeriesLines`): a row then costs one time and one row-id column per
+//! entity, not per value, which roughly halves the bytes and the encoding
+//! work of the plots (`coreg bench`).
 //!
 //! Streams and their default rates ([`Rates`]): plots (`state`, `control`,
 //! `cyber`, `power`, `metrics`) 50 Hz, pose (`world/vehicle`, `world/reference`,
@@ -756,10 +761,10 @@ impl RunningMetrics {
 }
 
 /// Most snapshots a feed hands over in one message.
-const SNAPSHOT_BATCH: usize = 32;
-/// Longest span of simulated time one batch covers, s: at real time this
-/// bounds how far a live viewer lags behind the flight.
-const SNAPSHOT_BATCH_SPAN: f64 = 0.1;
+const SNAPSHOT_BATCH: usize = 256;
+/// Longest a snapshot waits for its batch to fill (wall clock): how far a
+/// live viewer lags behind the flight at most, at any speed.
+const SNAPSHOT_BATCH_AGE: Duration = Duration::from_millis(50);
 
 /// Counters of one flight's feed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -793,8 +798,10 @@ pub struct FlightFeed {
     /// Wait this long for room in a full channel before dropping (offline
     /// flights, e.g. experiments); `None`: drop at once (live flights).
     backpressure: Option<Duration>,
-    /// Snapshots not yet handed over ([`SNAPSHOT_BATCH`], [`SNAPSHOT_BATCH_SPAN`]).
+    /// Snapshots not yet handed over ([`SNAPSHOT_BATCH`], [`SNAPSHOT_BATCH_AGE`]).
     pending: Vec<Snapshot>,
+    /// When the first of `pending` was taken.
+    pending_since: Option<Instant>,
 }
 
 impl FlightFeed {
@@ -823,6 +830,7 @@ impl FlightFeed {
             metrics: RunningMetrics::new(1000.0),
             backpressure: None,
             pending: Vec::new(),
+            pending_since: None,
         }
     }
 
@@ -866,6 +874,7 @@ impl FlightFeed {
         if self.pending.is_empty() {
             return;
         }
+        self.pending_since = None;
         let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(SNAPSHOT_BATCH));
         let n = batch.len() as u64;
         self.send(Msg::Snapshots(batch), n);
@@ -1003,8 +1012,8 @@ impl Observer for FlightFeed {
             let snap = self.snapshot(sample, streams);
             self.pending.push(snap);
             self.last_sent = Some((t, streams));
-            let first = self.pending[0].t;
-            if self.pending.len() >= SNAPSHOT_BATCH || t - first >= SNAPSHOT_BATCH_SPAN {
+            let since = *self.pending_since.get_or_insert_with(Instant::now);
+            if self.pending.len() >= SNAPSHOT_BATCH || since.elapsed() >= SNAPSHOT_BATCH_AGE {
                 self.flush();
             }
         }

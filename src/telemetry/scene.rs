@@ -91,10 +91,39 @@ pub fn join(prefix: &str, path: &str) -> String {
     }
 }
 
+/// A time-series view of `paths` (entity expressions) of every flight in
+/// `prefixes` (`[""]`: one flight at the root).
+pub(super) fn plot(title: &str, prefixes: &[String], paths: &[&str]) -> TimeSeriesView {
+    TimeSeriesView::new(title).with_contents(
+        prefixes
+            .iter()
+            .flat_map(|p| {
+                paths
+                    .iter()
+                    .map(move |path| format!("+ /{}", join(p, path)))
+            })
+            .collect::<Vec<_>>(),
+    )
+}
+
+/// The running metrics side by side, one plot each (their scales differ by
+/// orders of magnitude): CSE (eq. 3.6), TE (eq. 4.4), CR (eq. 4.2).
+pub(super) fn metrics_row(prefixes: &[String]) -> Horizontal {
+    Horizontal::new(
+        [
+            ("CSE", "metrics/cse"),
+            ("TE", "metrics/te"),
+            ("CR", "metrics/cr"),
+        ]
+        .map(|(title, path)| plot(title, prefixes, &[path]).into()),
+    )
+}
+
 /// The layout: the 3D view on the left; position, inputs and sampling-rate
-/// plots on the right; events below. `prefixes` are the flights' entity
-/// prefixes (`[""]` for a single flight); with several flights the 3D view
-/// overlays every flight and each plot holds that quantity of every flight.
+/// plots on the right above the running metrics; events below the 3D view.
+/// `prefixes` are the flights' entity prefixes (`[""]` for a single
+/// flight); with several flights the 3D view overlays every flight and each
+/// plot holds that quantity of every flight.
 pub fn blueprint(prefixes: &[String]) -> Blueprint {
     let single = prefixes.len() == 1 && prefixes[0].is_empty();
     let origin_3d = if single {
@@ -102,23 +131,18 @@ pub fn blueprint(prefixes: &[String]) -> Blueprint {
     } else {
         "/flights".to_string()
     };
-    let plot = |title: &str, paths: &[&str]| {
-        TimeSeriesView::new(title).with_contents(
-            prefixes
-                .iter()
-                .flat_map(|p| {
-                    paths
-                        .iter()
-                        .map(move |path| format!("+ /{}", join(p, path)))
-                })
-                .collect::<Vec<_>>(),
-        )
-    };
     let right = Vertical::new([
-        plot("position", &["state/position/**"]).into(),
-        plot("inputs", &["control/input/**"]).into(),
-        plot("sampling rate", &["cyber/rate_hz", "cyber/rate_ref_hz"]).into(),
-    ]);
+        plot("position", prefixes, &["state/position/**"]).into(),
+        plot("inputs", prefixes, &["control/input/**"]).into(),
+        plot(
+            "sampling rate",
+            prefixes,
+            &["cyber/rate_hz", "cyber/rate_ref_hz"],
+        )
+        .into(),
+        metrics_row(prefixes).into(),
+    ])
+    .with_row_shares([1.0, 1.0, 1.0, 0.7]);
     let events = TextLogView::new("events").with_contents(
         prefixes
             .iter()

@@ -165,13 +165,12 @@ fn flight_recording_reads_back() {
         "/world/mission/waypoints",
         "/world/mission/plan",
         "/world/reference",
-        "/state/position/x",
-        "/state/position/z_ref",
-        "/state/velocity/y",
-        "/state/attitude/psi",
-        "/control/input/thrust_dev",
-        "/control/thrust/T4",
-        "/control/thrust/T_max",
+        "/state/position",
+        "/state/velocity",
+        "/state/attitude",
+        "/control/input",
+        "/control/thrust",
+        "/control/thrust/limits",
         "/cyber/rate_hz",
         "/cyber/rate_ref_hz",
         "/cyber/u_c",
@@ -237,6 +236,22 @@ fn flight_recording_reads_back() {
         distinct.insert(s.rate_hz.to_bits());
     }
     assert!(distinct.len() > 1, "co-regulation should vary the rate");
+
+    // Grouped series: one row of `state/position` holds x, y, z and the
+    // reference's x, y, z of the same sample, in that order.
+    let position = series::<rerun::components::Scalar>(
+        &msgs,
+        "/state/position",
+        rerun::Scalars::descriptor_scalars().component,
+    );
+    assert_eq!(position.len(), expected_count(50.0, t_stop));
+    for (t, v) in &position {
+        let s = by_time[&((t * 1e3).round() as i64)];
+        let r = s.reference.position;
+        let want = [s.state[0], s.state[1], s.state[2], r[0], r[1], r[2]];
+        let got: Vec<f64> = v.iter().map(|x| x.0 .0).collect();
+        assert_eq!(got, want, "position row at t = {t}");
+    }
 
     // The running metrics logged last equal the offline metrics of the
     // flight: the same trapezoidal sums over every sample, in the same
@@ -325,15 +340,21 @@ fn full_channel_drops_instead_of_blocking() {
     let elapsed = started.elapsed();
     // Each waypoint change is a text event through the same channel; the
     // snapshots (one per sample at an infinite plot rate) travel in batches
-    // of SNAPSHOT_BATCH (0.1 s of 1 ms samples is more than a batch).
+    // of SNAPSHOT_BATCH, or fewer when a batch waited SNAPSHOT_BATCH_AGE (a
+    // slow machine); the last, partial batch is still pending.
+    let pending = feed.pending.len() as u64;
     let total = n as u64 + waypoint_changes;
     assert_eq!(waypoint_changes, 2);
-    let messages = (n / SNAPSHOT_BATCH) as u64 + waypoint_changes;
+    let fewest = (n / SNAPSHOT_BATCH) as u64 + waypoint_changes;
     let stats = shared.stats();
     assert_eq!(stats.sent, queue as u64);
-    assert_eq!(stats.sent + stats.dropped, messages);
+    let messages = stats.sent + stats.dropped;
+    assert!(
+        (fewest..=total).contains(&messages),
+        "{messages} messages for {n} snapshots"
+    );
     let feed_stats = feed.stats();
-    assert_eq!(feed_stats.sent + feed_stats.dropped, total);
+    assert_eq!(feed_stats.sent + feed_stats.dropped + pending, total);
     assert!(feed_stats.dropped > 0);
     // 20k non-blocking calls take microseconds each, far below a second.
     assert!(
@@ -369,7 +390,7 @@ fn flights_share_one_recording_under_prefixes() {
     for p in &prefixes {
         for e in [
             "world/vehicle",
-            "state/position/x",
+            "state/position",
             "cyber/rate_hz",
             "events",
             "world/path/0000",
@@ -395,8 +416,8 @@ fn flights_share_one_recording_under_prefixes() {
 
 /// Benchmark figure for the resolution report (not part of the test run):
 /// the logging-cost part of `coreg bench` alone
-/// ([`crate::experiments::bench::logging_cost`]: 20 s lockstep flights with
-/// and without an `.rrd`, three rounds), printed as JSON.
+/// ([`crate::experiments::bench::logging_cost`]: 20 s and 200 s lockstep
+/// flights with and without an `.rrd`, three rounds), printed as JSON.
 /// `cargo test --release telemetry::tests::logging_cost -- --ignored --nocapture`
 #[test]
 #[ignore]
@@ -410,8 +431,10 @@ fn logging_cost_ratio() {
     let v = crate::experiments::bench::logging_cost(&ctx, &m, 3).expect("bench runs");
     println!("{}", serde_json::to_string_pretty(&v).expect("json"));
     for f in v["flights"].as_object().expect("flights").values() {
-        assert_eq!(f["dropped"], 0);
-        assert!(f["ratio_on_off"].as_f64().expect("ratio") > 0.0);
+        for length in ["flight_20s", "flight_200s"] {
+            assert_eq!(f[length]["dropped"], 0);
+            assert!(f[length]["ratio_on_off"].as_f64().expect("ratio") > 0.0);
+        }
     }
 }
 

@@ -181,71 +181,134 @@ struct Paths {
     trail: EntityPath,
     path_prefix: String,
     events: EntityPath,
-    position: [EntityPath; 6],
-    velocity: [EntityPath; 6],
-    attitude: [EntityPath; 3],
-    input: [EntityPath; 4],
-    thrust: [EntityPath; 4],
-    thrust_limits: [EntityPath; 2],
-    input_limits: [[EntityPath; 2]; 4],
-    rate: EntityPath,
-    rate_ref: EntityPath,
-    u_c: EntityPath,
-    exec_us: EntityPath,
-    utilization: EntityPath,
-    power: EntityPath,
-    metrics: [EntityPath; 3],
+    /// The plotted series: each entity holds a slice of a snapshot's row.
+    plots: Vec<(EntityPath, std::ops::Range<usize>)>,
+    thrust_limits: EntityPath,
+    input_limits: EntityPath,
 }
 
-const POS_NAMES: [&str; 6] = ["x", "y", "z", "x_ref", "y_ref", "z_ref"];
-const ATT_NAMES: [&str; 3] = ["phi", "theta", "psi"];
+/// One plotted entity: path, and the names and colours of its series (one
+/// instance each, taken from consecutive values of a snapshot's row). Related
+/// series share an entity, so a row of plots costs one time and one row-id
+/// column per entity rather than per value.
+struct PlotEntity {
+    path: &'static str,
+    names: &'static [&'static str],
+    colors: &'static [[u8; 3]],
+}
+
+const RGB: [u8; 3] = [220, 50, 50];
+const GREEN: [u8; 3] = [40, 160, 40];
+const BLUE: [u8; 3] = [40, 80, 220];
+const AMBER: [u8; 3] = [200, 140, 0];
+const GREY: [u8; 3] = [150, 150, 150];
+const XYZ_AND_REF: [[u8; 3]; 6] = [
+    RGB,
+    GREEN,
+    BLUE,
+    [240, 150, 150],
+    [140, 210, 140],
+    [140, 170, 240],
+];
+
+/// The plotted entities, in the order of a snapshot's row (see
+/// [`Writer::snapshot`]): [`N_SCALARS`] values in all.
+const PLOT_ENTITIES: [PlotEntity; 14] = [
+    PlotEntity {
+        path: "state/position",
+        names: &["x", "y", "z", "x_ref", "y_ref", "z_ref"],
+        colors: &XYZ_AND_REF,
+    },
+    PlotEntity {
+        path: "state/velocity",
+        names: &["vx", "vy", "vz", "vx_ref", "vy_ref", "vz_ref"],
+        colors: &XYZ_AND_REF,
+    },
+    PlotEntity {
+        path: "state/attitude",
+        names: &["phi", "theta", "psi"],
+        colors: &[RGB, GREEN, BLUE],
+    },
+    PlotEntity {
+        path: "control/input",
+        names: &INPUT_NAMES,
+        colors: &[RGB, GREEN, BLUE, AMBER],
+    },
+    PlotEntity {
+        path: "control/thrust",
+        names: &["T1", "T2", "T3", "T4"],
+        colors: &[RGB, GREEN, BLUE, AMBER],
+    },
+    PlotEntity {
+        path: "cyber/rate_hz",
+        names: &["x_c"],
+        colors: &[BLUE],
+    },
+    PlotEntity {
+        path: "cyber/rate_ref_hz",
+        names: &["x_c,ref"],
+        colors: &[GREY],
+    },
+    PlotEntity {
+        path: "cyber/u_c",
+        names: &["u_c"],
+        colors: &[BLUE],
+    },
+    PlotEntity {
+        path: "cyber/exec_time_us",
+        names: &["exec time (us)"],
+        colors: &[AMBER],
+    },
+    PlotEntity {
+        path: "cyber/utilization",
+        names: &["utilisation"],
+        colors: &[AMBER],
+    },
+    PlotEntity {
+        path: "power/total_w",
+        names: &["power (W)"],
+        colors: &[RGB],
+    },
+    PlotEntity {
+        path: "metrics/cse",
+        names: &["CSE"],
+        colors: &[RGB],
+    },
+    PlotEntity {
+        path: "metrics/te",
+        names: &["TE"],
+        colors: &[GREEN],
+    },
+    PlotEntity {
+        path: "metrics/cr",
+        names: &["CR"],
+        colors: &[BLUE],
+    },
+];
+
 const INPUT_NAMES: [&str; 4] = ["tau_phi", "tau_theta", "tau_psi", "thrust_dev"];
-const THRUST_NAMES: [&str; 4] = ["T1", "T2", "T3", "T4"];
-const METRIC_NAMES: [&str; 3] = ["cse", "te", "cr"];
 
 impl Paths {
-    /// The plotted scalar entities, in the order of a snapshot's row.
-    #[rustfmt::skip]
-    fn scalars(&self) -> [&EntityPath; N_SCALARS] {
-        let p = self;
-        [
-            &p.position[0], &p.position[1], &p.position[2], &p.position[3], &p.position[4], &p.position[5],
-            &p.velocity[0], &p.velocity[1], &p.velocity[2], &p.velocity[3], &p.velocity[4], &p.velocity[5],
-            &p.attitude[0], &p.attitude[1], &p.attitude[2],
-            &p.input[0], &p.input[1], &p.input[2], &p.input[3],
-            &p.thrust[0], &p.thrust[1], &p.thrust[2], &p.thrust[3],
-            &p.rate, &p.rate_ref, &p.u_c, &p.exec_us, &p.utilization, &p.power,
-            &p.metrics[0], &p.metrics[1], &p.metrics[2],
-        ]
-    }
-
     fn new(prefix: &str) -> Self {
         let e = |p: &str| EntityPath::from(join(prefix, p));
+        let mut start = 0;
+        let plots = PLOT_ENTITIES
+            .iter()
+            .map(|p| {
+                let range = start..start + p.names.len();
+                start = range.end;
+                (e(p.path), range)
+            })
+            .collect();
         Paths {
             vehicle: e("world/vehicle"),
             reference: e("world/reference"),
             trail: e("world/trail"),
             path_prefix: join(prefix, "world/path"),
             events: e("events"),
-            position: POS_NAMES.map(|n| e(&format!("state/position/{n}"))),
-            velocity: POS_NAMES.map(|n| e(&format!("state/velocity/{n}"))),
-            attitude: ATT_NAMES.map(|n| e(&format!("state/attitude/{n}"))),
-            input: INPUT_NAMES.map(|n| e(&format!("control/input/{n}"))),
-            thrust: THRUST_NAMES.map(|n| e(&format!("control/thrust/{n}"))),
-            thrust_limits: [e("control/thrust/T_min"), e("control/thrust/T_max")],
-            input_limits: INPUT_NAMES.map(|n| {
-                [
-                    e(&format!("control/input/{n}_min")),
-                    e(&format!("control/input/{n}_max")),
-                ]
-            }),
-            rate: e("cyber/rate_hz"),
-            rate_ref: e("cyber/rate_ref_hz"),
-            u_c: e("cyber/u_c"),
-            exec_us: e("cyber/exec_time_us"),
-            utilization: e("cyber/utilization"),
-            power: e("power/total_w"),
-            metrics: METRIC_NAMES.map(|n| e(&format!("metrics/{n}"))),
+            plots,
+            thrust_limits: e("control/thrust/limits"),
+            input_limits: e("control/input/limits"),
         }
     }
 }
@@ -275,8 +338,17 @@ struct FlightState {
     path_strips: Vec<Vec<[f32; 3]>>,
 }
 
-/// Scalar series per plot snapshot, in the order of [`Paths::scalars`].
+/// Scalar series per plot snapshot, in the order of [`PLOT_ENTITIES`].
 const N_SCALARS: usize = 32;
+const _: () = {
+    let (mut i, mut n) = (0, 0);
+    while i < PLOT_ENTITIES.len() {
+        assert!(PLOT_ENTITIES[i].names.len() == PLOT_ENTITIES[i].colors.len());
+        n += PLOT_ENTITIES[i].names.len();
+        i += 1;
+    }
+    assert!(n == N_SCALARS, "PLOT_ENTITIES must cover a snapshot's row");
+};
 
 /// Plot rows buffered per flight before they go out as one column chunk per
 /// entity (`send_columns`): one call per entity instead of one `log` per
@@ -313,17 +385,13 @@ impl Writer {
         }
     }
 
-    fn scalar(&self, path: &EntityPath, v: f64) {
-        self.check(self.rec.log(path.clone(), &rerun::Scalars::single(v)));
-    }
-
-    fn style(&self, path: &EntityPath, name: &str, color: [u8; 3]) {
+    fn style(&self, path: &EntityPath, names: &[&str], colors: &[[u8; 3]]) {
         self.check(
             self.rec.log_static(
                 path.clone(),
                 &rerun::SeriesLines::new()
-                    .with_names([name])
-                    .with_colors([color]),
+                    .with_names(names.iter().copied())
+                    .with_colors(colors.iter().copied()),
             ),
         );
     }
@@ -434,30 +502,17 @@ impl Writer {
             &rerun::TextDocument::from_markdown(doc),
         ));
 
-        let rgb = [[220, 50, 50], [40, 160, 40], [40, 80, 220]];
-        let light = [[240, 150, 150], [140, 210, 140], [140, 170, 240]];
-        for i in 0..3 {
-            self.style(&paths.position[i], POS_NAMES[i], rgb[i]);
-            self.style(&paths.position[i + 3], POS_NAMES[i + 3], light[i]);
-            self.style(&paths.velocity[i], &format!("v{}", POS_NAMES[i]), rgb[i]);
-            self.style(
-                &paths.velocity[i + 3],
-                &format!("v{}", POS_NAMES[i + 3]),
-                light[i],
-            );
-            self.style(&paths.attitude[i], ATT_NAMES[i], rgb[i]);
+        for (entity, (path, _)) in PLOT_ENTITIES.iter().zip(&paths.plots) {
+            self.style(path, entity.names, entity.colors);
         }
-        let four = [[220, 50, 50], [40, 160, 40], [40, 80, 220], [200, 140, 0]];
-        for i in 0..4 {
-            self.style(&paths.input[i], INPUT_NAMES[i], four[i]);
-            self.style(&paths.thrust[i], THRUST_NAMES[i], four[i]);
-        }
-        self.style(&paths.thrust_limits[0], "T_min", [120, 120, 120]);
-        self.style(&paths.thrust_limits[1], "T_max", [120, 120, 120]);
-        self.style(&paths.rate, "x_c", [40, 80, 220]);
-        self.style(&paths.rate_ref, "x_c,ref", [150, 150, 150]);
-        for (i, name) in ["CSE", "TE", "CR"].into_iter().enumerate() {
-            self.style(&paths.metrics[i], name, four[i]);
+        self.style(&paths.thrust_limits, &["T_min", "T_max"], &[GREY; 2]);
+        if info.input_limits.is_some() {
+            let names: Vec<String> = INPUT_NAMES
+                .iter()
+                .flat_map(|n| [format!("{n}_min"), format!("{n}_max")])
+                .collect();
+            let names: Vec<&str> = names.iter().map(String::as_str).collect();
+            self.style(&paths.input_limits, &names, &[GREY; 8]);
         }
         self.flights.insert(
             flight,
@@ -485,13 +540,16 @@ impl Writer {
 
     fn limits(&self, f: &FlightState) {
         let v = &f.info.vehicle;
-        self.scalar(&f.paths.thrust_limits[0], v.rotor_thrust_min);
-        self.scalar(&f.paths.thrust_limits[1], v.rotor_thrust_max);
+        self.check(self.rec.log(
+            f.paths.thrust_limits.clone(),
+            &rerun::Scalars::new([v.rotor_thrust_min, v.rotor_thrust_max]),
+        ));
         if let Some(l) = &f.info.input_limits {
-            for i in 0..4 {
-                self.scalar(&f.paths.input_limits[i][0], l.lower[i]);
-                self.scalar(&f.paths.input_limits[i][1], l.upper[i]);
-            }
+            let values = (0..4).flat_map(|i| [l.lower[i], l.upper[i]]);
+            self.check(
+                self.rec
+                    .log(f.paths.input_limits.clone(), &rerun::Scalars::new(values)),
+            );
         }
     }
 
@@ -651,10 +709,14 @@ impl Writer {
         if f.times.is_empty() {
             return;
         }
-        for (j, path) in f.paths.scalars().into_iter().enumerate() {
+        for (path, range) in &f.paths.plots {
             let time = rerun::TimeColumn::new_duration_secs(TIMELINE, f.times.iter().copied());
-            let values =
-                rerun::Scalars::new(f.rows.iter().map(|row| row[j])).columns_of_unit_batches();
+            let values = rerun::Scalars::new(
+                f.rows
+                    .iter()
+                    .flat_map(|row| row[range.clone()].iter().copied()),
+            )
+            .columns(std::iter::repeat_n(range.len(), f.times.len()));
             match values {
                 Ok(cols) => self.check(self.rec.send_columns(path.clone(), [time], cols)),
                 Err(e) => self.check::<(), _>(Err(e)),

@@ -88,9 +88,9 @@ def test_entities_exist(flight):
     cols = " ".join(str(c) for c in store.schema())
     for e in ["/world/vehicle", "/world/vehicle/body/arms", "/world/vehicle/body/rotors",
               "/world/trail", "/world/path/0000", "/world/mission/waypoints",
-              "/world/mission/plan", "/world/reference", "/state/position/x",
-              "/state/position/x_ref", "/state/velocity/z", "/state/attitude/phi",
-              "/control/input/tau_phi", "/control/thrust/T1", "/control/thrust/T_max",
+              "/world/mission/plan", "/world/reference", "/state/position",
+              "/state/velocity", "/state/attitude",
+              "/control/input", "/control/thrust", "/control/thrust/limits",
               "/cyber/rate_hz", "/cyber/rate_ref_hz", "/cyber/u_c", "/cyber/exec_time_us",
               "/power/total_w", "/events"]:
         assert e + ":" in cols, f"missing {e}"
@@ -129,10 +129,13 @@ def test_rate_series_equals_csv(flight):
         assert v[0] == table[round(t * 1000)]["rate_hz"], f"t = {t}"
     if kind == "coreg":
         assert len({v[0] for v in vals}) > 1, "co-regulation should vary the rate"
-    # x position too, as a second series.
-    times, xs = column(store, "/state/position/x", "Scalars:scalars")
-    for t, v in zip(times, xs):
-        assert v[0] == table[round(t * 1000)]["x"]
+    # Position too: one row holds x, y, z and the reference's x, y, z.
+    times, rows_xyz = column(store, "/state/position", "Scalars:scalars")
+    assert len(rows_xyz) == len(vals)
+    for t, v in zip(times, rows_xyz):
+        row = table[round(t * 1000)]
+        assert len(v) == 6, v
+        assert v[:3] == [row["x"], row["y"], row["z"]], f"t = {t}"
 
 
 def test_running_metrics_end_at_the_flight_metrics(flight):

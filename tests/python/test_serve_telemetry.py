@@ -224,7 +224,7 @@ def test_teed_file_survives_a_viewer_that_never_answers(serve, tmp_path, viewer)
     assert code == 0, out
     store = read_rrd(rrd)
     stats = json.loads((tmp_path / "stats.json").read_text())
-    t, _ = rrd_column(store, "/state/position/z", "Scalars:scalars")
+    t, _ = rrd_column(store, "/state/position", "Scalars:scalars")
     assert abs(t[-1] - stats["sim_time"]) < 0.2, (t[-1], stats["sim_time"])
     # Every 50 Hz plot sample of the flight is in the file.
     assert len(t) >= 0.98 * 50 * stats["sim_time"], (len(t), stats["sim_time"])
