@@ -224,6 +224,27 @@ def rrd_events(store, entity="/events"):
     return sorted(out)
 
 
+def rrd_clears(path, entity):
+    """[(sim_time seconds, is_recursive)] of every Clear logged on `entity`
+    itself, in time order. Read from the raw chunks of the file: the
+    dataframe reader shows a Clear only as emptied children."""
+    import pyarrow as pa
+    from rerun.experimental import RrdReader
+
+    out = []
+    for chunk in RrdReader(str(path)).stream():
+        if chunk.entity_path != entity:
+            continue
+        rb = chunk.to_record_batch()
+        if "Clear:is_recursive" not in rb.schema.names or "sim_time" not in rb.schema.names:
+            continue
+        times = rb.column("sim_time").cast(pa.int64()).to_pylist()
+        for t, v in zip(times, rb.column("Clear:is_recursive").to_pylist()):
+            if t is not None and v:
+                out.append((t * 1e-9, bool(v[0])))
+    return sorted(out)
+
+
 def rrd_verify(path):
     """`rerun rrd verify`: the file is complete (has its footer)."""
     res = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True,

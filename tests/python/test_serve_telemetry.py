@@ -2,7 +2,8 @@
 gRPC server receives the flight while a pymavlink mission flies; when it
 leaves the flight goes on undisturbed; with no client a long lockstep
 flight does not stall; a teed file survives a viewer that never answers and
-is finalised on SIGTERM.
+is finalised on SIGTERM; a mission flown in trajectory mode leaves its
+planned LSPB trajectory in the file.
 
 The client is the `rerun` CLI of rerun-sdk 0.36.3 (the SDK's minor version
 must match the crate's): `rerun rerun+http://127.0.0.1:PORT/proxy --save F`
@@ -10,6 +11,7 @@ connects to the daemon and streams what it receives into F.
 """
 
 import json
+import math
 import os
 import signal
 import socket
@@ -18,8 +20,8 @@ import threading
 import time
 
 import pytest
-from conftest import (Ground, free_port, read_rrd, rerun_cli, rrd_column, rrd_events,
-                      rrd_verify)
+from conftest import (HOME_LATLON, Ground, free_port, read_rrd, rerun_cli, rrd_clears,
+                      rrd_column, rrd_events, rrd_verify)
 
 pytest.importorskip("rerun.experimental")
 
@@ -233,3 +235,138 @@ def test_teed_file_survives_a_viewer_that_never_answers(serve, tmp_path, viewer)
     # The scenario did stall the live stream (so the file was tested against it).
     dropped = int(live[0].split(" dropped")[0].split()[-1]) if live else 0
     assert dropped > 0, f"the dead viewer's stream never fell behind: {live}"
+
+
+# One trajectory segment (no hold times): from the take-off point above home
+# north to item 0, east to item 1, then south-east to item 2; it turns at
+# items 0 and 1. (north, east, altitude above home), m.
+TRAJ_MISSION = [(5.0, 0.0, 3.0), (5.0, 4.0, 3.0), (1.0, 6.0, 3.0)]
+# Points that are the same f64 value in the daemon (a piece's end and the
+# next piece's start, the last waypoint and the trajectory's end, a waypoint
+# on the linear segment through it) differ in the file only by f32 rounding
+# (< 1e-6 m at these coordinates); 1 mm is far above that and far below a
+# real mistake (a swapped frame or a corner cut is off by decimetres).
+EPS = 1e-3
+# MISSION_ITEM_INT carries degrees * 1e7 (Ground.upload truncates): a
+# waypoint lands up to 1e-7 deg north and east of where it was meant.
+DEG7 = math.radians(1e-7) * 6378137.0
+QUANT = math.hypot(DEG7, DEG7 * math.cos(math.radians(HOME_LATLON[0]))) + EPS
+
+
+def _dist_to_strip(p, strip):
+    """Distance from `p` to the polyline `strip`."""
+    best = math.inf
+    for a, b in zip(strip, strip[1:]):
+        ab = [bi - ai for ai, bi in zip(a, b)]
+        ap = [pi - ai for ai, pi in zip(a, p)]
+        length2 = sum(x * x for x in ab)
+        s = sum(x * y for x, y in zip(ap, ab)) / length2 if length2 > 0 else 0.0
+        s = min(1.0, max(0.0, s))
+        best = min(best, math.dist(p, [ai + s * x for ai, x in zip(a, ab)]))
+    return best
+
+
+def test_trajectory_mode_mission_records_its_lspb_trajectory(serve, tmp_path):
+    """A mission flown in trajectory mode (CPS_MIS_MODE 2) leaves the LSPB
+    trajectory the autopilot planned in the recording: blends (red) and
+    linear segments (blue) that join into one path from the take-off point
+    through every waypoint (thesis Algorithm 3), blends at the turns, and a
+    Clear once the segment is flown. The Rust tests log a made-up plan; this
+    checks the real plan reaches the file, in the mission's ENU frame."""
+    rrd = tmp_path / "traj.rrd"
+    d = serve(36, speed=40.0, extra=["--no-rerun-serve", "--rrd", str(rrd)])
+    g = Ground(d)
+    ml = g.mavutil.mavlink
+    g.m.mav.param_set_send(g.m.target_system, 0, b"CPS_MIS_MODE", 2.0, ml.MAV_PARAM_TYPE_REAL32)
+    pv = g.wait(["PARAM_VALUE"], lambda x: x.param_id == "CPS_MIS_MODE", timeout=5)
+    assert pv.param_value == 2.0, f"CPS_MIS_MODE 2 not taken: the daemon echoed {pv.param_value}"
+    g.m.mav.param_request_read_send(g.m.target_system, 0, b"MIS_TAKEOFF_ALT", -1)
+    takeoff_alt = g.wait(["PARAM_VALUE"], lambda x: x.param_id == "MIS_TAKEOFF_ALT",
+                         timeout=5).param_value
+    g.upload(TRAJ_MISSION)
+    g.arm_and_start_mission()
+    last = len(TRAJ_MISSION) - 1
+    assert g.wait_reached(range(len(TRAJ_MISSION)), timeout=30), g.reached
+    g.wait(["STATUSTEXT"], lambda x: "Mission finished" in x.text, timeout=10)
+    rc, _ = stop(d.proc)
+    assert rc == 0, d.log.read_text()[-2000:]
+    store = read_rrd(rrd)
+
+    # The trajectory was drawn, once per segment planned (one here).
+    blends_e, linear_e = "/world/mission/trajectory/blends", "/world/mission/trajectory/linear"
+    tb, blends_log = rrd_column(store, blends_e, "LineStrips3D:strips")
+    tl, linear_log = rrd_column(store, linear_e, "LineStrips3D:strips")
+    drawn_b = [(t, v) for t, v in zip(tb, blends_log) if v]
+    drawn_l = [(t, v) for t, v in zip(tl, linear_log) if v]
+    assert drawn_b and drawn_l, (
+        f"no trajectory in the recording: blends {drawn_b}, linear {drawn_l}")
+    texts = rrd_events(store)
+    planned = [x for _, x in texts if x.startswith("Trajectory: ")]
+    assert len(planned) == 1 and planned[0].startswith(f"Trajectory: items 0-{last},"), planned
+    assert len(drawn_b) == len(drawn_l) == len(planned), (
+        f"{len(planned)} segment(s) planned, drawn {[t for t, _ in drawn_b]} (blends),"
+        f" {[t for t, _ in drawn_l]} (linear)")
+    t_traj = drawn_b[0][0]
+    assert drawn_l[0][0] == t_traj, (t_traj, drawn_l[0][0])
+    B, L = drawn_b[0][1], drawn_l[0][1]
+    assert all(len(s) >= 2 for s in B + L), [len(s) for s in B + L]
+    for entity, rgba in [(blends_e, 0xDC2828FF), (linear_e, 0x285ADCFF)]:
+        _, colours = rrd_column(store, entity, "LineStrips3D:colors")
+        assert {c for v in colours for c in v} == {rgba}, (entity, colours)
+
+    # The waypoints as the daemon placed them (ENU: x east, y north, z up,
+    # home at the origin) are the uploaded ones.
+    _, home = rrd_column(store, "/world/home", "Points3D:positions")
+    home = home[-1][0]
+    assert math.dist(home, [0.0, 0.0, 0.0]) < EPS, home
+    _, placed = rrd_column(store, "/world/mission/waypoints", "Points3D:positions")
+    corners = placed[-1]
+    for k, ((n, e, alt), p) in enumerate(zip(TRAJ_MISSION, corners, strict=True)):
+        assert math.dist(p, [e, n, alt]) < QUANT, (
+            f"item {k} placed at {p}, uploaded at (E, N, U) {e, n, alt}")
+
+    # Time order blend, linear, blend, ..., blend: each piece starts where
+    # the one before it ends; linear pieces are straight. (Not on the
+    # uploaded legs: Algorithm 3's pseudo waypoints sit beside the corners,
+    # so the linear pieces run up to ~0.7 m off the legs here.)
+    assert len(B) == len(L) + 1, f"{len(B)} blends, {len(L)} linear segments"
+    for i, lin in enumerate(L):
+        assert math.dist(B[i][-1], lin[0]) < EPS and math.dist(lin[-1], B[i + 1][0]) < EPS, (
+            f"linear segment {i} {lin[0]}..{lin[-1]} does not join blends"
+            f" ending {B[i][-1]} and starting {B[i + 1][0]}")
+        bent = max(_dist_to_strip(q, [lin[0], lin[-1]]) for q in lin)
+        assert bent < EPS, f"linear segment {i} is {bent:.4f} m off straight"
+    # From the take-off point above home, at rest, to the last waypoint.
+    start = [home[0], home[1], home[2] + takeoff_alt]
+    assert math.dist(B[0][0], start) < EPS, f"starts at {B[0][0]}, not the take-off point {start}"
+    assert math.dist(B[-1][-1], corners[-1]) < EPS, (
+        f"ends at {B[-1][-1]}, not at item {last} {corners[-1]}")
+    # Through every waypoint where the path turns, on a short linear piece
+    # with blends either side: each blend comes nearer the waypoint than half
+    # its shorter leg, i.e. it rounds this corner, not the next one.
+    through = []
+    for k, p in enumerate(corners[:-1]):
+        prev = start if k == 0 else corners[k - 1]
+        tol = 0.5 * min(math.dist(prev, p), math.dist(p, corners[k + 1]))
+        near = [_dist_to_strip(p, lin) for lin in L]
+        i = min(range(len(L)), key=near.__getitem__)
+        assert near[i] < EPS, f"the trajectory misses item {k} {p}: {near[i]:.3f} m off"
+        for side, blend in [("before", B[i]), ("after", B[i + 1])]:
+            gap = min(math.dist(p, q) for q in blend)
+            assert gap < tol, f"blend {side} item {k} is {gap:.2f} m from it (limit {tol:.2f} m)"
+        through.append(i)
+    assert through == sorted(set(through)), f"items passed out of order: {through}"
+
+    # Cleared once the segment is flown: a recursive Clear of the trajectory
+    # when the last item is reached, and the viewer's latest state is empty.
+    t_done = max((t for t, x in texts if x == f"Mission item {last} reached"), default=math.inf)
+    clears = [t for t, recursive in rrd_clears(rrd, "/world/mission/trajectory")
+              if recursive and t > t_traj]
+    assert clears and clears[0] >= t_done, (
+        f"no Clear of the trajectory after it was drawn at {t_traj:.2f} s and item {last}"
+        f" was reached at {t_done:.2f} s: {clears}")
+    assert tb[-1] > t_traj and not blends_log[-1] and not linear_log[-1], (
+        "the trajectory is still drawn after the mission")
+    print(f"trajectory: {len(B)} blends, {len(L)} linear segments drawn at {t_traj:.2f} s,"
+          f" cleared at {clears[0]:.2f} s (item {last} reached at {t_done:.2f} s);"
+          f" {planned[0]}")
