@@ -59,12 +59,15 @@ def main():
     m.motors_armed_wait()
     m.mav.command_long_send(m.target_system, 0, mavutil.mavlink.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0)
     end = time.time() + a.timeout
+    reported = set()  # the vehicle repeats the last reached item at 1 Hz, as PX4 does
     while time.time() < end:
         msg = m.recv_match(type=["MISSION_ITEM_REACHED", "MISSION_CURRENT", "STATUSTEXT"], blocking=True, timeout=1)
         if msg is None:
             continue
         if msg.get_type() == "MISSION_ITEM_REACHED":
-            print(f"reached item {msg.seq}")
+            if msg.seq not in reported:
+                reported.add(msg.seq)
+                print(f"reached item {msg.seq}")
         elif msg.get_type() == "STATUSTEXT":
             print(f"vehicle: {msg.text}")
         elif msg.mission_state == 5:

@@ -157,7 +157,7 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
     }
 
     #[cfg(feature = "telemetry")]
-    let logging = logging_cost(ctx, &m, if quick { 1 } else { 3 })?;
+    let logging = logging_cost(ctx, &m, if quick { 1 } else { 5 })?;
     #[cfg(not(feature = "telemetry"))]
     let logging = Value::Null;
 

@@ -417,7 +417,7 @@ fn flights_share_one_recording_under_prefixes() {
 /// Benchmark figure for the resolution report (not part of the test run):
 /// the logging-cost part of `coreg bench` alone
 /// ([`crate::experiments::bench::logging_cost`]: 20 s and 200 s lockstep
-/// flights with and without an `.rrd`, three rounds), printed as JSON.
+/// flights with and without an `.rrd`, five rounds), printed as JSON.
 /// `cargo test --release telemetry::tests::logging_cost -- --ignored --nocapture`
 #[test]
 #[ignore]
@@ -428,7 +428,7 @@ fn logging_cost_ratio() {
         &std::env::temp_dir(),
     );
     let m = ctx.mission("five_waypoint").expect("mission loads");
-    let v = crate::experiments::bench::logging_cost(&ctx, &m, 3).expect("bench runs");
+    let v = crate::experiments::bench::logging_cost(&ctx, &m, 5).expect("bench runs");
     println!("{}", serde_json::to_string_pretty(&v).expect("json"));
     for f in v["flights"].as_object().expect("flights").values() {
         for length in ["flight_20s", "flight_200s"] {
