@@ -119,6 +119,19 @@ impl HoverFeedforward {
         let b3 = Vec3::new(cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf);
         (phi, theta, self.mass * (f.dot(&b3) - g))
     }
+
+    /// The attitude reference `(phi_ref, theta_ref, psi_ref)` the law
+    /// tracks for reference `r` at state `x`, rad: [`HoverFeedforward::of`]
+    /// while the reference accelerates, zero otherwise (module docs), as in
+    /// [`FeedbackLaw::input`]. For telemetry: the reference beside the
+    /// attitude it asks for.
+    pub fn attitude_reference(&self, r: &Reference, x: &PhysState) -> [f64; 3] {
+        if r.acceleration == Vec3::zeros() {
+            return [0.0; 3];
+        }
+        let (phi, theta, _) = self.of(&r.acceleration, x);
+        [phi, theta, 0.0]
+    }
 }
 
 impl Default for FeedbackLaw {

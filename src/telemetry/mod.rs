@@ -28,7 +28,7 @@
 //! | `world/mission/{waypoints,plan}`, `world/home` | static mission: waypoints and the planned straight-line path |
 //! | `world/mission/trajectory/{blends,linear}` | static, `trajectory`-mode flights: the planned LSPB trajectory, blends red, linear segments blue (Figs. 5.2-5.5) |
 //! | `world/reference` | current reference point |
-//! | `state/position` (series x, y, z, x_ref, y_ref, z_ref), `state/velocity` (vx ... vz_ref), `state/attitude` (phi, theta, psi) | m, m/s, rad |
+//! | `state/position` (series x, y, z, x_ref, y_ref, z_ref), `state/velocity` (vx ... vz_ref), `state/attitude` (phi, theta, psi and the law's references: nonzero while a trajectory accelerates, thesis 5.5.2) | m, m/s, rad |
 //! | `control/input` (tau_phi, tau_theta, tau_psi, thrust_dev); `control/input/limits` (`_min`/`_max` of each, with channel saturation) | `U_p`, thesis eq. 3.2 |
 //! | `control/thrust` (T1 ... T4); `control/thrust/limits` (T_min, T_max) | rotor thrusts and their limits, N |
 //! | `cyber/{rate_hz,rate_ref_hz,u_c,exec_time_us,utilization}` | `x_c`, its reference, `u_c` (thesis ch. 4), control-step time and `exec_time / T_d` |
@@ -265,6 +265,8 @@ pub(crate) struct Snapshot {
     pub state: [f64; 12],
     pub ref_pos: [f64; 3],
     pub ref_vel: [f64; 3],
+    /// Attitude reference of the control law (`phi_ref, theta_ref, psi_ref`).
+    pub ref_att: [f64; 3],
     pub input: [f64; 4],
     pub thrusts: [f64; 4],
     pub rate_hz: f64,
@@ -783,6 +785,8 @@ pub struct FlightFeed {
     shared: Arc<Shared>,
     flight: u32,
     vehicle: VehicleParams,
+    /// The control law's feed-forward: gives the attitude reference.
+    feedforward: crate::control::physical::HoverFeedforward,
     plots: Decimator,
     pose: Decimator,
     path: Decimator,
@@ -809,6 +813,7 @@ impl FlightFeed {
         FlightFeed {
             shared,
             flight,
+            feedforward: crate::control::physical::HoverFeedforward::from_vehicle(&vehicle),
             vehicle,
             plots: Decimator::new(rates.plots_hz),
             pose: Decimator::new(rates.pose_hz),
@@ -895,6 +900,7 @@ impl FlightFeed {
             state,
             ref_pos: arr3(&s.reference.position),
             ref_vel: arr3(&s.reference.velocity),
+            ref_att: self.feedforward.attitude_reference(&s.reference, &s.state),
             input: [s.input[0], s.input[1], s.input[2], s.input[3]],
             thrusts: [s.thrusts[0], s.thrusts[1], s.thrusts[2], s.thrusts[3]],
             rate_hz: s.rate_hz,

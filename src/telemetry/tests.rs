@@ -558,3 +558,84 @@ fn trajectory_flights_draw_blends_apart_from_linear_segments() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `state/attitude` carries the control law's attitude reference beside the
+/// attitude: in a `trajectory` flight it is the feed-forward tilt of the
+/// sample's reference acceleration (thesis 5.5.2), tilting towards it
+/// (theta_ref with a_x, phi_ref against a_y) and zero between blends; the
+/// vehicle follows it.
+#[test]
+fn trajectory_flights_log_the_attitude_reference() {
+    use crate::experiments::flight::{fly_observed, FlightSettings, ReferenceMode};
+    use crate::guidance::trajectory::TrajectoryTiming;
+    let params = Params::hummingbird();
+    let m = mission();
+    let mut settings = FlightSettings::for_mission(&m, ControllerSpec::Dlqr { rate_hz: 200.0 });
+    settings.reference = ReferenceMode::Trajectory {
+        timing: TrajectoryTiming::Total(3.0),
+        pseudo: false,
+    };
+    settings.duration = 4.0;
+    let info = cli::flight_info(&params, &m, &settings);
+    let path = std::env::temp_dir().join(format!("coreg-att-ref-{}.rrd", std::process::id()));
+    let args = TelemetryArgs {
+        rrd: Some(path.clone()),
+        ..TelemetryArgs::default()
+    };
+    let mut logger = start_for_flight(&args, "att-ref", None, &info)
+        .expect("telemetry starts")
+        .expect("a file sink is on");
+    let flight = fly_observed(&params, &m, &settings, false, Some(&mut logger)).expect("flies");
+    logger.finish().expect("telemetry finishes");
+    let msgs = decode_file(&path);
+    let _ = std::fs::remove_file(&path);
+    let by_time: BTreeMap<i64, &Sample> = flight
+        .record
+        .samples
+        .iter()
+        .map(|s| ((s.t * 1e3).round() as i64, s))
+        .collect();
+    let rows = series::<rerun::components::Scalar>(
+        &msgs,
+        "/state/attitude",
+        rerun::Scalars::descriptor_scalars().component,
+    );
+    assert!(
+        rows.len() > 100,
+        "{} rows; {:?} at {}",
+        rows.len(),
+        flight.record.outcome,
+        flight.record.t_end
+    );
+    let (mut tilted, mut level, mut err_sum) = (0, 0, 0.0);
+    for (t, v) in &rows {
+        let v: Vec<f64> = v.iter().map(|s| s.0 .0).collect();
+        assert_eq!(v.len(), 6, "t = {t}");
+        let s = by_time[&((t * 1e3).round() as i64)];
+        let a = s.reference.acceleration;
+        assert_eq!(&v[..3], &[s.state[3], s.state[4], s.state[5]], "t = {t}");
+        assert_eq!(v[5], 0.0, "psi_ref at t = {t}");
+        if a.norm() == 0.0 {
+            assert_eq!((v[3], v[4]), (0.0, 0.0), "level between blends, t = {t}");
+            level += 1;
+        } else {
+            for (angle, push) in [(v[4], a[0]), (-v[3], a[1])] {
+                if push.abs() > 0.1 {
+                    assert_eq!(angle.signum(), push.signum(), "tilt towards a at t = {t}");
+                }
+            }
+            tilted += 1;
+        }
+        err_sum += (v[3] - v[0]).abs() + (v[4] - v[1]).abs();
+    }
+    assert!(
+        tilted > 10 && level > 10,
+        "{tilted} tilted, {level} level rows"
+    );
+    // The law tracks it: on average within a few hundredths of a radian.
+    let mean_err = err_sum / (2 * rows.len()) as f64;
+    assert!(
+        mean_err < 0.05,
+        "mean |attitude - reference| {mean_err} rad"
+    );
+}

@@ -226,8 +226,8 @@ const PLOT_ENTITIES: [PlotEntity; 14] = [
     },
     PlotEntity {
         path: "state/attitude",
-        names: &["phi", "theta", "psi"],
-        colors: &[RGB, GREEN, BLUE],
+        names: &["phi", "theta", "psi", "phi_ref", "theta_ref", "psi_ref"],
+        colors: &XYZ_AND_REF,
     },
     PlotEntity {
         path: "control/input",
@@ -339,7 +339,7 @@ struct FlightState {
 }
 
 /// Scalar series per plot snapshot, in the order of [`PLOT_ENTITIES`].
-const N_SCALARS: usize = 32;
+const N_SCALARS: usize = 35;
 const _: () = {
     let (mut i, mut n) = (0, 0);
     while i < PLOT_ENTITIES.len() {
@@ -605,12 +605,13 @@ impl Writer {
             } else {
                 0.0
             };
-            let (r, v, i, th) = (&s.ref_pos, &s.ref_vel, &s.input, &s.thrusts);
+            let (r, v, a) = (&s.ref_pos, &s.ref_vel, &s.ref_att);
+            let (i, th) = (&s.input, &s.thrusts);
             #[rustfmt::skip]
             let row = [
                 x[0], x[1], x[2], r[0], r[1], r[2],
                 x[6], x[7], x[8], v[0], v[1], v[2],
-                x[3], x[4], x[5],
+                x[3], x[4], x[5], a[0], a[1], a[2],
                 i[0], i[1], i[2], i[3],
                 th[0], th[1], th[2], th[3],
                 s.rate_hz, s.rate_ref_hz, s.u_c, s.exec_time_s * 1e6, util, s.power_w,
