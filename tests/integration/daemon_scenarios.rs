@@ -115,6 +115,24 @@ impl Gcs {
             _ => panic!("no COMMAND_ACK for {cmd:?}"),
         }
     }
+
+    /// Send a command and require MAV_RESULT_ACCEPTED.
+    fn accept(&mut self, cmd: MavCmd, p: [f32; 7]) {
+        assert_eq!(
+            self.command(cmd, p),
+            MavResult::MAV_RESULT_ACCEPTED,
+            "{cmd:?}"
+        );
+    }
+
+    /// Arm (MAV_CMD_COMPONENT_ARM_DISARM 1, the rest NaN as MAVSDK sends it).
+    fn arm(&mut self) {
+        let n = f32::NAN;
+        self.accept(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n],
+        );
+    }
 }
 
 fn param_id(name: &str) -> mavlink::types::CharArray<16> {
@@ -265,26 +283,11 @@ fn upload_download_fly_land_disarm() {
         opaque_id: 0,
     }));
     let n = f32::NAN;
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.arm();
     // Arming again is idempotent: ACCEPTED again.
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.arm();
     // MAVSDK's start_mission: DO_SET_MODE MISSION.
-    assert_eq!(
-        g.command(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 4.0, n, n, n, n]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.accept(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 4.0, n, n, n, n]);
     let mut reached = Vec::new();
     let done = g.wait(40.0, |m| {
         if let MavMessage::MISSION_ITEM_REACHED(r) = m {
@@ -299,10 +302,7 @@ fn upload_download_fly_land_disarm() {
         "mission did not complete; reached {reached:?}"
     );
     assert_eq!(reached, vec![0, 1, 2]);
-    assert_eq!(
-        g.command(MavCmd::MAV_CMD_NAV_LAND, [n; 7]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.accept(MavCmd::MAV_CMD_NAV_LAND, [n; 7]);
     let landed = g.wait(40.0, |m| {
         matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_ON_GROUND)
     });
@@ -339,12 +339,9 @@ fn refusals_get_one_ack_and_a_reason() {
         MavResult::MAV_RESULT_DENIED
     );
     // A rate reference in range, fixed-rate DLQR at 200 Hz; then back.
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_USER_1,
-            [200.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
+    g.accept(
+        MavCmd::MAV_CMD_USER_1,
+        [200.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     );
     // Known to the dialect but not implemented here.
     assert_eq!(
@@ -352,12 +349,9 @@ fn refusals_get_one_ack_and_a_reason() {
         MavResult::MAV_RESULT_UNSUPPORTED
     );
     // REQUEST_MESSAGE AUTOPILOT_VERSION: ACK and the message, with MISSION_INT.
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_REQUEST_MESSAGE,
-            [148.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
+    g.accept(
+        MavCmd::MAV_CMD_REQUEST_MESSAGE,
+        [148.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     );
     let v = g
         .wait(2.0, |m| matches!(m, MavMessage::AUTOPILOT_VERSION(_)))
@@ -419,13 +413,7 @@ fn hostile_frames_do_not_stop_the_vehicle() {
     assert!(g
         .wait(3.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
         .is_some());
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.arm();
 }
 
 /// A ground station on an existing socket talking to `vehicle`.
@@ -629,17 +617,8 @@ fn lossy_link_upload_is_all_or_nothing() {
 fn offboard_follows_local_ned_setpoints() {
     let mut g = Gcs::start(5.0);
     let n = f32::NAN;
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
-    assert_eq!(
-        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, [n; 7]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.arm();
+    g.accept(MavCmd::MAV_CMD_NAV_TAKEOFF, [n; 7]);
     assert!(g
         .wait(20.0, |m| matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_IN_AIR))
         .is_some());
@@ -656,12 +635,9 @@ fn offboard_follows_local_ned_setpoints() {
         ..Default::default()
     });
     g.send(&sp);
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_DO_SET_MODE,
-            [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
+    g.accept(
+        MavCmd::MAV_CMD_DO_SET_MODE,
+        [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     );
     let end = Instant::now() + Duration::from_secs(20);
     let mut last = None;
@@ -701,17 +677,8 @@ fn hostile_messages_while_a_mission_flies() {
         Some(MavMissionResult::MAV_MISSION_ACCEPTED)
     );
     let n = f32::NAN;
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
-    assert_eq!(
-        g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.arm();
+    g.accept(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]);
     let mut x: u64 = 0xDEADBEEFCAFEF00D;
     let mut rnd = move || {
         x ^= x << 13;
@@ -812,10 +779,7 @@ fn hostile_messages_while_a_mission_flies() {
         done.is_some(),
         "the mission did not complete under hostile traffic"
     );
-    assert_eq!(
-        g.command(MavCmd::MAV_CMD_NAV_LAND, [n; 7]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.accept(MavCmd::MAV_CMD_NAV_LAND, [n; 7]);
 }
 
 /// CPS_MIS_MODE = 2 over PARAM_SET, then a MISSION_START on the ground: an
@@ -848,18 +812,8 @@ fn trajectory_mode_mission_over_mavlink() {
         upload(&mut g, &items, 5.0),
         Some(MavMissionResult::MAV_MISSION_ACCEPTED)
     );
-    let n = f32::NAN;
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
-    assert_eq!(
-        g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.arm();
+    g.accept(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]);
     let mut reached = Vec::new();
     let mut planned = false;
     let done = g.wait(40.0, |m| {
@@ -930,18 +884,8 @@ fn reached_is_repeated_and_a_new_mission_stops_it() {
         upload(&mut g, &one, 5.0),
         Some(MavMissionResult::MAV_MISSION_ACCEPTED)
     );
-    let n = f32::NAN;
-    assert_eq!(
-        g.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
-    assert_eq!(
-        g.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
+    g.arm();
+    g.accept(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]);
     assert!(
         g.wait(
             30.0,
