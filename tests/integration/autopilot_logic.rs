@@ -564,6 +564,16 @@ fn on_reference(r: &Reference) -> PhysState {
 
 /// Airborne in HOLD at (0, 0, 2.5) with `mode` for missions: the
 /// autopilot, its reference and the sim time, s.
+/// MISSION_START with the vehicle exactly on reference `r` at time `t`.
+fn start_mission(a: &mut Autopilot, t: f64, r: &Reference) {
+    a.handle(
+        t,
+        &on_reference(r),
+        Command::MissionStart { first_item: None },
+    )
+    .unwrap();
+}
+
 fn hovering(mode: MissionExecution) -> (Autopilot, Reference, f64) {
     let p = AutopilotParams {
         cps_mis_mode: mode,
@@ -638,12 +648,7 @@ fn trajectory_mode_flies_a_smooth_lspb_and_passes_items_in_order() {
         wp3(4, 0.0, 0.0, 2.5, 0.0),
     ])
     .unwrap();
-    a.handle(
-        t0,
-        &on_reference(&r),
-        Command::MissionStart { first_item: None },
-    )
-    .unwrap();
+    start_mission(&mut a, t0, &r);
     let trace = follow(&mut a, r, t0, 60.0);
     let got = reached(&trace);
     let seqs: Vec<u16> = got.iter().map(|g| g.0).collect();
@@ -717,12 +722,7 @@ fn trajectory_segments_end_at_stopping_items() {
         wp3(7, 2.0, 0.0, 2.5, 0.0),
     ])
     .unwrap();
-    a.handle(
-        t0,
-        &on_reference(&r),
-        Command::MissionStart { first_item: None },
-    )
-    .unwrap();
+    start_mission(&mut a, t0, &r);
     let trace = follow(&mut a, r, t0, 80.0);
     let seqs: Vec<u16> = reached(&trace).iter().map(|g| g.0).collect();
     assert_eq!(seqs, vec![0, 1, 2, 4, 5, 6, 7]);
@@ -744,12 +744,7 @@ fn mission_mode_change_in_flight_waits_for_the_next_start() {
     let (mut a, r, t0) = hovering(MissionExecution::Reach);
     a.replace_mission(vec![wp3(0, 3.0, 0.0, 2.5, 0.0), wp3(1, 0.0, 0.0, 2.5, 0.0)])
         .unwrap();
-    a.handle(
-        t0,
-        &on_reference(&r),
-        Command::MissionStart { first_item: None },
-    )
-    .unwrap();
+    start_mission(&mut a, t0, &r);
     let o = a.update(t0 + 0.02, &on_reference(&r));
     let p = AutopilotParams {
         cps_mis_mode: MissionExecution::Trajectory,
@@ -769,12 +764,7 @@ fn mission_mode_change_in_flight_waits_for_the_next_start() {
     assert_eq!(a.mission_status().state, MissionState::Complete);
     let r = trace.last().unwrap().1;
     let t = trace.last().unwrap().0;
-    a.handle(
-        t,
-        &on_reference(&r),
-        Command::MissionStart { first_item: None },
-    )
-    .unwrap();
+    start_mission(&mut a, t, &r);
     assert_eq!(a.mission_execution(), MissionExecution::Trajectory);
 }
 
@@ -822,12 +812,7 @@ fn timed_mode_switches_waypoints_on_the_leg_times() {
         wp3(2, 4.0, 1.0, 2.5, 0.0),
     ])
     .unwrap();
-    a.handle(
-        t0,
-        &on_reference(&r),
-        Command::MissionStart { first_item: None },
-    )
-    .unwrap();
+    start_mission(&mut a, t0, &r);
     let trace = follow(&mut a, r, t0, 30.0);
     let got = reached(&trace);
     assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), vec![0, 1, 2]);
