@@ -20,6 +20,10 @@ fn count(n: u16, ty: MavMissionType) -> MavMessage {
     })
 }
 
+fn item_msg(item: &MISSION_ITEM_INT_DATA) -> MavMessage {
+    MavMessage::MISSION_ITEM_INT(item.clone())
+}
+
 fn ack_msg(r: MavMissionResult) -> MavMessage {
     MavMessage::MISSION_ACK(MISSION_ACK_DATA {
         target_system: 1,
@@ -514,12 +518,7 @@ fn timeout_after_5_s_cancels_and_keeps_the_old_mission() {
     let items = mavsdk_mission();
     let out = link.handle(t0, MAVSDK, &count(5, MISSION), &mut store);
     assert_eq!(only_request(&out), (0, true));
-    link.handle(
-        t0 + 0.1,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(items[0].clone()),
-        &mut store,
-    );
+    link.handle(t0 + 0.1, MAVSDK, &item_msg(&items[0]), &mut store);
     // Silence from here: retries until 5 s after the last message.
     let mut t = t0 + 0.1;
     let mut retries = 0;
@@ -551,12 +550,7 @@ fn timeout_after_5_s_cancels_and_keeps_the_old_mission() {
     assert!(!link.is_busy());
     assert_eq!(store.items(), &a);
     // A late item is not taken into any list.
-    let out = link.handle(
-        t,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(items[1].clone()),
-        &mut store,
-    );
+    let out = link.handle(t, MAVSDK, &item_msg(&items[1]), &mut store);
     assert_eq!(only_ack(&out).mavtype, MavMissionResult::MAV_MISSION_ERROR);
     assert_eq!(store.items(), &a);
 }
@@ -964,12 +958,7 @@ fn duplicate_counts() {
         &ack_msg(MavMissionResult::MAV_MISSION_UNSUPPORTED),
         &mut store,
     );
-    let out = link.handle(
-        0.8,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(items[0].clone()),
-        &mut store,
-    );
+    let out = link.handle(0.8, MAVSDK, &item_msg(&items[0]), &mut store);
     assert_eq!(only_request(&out), (1, true));
     // COUNT in the middle: ERROR and the upload ends.
     let out = link.handle(0.9, MAVSDK, &count(5, MISSION), &mut store);
@@ -985,17 +974,12 @@ fn duplicated_final_item_is_acked_again() {
     mission_a(&mut store, &mut link);
     let id = store.opaque_id();
     let last = mavsdk_mission()[4].clone();
-    let out = link.handle(1.0, MAVSDK, &MavMessage::MISSION_ITEM_INT(last), &mut store);
+    let out = link.handle(1.0, MAVSDK, &item_msg(&last), &mut store);
     let a = only_ack(&out);
     assert_eq!((a.mavtype, a.opaque_id), (ACCEPTED, id));
     assert!(out.events.is_empty(), "no second replace");
     // A late duplicate of an earlier item is dropped silently.
-    let out = link.handle(
-        1.0,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(mavsdk_mission()[2].clone()),
-        &mut store,
-    );
+    let out = link.handle(1.0, MAVSDK, &item_msg(&mavsdk_mission()[2]), &mut store);
     assert!(out.send.is_empty() && out.events.is_empty());
 }
 
@@ -1012,32 +996,12 @@ fn out_of_order_items() {
         &mut store,
     );
     // Ahead of the expected seq: re-request the expected one.
-    let out = link.handle(
-        0.1,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(items[3].clone()),
-        &mut store,
-    );
+    let out = link.handle(0.1, MAVSDK, &item_msg(&items[3]), &mut store);
     assert_eq!(only_request(&out), (0, true));
-    link.handle(
-        0.2,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(items[0].clone()),
-        &mut store,
-    );
-    link.handle(
-        0.3,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(items[1].clone()),
-        &mut store,
-    );
+    link.handle(0.2, MAVSDK, &item_msg(&items[0]), &mut store);
+    link.handle(0.3, MAVSDK, &item_msg(&items[1]), &mut store);
     // Behind: a duplicate, ignored.
-    let out = link.handle(
-        0.4,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(items[0].clone()),
-        &mut store,
-    );
+    let out = link.handle(0.4, MAVSDK, &item_msg(&items[0]), &mut store);
     assert!(out.send.is_empty());
     // A stale second UNSUPPORTED does not switch back to float: the
     // partner has sent INT items.
@@ -1049,19 +1013,14 @@ fn out_of_order_items() {
     );
     assert_eq!(only_request(&out), (2, true));
     for it in &items[2..] {
-        link.handle(
-            0.6,
-            MAVSDK,
-            &MavMessage::MISSION_ITEM_INT(it.clone()),
-            &mut store,
-        );
+        link.handle(0.6, MAVSDK, &item_msg(it), &mut store);
     }
     assert_eq!(store.len(), 5);
     // An item of the wrong mission type ends an upload with ERROR.
     link.handle(1.0, MAVSDK, &count(5, MISSION), &mut store);
     let mut f = items[0].clone();
     f.mission_type = MavMissionType::MAV_MISSION_TYPE_FENCE;
-    let out = link.handle(1.1, MAVSDK, &MavMessage::MISSION_ITEM_INT(f), &mut store);
+    let out = link.handle(1.1, MAVSDK, &item_msg(&f), &mut store);
     assert_eq!(only_ack(&out).mavtype, MavMissionResult::MAV_MISSION_ERROR);
     assert_eq!(store.len(), 5);
 }
@@ -1072,12 +1031,7 @@ fn cancel_from_the_partner_keeps_the_old_mission() {
     let mut link = MissionLink::new(V);
     let a = mission_a(&mut store, &mut link);
     link.handle(0.0, MAVSDK, &count(5, MISSION), &mut store);
-    link.handle(
-        0.1,
-        MAVSDK,
-        &MavMessage::MISSION_ITEM_INT(mavsdk_mission()[0].clone()),
-        &mut store,
-    );
+    link.handle(0.1, MAVSDK, &item_msg(&mavsdk_mission()[0]), &mut store);
     // An ACK from someone else is not the partner's cancel.
     link.handle(
         0.2,
@@ -1321,7 +1275,7 @@ fn feed_raw(
 fn item_payload(seq: u16, int: bool) -> (u32, Vec<u8>) {
     let d = wp_int(seq, 47.3977, 8.5456, 10.0);
     if int {
-        wire_payload(&MavMessage::MISSION_ITEM_INT(d))
+        wire_payload(&item_msg(&d))
     } else {
         wire_payload(&MavMessage::MISSION_ITEM(MISSION_ITEM_DATA {
             param1: d.param1,
