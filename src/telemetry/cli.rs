@@ -219,7 +219,16 @@ fn linger_and_finish(
         }
         _ => {}
     }
+    let files = recorder.files().to_vec();
     let stats = recorder.finish_lenient()?;
+    for f in files {
+        let mb = std::fs::metadata(&f).map_or(0.0, |m| m.len() as f64 / 1e6);
+        eprintln!(
+            "telemetry: {} complete ({mb:.1} MB); view it with: rerun {}",
+            f.display(),
+            f.display()
+        );
+    }
     if stats.dropped > 0 {
         eprintln!(
             "warning: telemetry: {} of {} messages dropped (logging fell behind; lower --rerun-*-hz or raise --rerun-queue)",

@@ -438,6 +438,8 @@ pub struct Recorder {
     shared: Arc<Shared>,
     thread: Option<std::thread::JoinHandle<()>>,
     endpoints: Vec<String>,
+    /// The `.rrd` files among the sinks.
+    files: Vec<PathBuf>,
     signal_id: Option<u64>,
     layout: Vec<String>,
 }
@@ -462,6 +464,14 @@ impl Recorder {
         let (rec, endpoints) = writer::open(cfg, opts)?;
         let mut r = Recorder::with_stream(rec, cfg.queue, cfg.layout.clone());
         r.endpoints = endpoints;
+        r.files = cfg
+            .sinks
+            .iter()
+            .filter_map(|s| match s {
+                Sink::File(p) => Some(p.clone()),
+                _ => None,
+            })
+            .collect();
         if handles_signals {
             r.signal_id = Some(signals::register(r.shared.clone()));
         }
@@ -501,9 +511,15 @@ impl Recorder {
             shared,
             thread,
             endpoints: Vec::new(),
+            files: Vec::new(),
             signal_id: None,
             layout,
         }
+    }
+
+    /// The `.rrd` files this recording writes.
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
     }
 
     /// Human-readable list of where the recording goes (file paths, the
