@@ -18,6 +18,9 @@ from webview import CHROMIUM, MISSING_CHROMIUM, analyse, load_until, rendered
 # time panel; this box (fractions of the page) stays inside it, clear of the
 # plots' red legend dots.
 VIEW = (0.01, 0.09, 0.54, 0.56)
+# Front-rotor pixels that count as the vehicle at scale 2 (6 at scale 1, x4);
+# runs see 100 or more, and 0 without the vehicle.
+ROTOR_PX = 24
 
 
 def test_web_viewer_renders_the_vehicle(serve, tmp_path):
@@ -42,8 +45,12 @@ def test_web_viewer_renders_the_vehicle(serve, tmp_path):
     out.mkdir(exist_ok=True)
     shot = out / "serve-web-viewer.png"
     # The wasm compiles in ~45 s on two cores; look every 5 s from 20 s on.
-    fig, secs, title = load_until(url, shot, lambda png: analyse(png, VIEW), rendered)
+    # At 2 device pixels per CSS pixel the small vehicle covers 4x the pixels.
+    def done(fig):
+        return rendered(fig, min_rotor=ROTOR_PX)
+
+    fig, secs, title = load_until(url, shot, lambda png: analyse(png, VIEW), done, scale=2)
     print(f"web viewer screenshot: {shot} after {secs:.0f} s: {fig}, title {title!r}")
     assert fig is not None
-    assert rendered(fig), f"the 3D view shows no vehicle: {fig}; see {shot}"
+    assert done(fig), f"the 3D view shows no vehicle: {fig}; see {shot}"
     assert title and "Rerun" in title, title
