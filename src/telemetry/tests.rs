@@ -106,6 +106,14 @@ fn decode_file(path: &Path) -> Vec<LogMsg> {
         .collect()
 }
 
+/// Samples by time in whole milliseconds (the engine's 1 ms grid).
+fn by_ms(samples: &[Sample]) -> BTreeMap<i64, &Sample> {
+    samples
+        .iter()
+        .map(|s| ((s.t * 1e3).round() as i64, s))
+        .collect()
+}
+
 /// Number of samples a `rate` stream logs over a flight ending at `t_end`
 /// on a 1 ms grid: the first sample of each `1/rate` bucket, plus the final
 /// sample when it is not itself the first of a bucket.
@@ -184,11 +192,7 @@ fn flight_recording_reads_back() {
 
     let last = record.samples.last().expect("samples");
     assert!((last.t - t_stop).abs() < 1e-12);
-    let by_time: BTreeMap<i64, &Sample> = record
-        .samples
-        .iter()
-        .map(|s| ((s.t * 1e3).round() as i64, s))
-        .collect();
+    let by_time = by_ms(&record.samples);
 
     // The path: one piece (200 points > 12), as many points as the 10 Hz
     // decimation implies, ending at the final position.
@@ -589,12 +593,7 @@ fn trajectory_flights_log_the_attitude_reference() {
     logger.finish().expect("telemetry finishes");
     let msgs = decode_file(&path);
     let _ = std::fs::remove_file(&path);
-    let by_time: BTreeMap<i64, &Sample> = flight
-        .record
-        .samples
-        .iter()
-        .map(|s| ((s.t * 1e3).round() as i64, s))
-        .collect();
+    let by_time = by_ms(&flight.record.samples);
     let rows = series::<rerun::components::Scalar>(
         &msgs,
         "/state/attitude",
