@@ -728,26 +728,8 @@ fn plan(rec: &RecordingStream, p: &Plan, check: Check<'_>) {
     if p.trajectory.is_empty() {
         check(rec.log("world/mission/trajectory", &rerun::Clear::recursive()));
     }
-    for (blend, path, colour) in [
-        (true, "world/mission/trajectory/blends", [220, 40, 40]),
-        (false, "world/mission/trajectory/linear", [40, 90, 220]),
-    ] {
-        let strips: Vec<Vec<[f32; 3]>> = p
-            .trajectory
-            .iter()
-            .filter(|(b, _)| *b == blend)
-            .map(|(_, pts)| pts.iter().map(f32x3).collect())
-            .collect();
-        if !strips.is_empty() {
-            check(
-                rec.log(
-                    path,
-                    &rerun::LineStrips3D::new(strips)
-                        .with_colors([colour])
-                        .with_radii([0.012]),
-                ),
-            );
-        }
+    for (path, strips) in scene::trajectory_strips(&p.trajectory) {
+        check(rec.log(path, &strips));
     }
     let fence = fence_strips(p);
     if fence.is_empty() {

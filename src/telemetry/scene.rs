@@ -91,6 +91,33 @@ pub fn join(prefix: &str, path: &str) -> String {
     }
 }
 
+/// The planned LSPB trajectory as line strips, `(entity path, strips)` for
+/// the blends (red) and the linear segments (blue) as in Figs. 5.2-5.5;
+/// `pieces` are `(is_blend, points)`. A kind with no piece is left out.
+pub(super) fn trajectory_strips(
+    pieces: &[(bool, Vec<[f64; 3]>)],
+) -> Vec<(&'static str, rerun::LineStrips3D)> {
+    [
+        (true, "world/mission/trajectory/blends", [220, 40, 40]),
+        (false, "world/mission/trajectory/linear", [40, 90, 220]),
+    ]
+    .into_iter()
+    .filter_map(|(blend, path, colour)| {
+        let strips: Vec<Vec<[f32; 3]>> = pieces
+            .iter()
+            .filter(|(b, _)| *b == blend)
+            .map(|(_, pts)| pts.iter().map(|p| p.map(|v| v as f32)).collect())
+            .collect();
+        (!strips.is_empty()).then(|| {
+            let strips = rerun::LineStrips3D::new(strips)
+                .with_colors([colour])
+                .with_radii([0.01]);
+            (path, strips)
+        })
+    })
+    .collect()
+}
+
 /// A time-series view of `paths` (entity expressions) of every flight in
 /// `prefixes` (`[""]`: one flight at the root).
 pub(super) fn plot(title: &str, prefixes: &[String], paths: &[&str]) -> TimeSeriesView {

@@ -451,26 +451,8 @@ impl Writer {
         }
         // The planned LSPB trajectory (trajectory mode): blends red, linear
         // segments blue, as in Figs. 5.2-5.5.
-        for (blend, path, colour) in [
-            (true, "world/mission/trajectory/blends", [220, 40, 40]),
-            (false, "world/mission/trajectory/linear", [40, 90, 220]),
-        ] {
-            let strips: Vec<Vec<[f32; 3]>> = info
-                .trajectory
-                .iter()
-                .filter(|(b, _)| *b == blend)
-                .map(|(_, pts)| pts.iter().map(f32x3).collect())
-                .collect();
-            if !strips.is_empty() {
-                self.check(
-                    rec.log_static(
-                        join(&prefix, path),
-                        &rerun::LineStrips3D::new(strips)
-                            .with_colors([colour])
-                            .with_radii([0.01]),
-                    ),
-                );
-            }
+        for (path, strips) in scene::trajectory_strips(&info.trajectory) {
+            self.check(rec.log_static(join(&prefix, path), &strips));
         }
         // Styling of the time-varying 3D entities, once: their rows then
         // carry only positions (sent as columns, see `send_rows`).
