@@ -18,13 +18,7 @@ impl MissionLink {
         out: &mut MissionOutput,
     ) {
         if mission_type != MISSION {
-            Self::ack(
-                out,
-                from,
-                MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                mission_type,
-                0,
-            );
+            Self::refuse_type(out, from, mission_type);
             return;
         }
         let items = match &mut self.transfer {
@@ -81,13 +75,7 @@ impl MissionLink {
         out: &mut MissionOutput,
     ) {
         if mission_type != MISSION {
-            Self::ack(
-                out,
-                from,
-                MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                mission_type,
-                0,
-            );
+            Self::refuse_type(out, from, mission_type);
             return;
         }
         match &self.transfer {

@@ -267,6 +267,18 @@ impl MissionLink {
         });
     }
 
+    /// MISSION_ACK UNSUPPORTED: a mission type this vehicle does not keep
+    /// (fence, rally).
+    fn refuse_type(out: &mut MissionOutput, to: MavId, mission_type: MavMissionType) {
+        Self::ack(
+            out,
+            to,
+            MavMissionResult::MAV_MISSION_UNSUPPORTED,
+            mission_type,
+            0,
+        );
+    }
+
     fn request(out: &mut MissionOutput, to: MavId, seq: u16, int_mode: bool) {
         let msg = if int_mode {
             MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
@@ -402,13 +414,7 @@ impl MissionLink {
             mission_type,
             MavMissionType::MAV_MISSION_TYPE_MISSION | MavMissionType::MAV_MISSION_TYPE_ALL
         ) {
-            Self::ack(
-                out,
-                from,
-                MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                mission_type,
-                0,
-            );
+            Self::refuse_type(out, from, mission_type);
             return;
         }
         match &self.transfer {

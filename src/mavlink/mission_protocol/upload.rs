@@ -70,13 +70,7 @@ impl MissionLink {
         out: &mut MissionOutput,
     ) {
         if d.mission_type != MISSION {
-            Self::ack(
-                out,
-                from,
-                MavMissionResult::MAV_MISSION_UNSUPPORTED,
-                d.mission_type,
-                0,
-            );
+            Self::refuse_type(out, from, d.mission_type);
             return;
         }
         let remembered_int = self.int_peers.contains(&from);
