@@ -57,6 +57,7 @@ mod writer;
 #[cfg(test)]
 mod tests;
 
+use crate::control::physical::HoverFeedforward;
 use crate::guidance::mission::Mission;
 use crate::model::rotors::{propulsion_power, ChannelLimits};
 use crate::model::{Params, VehicleParams};
@@ -801,8 +802,6 @@ pub struct FlightFeed {
     shared: Arc<Shared>,
     flight: u32,
     vehicle: VehicleParams,
-    /// The control law's feed-forward: gives the attitude reference.
-    feedforward: crate::control::physical::HoverFeedforward,
     plots: Decimator,
     pose: Decimator,
     path: Decimator,
@@ -829,7 +828,6 @@ impl FlightFeed {
         FlightFeed {
             shared,
             flight,
-            feedforward: crate::control::physical::HoverFeedforward::from_vehicle(&vehicle),
             vehicle,
             plots: Decimator::new(rates.plots_hz),
             pose: Decimator::new(rates.pose_hz),
@@ -896,7 +894,10 @@ impl FlightFeed {
             return;
         }
         self.pending_since = None;
-        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(SNAPSHOT_BATCH));
+        // The next batch likely holds as many (a few at real time, a full
+        // batch in lockstep): reserve that much, not SNAPSHOT_BATCH always.
+        let next = Vec::with_capacity(self.pending.len());
+        let batch = std::mem::replace(&mut self.pending, next);
         let n = batch.len() as u64;
         self.send(Msg::Snapshots(batch), n);
     }
@@ -916,7 +917,8 @@ impl FlightFeed {
             state,
             ref_pos: arr3(&s.reference.position),
             ref_vel: arr3(&s.reference.velocity),
-            ref_att: self.feedforward.attitude_reference(&s.reference, &s.state),
+            ref_att: HoverFeedforward::from_vehicle(&self.vehicle)
+                .attitude_reference(&s.reference, &s.state),
             input: [s.input[0], s.input[1], s.input[2], s.input[3]],
             thrusts: [s.thrusts[0], s.thrusts[1], s.thrusts[2], s.thrusts[3]],
             rate_hz: s.rate_hz,
