@@ -34,11 +34,11 @@ pub fn dlqr_50hz(p: &Params) -> MotorGate {
     gate
 }
 
-struct Rig {
-    sim: Simulation,
+pub(crate) struct Rig {
+    pub(crate) sim: Simulation,
     ctl: MotorGate,
-    ap: Autopilot,
-    events: Vec<Event>,
+    pub(crate) ap: Autopilot,
+    pub(crate) events: Vec<Event>,
     last_ref: Option<Vec3>,
     /// Largest jump of the reference position between control instants, m.
     max_ref_jump: f64,
@@ -49,7 +49,7 @@ struct Rig {
 }
 
 impl Rig {
-    fn new(params: AutopilotParams) -> Self {
+    pub(crate) fn new(params: AutopilotParams) -> Self {
         let p = Params::hummingbird();
         let config = EngineConfig {
             t_stop: f64::INFINITY,
@@ -79,13 +79,13 @@ impl Rig {
         coreg::model::position(self.sim.state())
     }
 
-    fn cmd(&mut self, c: Command) -> Result<Accepted, Refusal> {
+    pub(crate) fn cmd(&mut self, c: Command) -> Result<Accepted, Refusal> {
         let x = *self.sim.state();
         self.ap.handle(self.sim.time(), &x, c)
     }
 
     /// One control instant: autopilot, then the hold it commands.
-    fn step(&mut self) {
+    pub(crate) fn step(&mut self) {
         let x = *self.sim.state();
         let out = self.ap.update(self.sim.time(), &x);
         self.events.extend(out.events);
@@ -114,7 +114,7 @@ impl Rig {
     }
 
     /// Step until `done` holds (true) or `t_max` seconds pass (false).
-    fn run_until(&mut self, t_max: f64, mut done: impl FnMut(&Rig) -> bool) -> bool {
+    pub(crate) fn run_until(&mut self, t_max: f64, mut done: impl FnMut(&Rig) -> bool) -> bool {
         let end = self.t() + t_max;
         while self.t() < end {
             self.step();
@@ -125,7 +125,7 @@ impl Rig {
         false
     }
 
-    fn run_for(&mut self, seconds: f64) {
+    pub(crate) fn run_for(&mut self, seconds: f64) {
         let end = self.t() + seconds;
         while self.t() < end - 1e-9 {
             self.step();
@@ -137,7 +137,7 @@ impl Rig {
     }
 }
 
-fn wp(seq: u16, x: f64, y: f64, z: f64) -> MissionItem {
+pub(crate) fn wp(seq: u16, x: f64, y: f64, z: f64) -> MissionItem {
     MissionItem {
         seq,
         item: NavItem::Waypoint {

@@ -6,6 +6,7 @@ mod common;
 mod architecture;
 mod autopilot_logic;
 mod autopilot_scenarios;
+mod baseline;
 mod cli_bad_input;
 mod control_fixtures;
 mod coregulation;
