@@ -2,11 +2,12 @@
 //! path, idempotent duplicates, mission-status derivation, crash detection,
 //! timers, and hostile input.
 
+use crate::autopilot_scenarios::scenario_params;
 use coreg::autopilot::*;
 use coreg::model::{idx, PhysState, Vec3};
 
 fn ap() -> Autopilot {
-    Autopilot::new(AutopilotParams::default(), Vec3::zeros()).unwrap()
+    Autopilot::new(scenario_params(), Vec3::zeros()).unwrap()
 }
 
 fn at(z: f64) -> PhysState {
@@ -577,7 +578,7 @@ fn start_mission(a: &mut Autopilot, t: f64, r: &Reference) {
 fn hovering(mode: MissionExecution) -> (Autopilot, Reference, f64) {
     let p = AutopilotParams {
         cps_mis_mode: mode,
-        ..Default::default()
+        ..scenario_params()
     };
     let mut a = Autopilot::new(p, Vec3::zeros()).unwrap();
     a.handle(0.0, &at(0.0), Command::Arm).unwrap();

@@ -48,6 +48,21 @@ pub(crate) struct Rig {
     trace: Vec<(f64, Vec3, Reference)>,
 }
 
+/// The autopilot values these scenarios were written for, set explicitly
+/// rather than taken from the defaults (PX4's): 2 m/s cruise and 5 m/s
+/// limit, 1 m/s climb and descent, a 5 m RTL altitude, RTL on data-link loss.
+pub(crate) fn scenario_params() -> AutopilotParams {
+    AutopilotParams {
+        mpc_xy_cruise: 2.0,
+        mpc_xy_vel_max: 5.0,
+        mpc_z_vel_max_up: 1.0,
+        mpc_z_vel_max_dn: 1.0,
+        rtl_return_alt: 5.0,
+        nav_dll_act: LinkLossAction::ReturnToLaunch,
+        ..Default::default()
+    }
+}
+
 impl Rig {
     pub(crate) fn new(params: AutopilotParams) -> Self {
         let p = Params::hummingbird();
@@ -151,7 +166,7 @@ pub(crate) fn wp(seq: u16, x: f64, y: f64, z: f64) -> MissionItem {
 
 #[test]
 fn takeoff_climbs_smoothly_and_holds_altitude() {
-    let mut rig = Rig::new(AutopilotParams::default());
+    let mut rig = Rig::new(scenario_params());
     rig.run_for(0.5);
     assert_eq!(rig.ap.mode(), FlightMode::Hold);
     assert!(!rig.ap.armed());
@@ -199,7 +214,7 @@ fn takeoff_climbs_smoothly_and_holds_altitude() {
 
 #[test]
 fn mission_with_implicit_takeoff_reaches_every_item_then_lands_and_disarms() {
-    let mut rig = Rig::new(AutopilotParams::default());
+    let mut rig = Rig::new(scenario_params());
     let items = vec![
         wp(0, 5.0, 0.0, 3.0),
         wp(1, 5.0, 7.0, 3.0),
@@ -301,7 +316,7 @@ fn take_off(rig: &mut Rig) {
 
 #[test]
 fn rtl_from_8_m_away_climbs_returns_and_lands_at_home() {
-    let mut rig = Rig::new(AutopilotParams::default());
+    let mut rig = Rig::new(scenario_params());
     take_off(&mut rig);
     rig.cmd(Command::Reposition(Vec3::new(8.0, 0.0, 2.5)))
         .unwrap();
@@ -351,7 +366,7 @@ fn first_failsafe(rig: &Rig, which: Failsafe) -> Option<f64> {
 
 #[test]
 fn no_link_failsafe_without_a_ground_station_heartbeat() {
-    let mut rig = Rig::new(AutopilotParams::default());
+    let mut rig = Rig::new(scenario_params());
     take_off(&mut rig);
     rig.run_for(15.0);
     assert_eq!(first_failsafe(&rig, Failsafe::DataLinkLost), None);
@@ -361,7 +376,7 @@ fn no_link_failsafe_without_a_ground_station_heartbeat() {
 
 #[test]
 fn link_loss_after_a_heartbeat_returns_home_after_com_dl_loss_t() {
-    let mut rig = Rig::new(AutopilotParams::default());
+    let mut rig = Rig::new(scenario_params());
     let last = heartbeats_until(&mut rig, 1, 2.0);
     take_off(&mut rig);
     assert!(rig.run_until(15.0, |r| r.ap.data_link_lost()));
@@ -391,7 +406,7 @@ fn link_loss_action_land_lands_in_place() {
     let params = AutopilotParams {
         nav_dll_act: LinkLossAction::Land,
         com_dl_loss_t: 3.0,
-        ..Default::default()
+        ..scenario_params()
     };
     let mut rig = Rig::new(params);
     take_off(&mut rig);
@@ -405,7 +420,7 @@ fn link_loss_action_land_lands_in_place() {
 fn horizontal_fence_breach_holds_near_the_fence() {
     let params = AutopilotParams {
         gf_max_hor_dist: 4.0,
-        ..Default::default()
+        ..scenario_params()
     };
     let mut rig = Rig::new(params);
     take_off(&mut rig);
@@ -453,7 +468,7 @@ fn ceiling_breach_with_action_land_lands() {
     let params = AutopilotParams {
         gf_max_ver_dist: 2.0,
         gf_action: FenceAction::Land,
-        ..Default::default()
+        ..scenario_params()
     };
     let mut rig = Rig::new(params);
     rig.cmd(Command::Arm).unwrap();
@@ -475,7 +490,7 @@ fn ceiling_breach_with_action_land_lands() {
 
 #[test]
 fn offboard_follows_setpoints_and_holds_when_they_stop() {
-    let mut rig = Rig::new(AutopilotParams::default());
+    let mut rig = Rig::new(scenario_params());
     rig.cmd(Command::Arm).unwrap();
     let sp = |p: Vec3| Command::OffboardSetpoint {
         position: p,
@@ -517,7 +532,7 @@ fn offboard_follows_setpoints_and_holds_when_they_stop() {
 
 #[test]
 fn mission_items_apply_speed_rate_and_land_in_order() {
-    let mut rig = Rig::new(AutopilotParams::default());
+    let mut rig = Rig::new(scenario_params());
     let items = vec![
         MissionItem {
             seq: 0,
@@ -589,7 +604,7 @@ fn mission_items_apply_speed_rate_and_land_in_order() {
 
 #[test]
 fn co_regulated_controller_flies_a_mission_at_its_own_rates() {
-    let mut rig = Rig::new(AutopilotParams::default());
+    let mut rig = Rig::new(scenario_params());
     let p = Params::hummingbird();
     let cyber = p.cyber.clone().unwrap();
     rig.ctl = MotorGate::new(
@@ -643,7 +658,7 @@ fn co_regulated_controller_flies_a_mission_at_its_own_rates() {
 fn with_mode(mode: MissionExecution) -> AutopilotParams {
     AutopilotParams {
         cps_mis_mode: mode,
-        ..Default::default()
+        ..scenario_params()
     }
 }
 

@@ -148,15 +148,29 @@ fn param_list_set_read() {
     }));
     let mut seen = std::collections::BTreeSet::new();
     let mut count = 0;
+    let mut hash_first = None;
     g.wait(3.0, |m| {
         if let MavMessage::PARAM_VALUE(v) = m {
-            assert_eq!(v.param_type, MavParamType::MAV_PARAM_TYPE_REAL32);
-            seen.insert(v.param_index);
+            let name = coreg::mavlink::decode_char_array(&*v.param_id);
+            if name == "_HASH_CHECK" {
+                assert_eq!(v.param_type, MavParamType::MAV_PARAM_TYPE_UINT32);
+                hash_first.get_or_insert(seen.is_empty());
+            } else {
+                // Each parameter with its PX4 type.
+                let (_, d) = coreg::autopilot::params::table::find(&name).expect("a row");
+                assert_eq!(
+                    v.param_type,
+                    coreg::mavlink::params_protocol::wire_type(d.ty),
+                    "{name}"
+                );
+                seen.insert(v.param_index);
+            }
             count = v.param_count;
         }
         count > 0 && seen.len() == count as usize
     })
     .expect("every parameter");
+    assert_eq!(hash_first, Some(true), "_HASH_CHECK comes first");
     g.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
         param_value: 4.5,
         target_system: 1,
@@ -789,18 +803,22 @@ fn hostile_messages_while_a_mission_flies() {
 fn trajectory_mode_mission_over_mavlink() {
     let mut g = Gcs::start(10.0);
     g.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
-        param_value: 2.0,
+        // INT32, as PX4 and MAVSDK send it: the integer's bytes.
+        param_value: f32::from_bits(2),
         target_system: 1,
         target_component: 1,
         param_id: param_id("CPS_MIS_MODE"),
-        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
+        param_type: MavParamType::MAV_PARAM_TYPE_INT32,
     }));
     let echo = g.wait(
         3.0,
         |m| matches!(m, MavMessage::PARAM_VALUE(v) if *v.param_id == *param_id("CPS_MIS_MODE")),
     );
     match echo {
-        Some(MavMessage::PARAM_VALUE(v)) => assert_eq!(v.param_value, 2.0),
+        Some(MavMessage::PARAM_VALUE(v)) => {
+            assert_eq!(v.param_type, MavParamType::MAV_PARAM_TYPE_INT32);
+            assert_eq!(v.param_value.to_bits(), 2);
+        }
         other => panic!("no CPS_MIS_MODE echo: {other:?}"),
     }
     let items = [

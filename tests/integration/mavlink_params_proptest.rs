@@ -1,14 +1,17 @@
 //! Property test of the parameter protocol: random PARAM_SET /
 //! PARAM_REQUEST_READ / PARAM_REQUEST_LIST with hostile names (non-UTF-8, no
 //! NUL, near-miss names), values (NaN, inf, out of range) and targets never
-//! panic; every value held stays inside its spec; every PARAM_SET for us
-//! with a known name is answered with exactly one PARAM_VALUE carrying the
-//! value now held (bit for bit); the state file always round-trips.
+//! panic; every value held stays inside its row's checks; every PARAM_SET
+//! for us with a known name and the parameter's type is answered with
+//! exactly one PARAM_VALUE carrying the value now held (bit for bit, with the
+//! parameter's type), one with the wrong type with none and a
+//! TYPE_MISMATCH PARAM_ERROR; the state file always round-trips.
 
+use coreg::mavlink::dialect::MavParamError;
 use coreg::mavlink::dialect::{
     MavMessage, MavParamType, PARAM_REQUEST_LIST_DATA, PARAM_REQUEST_READ_DATA, PARAM_SET_DATA,
 };
-use coreg::mavlink::params_protocol::ParamTable;
+use coreg::mavlink::params_protocol::{wire_type, ParamTable, ParamValue};
 use coreg::mavlink::{encode_char_array, MavId};
 use proptest::prelude::*;
 
@@ -53,7 +56,7 @@ fn message(names: Vec<String>) -> impl Strategy<Value = MavMessage> {
 fn names() -> Vec<String> {
     let t = ParamTable::with_defaults(MavId::VEHICLE);
     (0..t.len())
-        .filter_map(|i| t.spec(i).map(|s| s.name.clone()))
+        .filter_map(|i| t.spec(i).map(|s| s.name.to_string()))
         .collect()
 }
 
@@ -69,7 +72,9 @@ proptest! {
             let out = t.handle(from, m);
             for i in 0..t.len() {
                 let v = t.get_index(i).unwrap();
-                prop_assert!(t.spec(i).unwrap().check(v).is_ok(), "{} holds {}", t.spec(i).unwrap().name, v);
+                let d = t.spec(i).unwrap();
+                prop_assert!(d.check(v.as_f64()).is_ok(), "{} holds {}", d.name, v);
+                prop_assert_eq!(v.ty(), d.ty);
             }
             if let MavMessage::PARAM_SET(d) = m {
                 let for_us = (d.target_system == 1 || d.target_system == 0) && (d.target_component == 1 || d.target_component == 0);
@@ -78,11 +83,18 @@ proptest! {
                 let pv: Vec<_> = out.send.iter().filter_map(|o| match &o.msg {
                     MavMessage::PARAM_VALUE(v) => Some(v.clone()), _ => None }).collect();
                 match (for_us, known) {
+                    (true, Some(i)) if d.param_type != wire_type(t.spec(i).unwrap().ty) => {
+                        prop_assert!(pv.is_empty() && out.notice.is_some() && out.changed.is_none());
+                        let e: Vec<_> = out.send.iter().filter_map(|o| match &o.msg {
+                            MavMessage::PARAM_ERROR(e) => Some(e.error), _ => None }).collect();
+                        prop_assert_eq!(e, vec![MavParamError::MAV_PARAM_ERROR_TYPE_MISMATCH]);
+                    }
                     (true, Some(i)) => {
                         prop_assert_eq!(pv.len(), 1);
                         prop_assert_eq!(pv[0].param_index as usize, i);
-                        prop_assert_eq!(pv[0].param_value.to_bits(), t.get_index(i).unwrap().to_bits());
-                        prop_assert_eq!(pv[0].param_type, MavParamType::MAV_PARAM_TYPE_REAL32);
+                        let held: ParamValue = t.get_index(i).unwrap();
+                        prop_assert_eq!(pv[0].param_value.to_bits(), held.to_wire().0.to_bits());
+                        prop_assert_eq!(pv[0].param_type, held.to_wire().1);
                         // Accepted iff the value now held is the value sent.
                         prop_assert_eq!(out.changed.is_some(), pv[0].param_value.to_bits() == d.param_value.to_bits() && out.notice.is_none());
                     }
@@ -95,7 +107,7 @@ proptest! {
         let w = u.apply_state_str(&t.to_state_string()).unwrap();
         prop_assert!(w.is_empty(), "{:?}", w);
         for i in 0..t.len() {
-            prop_assert_eq!(t.get_index(i).unwrap().to_bits(), u.get_index(i).unwrap().to_bits());
+            prop_assert!(t.get_index(i).unwrap().same_bits(u.get_index(i).unwrap()));
         }
     }
 }

@@ -36,6 +36,11 @@ async def fly(port: int, grpc_port: int):
     assert await drone.telemetry.health_all_ok().__anext__()
     await drone.param.set_param_float("MIS_TAKEOFF_ALT", 3.0)
     assert await drone.param.get_param_float("MIS_TAKEOFF_ALT") == 3.0
+    # PX4's RTL altitude is 60 m; this flight returns at 5 m, and checks an
+    # INT32 parameter the way MAVSDK types it.
+    await drone.param.set_param_float("RTL_RETURN_ALT", 5.0)
+    await drone.param.set_param_int("NAV_DLL_ACT", 0)
+    assert await drone.param.get_param_int("NAV_DLL_ACT") == 0
     d = 4e-5
     plan = MissionPlan([
         item(HOME[0] + d, HOME[1], 3.0),

@@ -10,6 +10,7 @@ must match the crate's): `rerun rerun+http://127.0.0.1:PORT/proxy --save F`
 connects to the daemon and streams what it receives into F.
 """
 
+import struct
 import json
 import math
 import os
@@ -277,9 +278,12 @@ def test_trajectory_mode_mission_records_its_lspb_trajectory(serve, tmp_path):
     d = serve(36, speed=40.0, extra=["--no-rerun-serve", "--rrd", str(rrd)])
     g = Ground(d)
     ml = g.mavutil.mavlink
-    g.m.mav.param_set_send(g.m.target_system, 0, b"CPS_MIS_MODE", 2.0, ml.MAV_PARAM_TYPE_REAL32)
+    # CPS_MIS_MODE is INT32 (as PX4's enumerations): the integer's bytes in the float.
+    as_float = struct.unpack("<f", struct.pack("<i", 2))[0]
+    g.m.mav.param_set_send(g.m.target_system, 0, b"CPS_MIS_MODE", as_float, ml.MAV_PARAM_TYPE_INT32)
     pv = g.wait(["PARAM_VALUE"], lambda x: x.param_id == "CPS_MIS_MODE", timeout=5)
-    assert pv.param_value == 2.0, f"CPS_MIS_MODE 2 not taken: the daemon echoed {pv.param_value}"
+    echoed = struct.unpack("<i", struct.pack("<f", pv.param_value))[0]
+    assert (pv.param_type, echoed) == (ml.MAV_PARAM_TYPE_INT32, 2), f"CPS_MIS_MODE 2 not taken: the daemon echoed {echoed}"
     g.m.mav.param_request_read_send(g.m.target_system, 0, b"MIS_TAKEOFF_ALT", -1)
     takeoff_alt = g.wait(["PARAM_VALUE"], lambda x: x.param_id == "MIS_TAKEOFF_ALT",
                          timeout=5).param_value

@@ -96,10 +96,8 @@ impl Vehicle {
             | MavMessage::PARAM_SET(_) => {
                 let out = self.table.handle(from, &msg);
                 if out.send_all {
-                    for i in 0..self.table.len() {
-                        if let Some(m) = self.table.param_value(i) {
-                            self.send_link(link, m);
-                        }
+                    for m in self.table.list() {
+                        self.send_link(link, m);
                     }
                 }
                 self.send_out(link, out.send);

@@ -1,134 +1,120 @@
 //! The parameter table (defaults, binding to the autopilot) and the
 //! control-rate reference as the flight thread applies it.
 
-use crate::autopilot::{AutopilotParams, Command, FenceAction, LinkLossAction, MissionExecution};
+use crate::autopilot::params::table::MAV_SYS_ID;
+use crate::autopilot::params::{Binding, PARAMS};
+use crate::autopilot::{AutopilotParams, Command};
 use crate::control::cyber::CyberController;
 use crate::control::physical::FixedRateDlqr;
 use crate::mavlink::dialect::*;
-use crate::mavlink::params_protocol::{default_specs, ParamChange, ParamTable};
+use crate::mavlink::params_protocol::{ParamChange, ParamTable, ParamValue};
 use crate::mavlink::MavId;
 use crate::model::CyberParams;
 
 use super::Vehicle;
 
-/// The parameter table with the autopilot's defaults where the two differ
-/// (the autopilot's are tuned for this vehicle; see autopilot/params.rs) and
-/// the co-regulation gains of the parameter file (`CPS_K_CP_POS`: the x
-/// component of `k_cp`; params/ gives x, y and z the same gain).
+/// The parameter table with this vehicle's boot values as defaults: each
+/// autopilot row from `ap` (the `[cyber]` rates included), each
+/// co-regulation gain from the parameter file's `cyber` (`CPS_K_CP_POS`: the
+/// x component of `k_cp`; params/ gives x, y and z the same gain), and
+/// `MAV_SYS_ID` from the vehicle's id. A boot value outside its row's range
+/// widens the range, so that the file's value is served as it is.
 pub(super) fn param_table(vehicle: MavId, ap: &AutopilotParams, cyber: &CyberParams) -> ParamTable {
-    let mut specs = default_specs();
-    for s in &mut specs {
-        let d = match s.name.as_str() {
-            "MIS_TAKEOFF_ALT" => Some(ap.mis_takeoff_alt),
-            "RTL_RETURN_ALT" => Some(ap.rtl_return_alt),
-            "NAV_ACC_RAD" => Some(ap.nav_acc_rad),
-            "MPC_XY_CRUISE" => Some(ap.mpc_xy_cruise),
-            "MPC_LAND_SPEED" => Some(ap.mpc_land_speed),
-            "COM_DL_LOSS_T" => Some(ap.com_dl_loss_t),
-            "NAV_DLL_ACT" => Some(match ap.nav_dll_act {
-                LinkLossAction::Disabled => 0.0,
-                LinkLossAction::Hold => 1.0,
-                LinkLossAction::ReturnToLaunch => 2.0,
-                LinkLossAction::Land => 3.0,
-                LinkLossAction::Disarm => 6.0,
-            }),
-            "GF_MAX_HOR_DIST" => Some(ap.gf_max_hor_dist),
-            "GF_MAX_VER_DIST" => Some(ap.gf_max_ver_dist),
-            "GF_ACTION" => Some(match ap.gf_action {
-                FenceAction::None => 0.0,
-                FenceAction::Warning => 1.0,
-                FenceAction::Hold => 2.0,
-                FenceAction::ReturnToLaunch => 3.0,
-                FenceAction::Terminate => 4.0,
-                FenceAction::Land => 5.0,
-            }),
-            "COM_DISARM_LAND" => Some(ap.com_disarm_land),
-            "CPS_RATE_REF" => Some(ap.cps_rate_ref),
-            "CPS_RATE_MIN" => Some(ap.cps_rate_min),
-            "CPS_RATE_MAX" => Some(ap.cps_rate_max),
-            "CPS_MODE" => Some(if ap.cps_fixed_rate { 1.0 } else { 0.0 }),
-            "CPS_K_C" => Some(cyber.k_c),
-            "CPS_K_CP_POS" => Some(cyber.k_cp[0]),
-            "CPS_MIS_MODE" => Some(f64::from(ap.cps_mis_mode.param())),
-            _ => None,
-        };
-        if let Some(d) = d {
-            let d = d as f32;
-            if d.is_finite() {
-                s.default = d;
-                s.min = s.min.min(d);
-                s.max = s.max.max(d);
+    let defs = PARAMS
+        .iter()
+        .map(|d| {
+            let boot = match d.bind {
+                Binding::Autopilot { get, .. } => get(ap),
+                Binding::Cyber { get, .. } => get(cyber),
+                Binding::Stored if d.name == MAV_SYS_ID => f64::from(vehicle.system),
+                Binding::Stored => d.default,
+            };
+            let mut d = *d;
+            if let Some(v) = ParamValue::from_f64(d.ty, boot).filter(|_| boot.is_finite()) {
+                d.default = v.as_f64();
+                d.min = d.min.min(d.default);
+                d.max = d.max.max(d.default);
             }
-        }
-    }
-    ParamTable::new(vehicle, specs).unwrap_or_else(|_| ParamTable::with_defaults(vehicle))
+            d
+        })
+        .collect();
+    ParamTable::new(vehicle, defs).unwrap_or_else(|_| ParamTable::with_defaults(vehicle))
 }
 
-/// Apply the table's PX4-named values to the autopilot parameters.
+/// True when the table holds `field`'s value at the table's precision (so
+/// the field keeps its exact f64 until a different value is set).
+fn holds(table_value: ParamValue, field: f64) -> bool {
+    ParamValue::from_f64(table_value.ty(), field).is_some_and(|v| v.same_bits(table_value))
+}
+
+/// The autopilot parameters with the table's values: `base` with every
+/// autopilot row whose value differs from the field set from the table.
 pub(super) fn bind_params(table: &ParamTable, base: &AutopilotParams) -> AutopilotParams {
     let mut p = base.clone();
-    let g = |n: &str, d: f64| table.get(n).map(f64::from).unwrap_or(d);
-    p.mis_takeoff_alt = g("MIS_TAKEOFF_ALT", p.mis_takeoff_alt);
-    p.rtl_return_alt = g("RTL_RETURN_ALT", p.rtl_return_alt);
-    p.nav_acc_rad = g("NAV_ACC_RAD", p.nav_acc_rad);
-    p.mpc_xy_cruise = g("MPC_XY_CRUISE", p.mpc_xy_cruise);
-    p.mpc_xy_vel_max = p.mpc_xy_vel_max.max(p.mpc_xy_cruise);
-    p.mpc_land_speed = g("MPC_LAND_SPEED", p.mpc_land_speed);
-    p.com_dl_loss_t = g("COM_DL_LOSS_T", p.com_dl_loss_t);
-    if let Some(a) = LinkLossAction::from_px4(g("NAV_DLL_ACT", -1.0) as i32) {
-        p.nav_dll_act = a;
-    }
-    p.gf_max_hor_dist = g("GF_MAX_HOR_DIST", p.gf_max_hor_dist);
-    p.gf_max_ver_dist = g("GF_MAX_VER_DIST", p.gf_max_ver_dist);
-    if let Some(a) = FenceAction::from_px4(g("GF_ACTION", -1.0) as i32) {
-        p.gf_action = a;
-    }
-    p.com_disarm_land = g("COM_DISARM_LAND", p.com_disarm_land);
-    p.cps_rate_min = g("CPS_RATE_MIN", p.cps_rate_min);
-    p.cps_rate_max = g("CPS_RATE_MAX", p.cps_rate_max);
-    p.cps_rate_ref = g("CPS_RATE_REF", p.cps_rate_ref);
-    p.cps_fixed_rate = g("CPS_MODE", 0.0) == 1.0;
-    if let Some(m) = MissionExecution::from_param(g("CPS_MIS_MODE", -1.0) as i32) {
-        p.cps_mis_mode = m;
+    for (d, v) in table.iter() {
+        if let Binding::Autopilot { get, set, .. } = d.bind {
+            if !holds(v, get(&p)) {
+                set(&mut p, v.as_f64());
+            }
+        }
     }
     p
 }
 
-/// Give the co-regulated controller's cyber law the table's `CPS_K_C` and
-/// `CPS_K_CP_POS` (thesis 4.1.1) where they differ from the gains it runs
-/// with (compared in f32, the table's precision, so that the file's gains
-/// are kept bit for bit until a value is set). Returns what changed.
+/// Give the co-regulated controller's cyber law the table's gains (the
+/// `Cyber` rows, thesis 4.1.1) where they differ from the gains it runs
+/// with; `file` holds the parameter file's gains, kept bit for bit until a
+/// different value is set. Returns what changed.
 pub(super) fn sync_cyber_gains(
     table: &ParamTable,
+    file: &CyberParams,
     cyber: &mut CyberController,
 ) -> Result<Vec<String>, String> {
-    let mut changed = Vec::new();
-    if let Some(k_c) = table.get("CPS_K_C") {
-        if cyber.k_c as f32 != k_c {
-            cyber.set_reference_gain(f64::from(k_c))?;
-            changed.push(format!("k_c = {k_c} 1/s"));
+    let mut gains = file.clone();
+    gains.k_c = cyber.k_c;
+    gains.k_cp = cyber.k_cp;
+    for (d, v) in table.iter() {
+        if let Binding::Cyber { get, set } = d.bind {
+            if !holds(v, get(&gains)) {
+                set(&mut gains, v.as_f64());
+            }
         }
     }
-    if let Some(k) = table.get("CPS_K_CP_POS") {
-        if cyber.k_cp[..3].iter().any(|g| *g as f32 != k) {
-            cyber.set_position_gains(f64::from(k))?;
-            changed.push(format!("k_cp (position) = {k} Hz/(m s)"));
-        }
+    let mut changed = Vec::new();
+    if gains.k_c != cyber.k_c {
+        cyber.set_reference_gain(gains.k_c)?;
+        changed.push(format!("k_c = {} 1/s", gains.k_c));
+    }
+    if gains.k_cp[..3] != cyber.k_cp[..3] {
+        cyber.set_position_gains(gains.k_cp[0])?;
+        changed.push(format!("k_cp (position) = {} Hz/(m s)", gains.k_cp[0]));
     }
     Ok(changed)
 }
 
 impl Vehicle {
-    /// Keep CPS_RATE_REF / CPS_MODE in step with a MAV_CMD_USER_1.
+    /// Keep the table (CPS_RATE_REF, CPS_MODE) in step with a MAV_CMD_USER_1
+    /// that set the rate reference: every autopilot row whose field the
+    /// command moved is set and broadcast.
     pub(super) fn mirror_rate_params(&mut self, hz: f64, fixed: bool) {
-        for (name, v) in [
-            ("CPS_RATE_REF", hz as f32),
-            ("CPS_MODE", if fixed { 1.0 } else { 0.0 }),
-        ] {
-            if let Some(i) = self.table.index_of(name) {
-                if self.table.get_index(i) != Some(v) && self.table.set_index(i, v).is_ok() {
-                    if let Some(m) = self.table.param_value(i) {
-                        self.broadcast(m);
+        let p = AutopilotParams {
+            cps_rate_ref: hz,
+            cps_fixed_rate: fixed,
+            ..self.ap_params.clone()
+        };
+        for i in 0..self.table.len() {
+            let (Some(d), Some(v)) = (self.table.spec(i), self.table.get_index(i)) else {
+                continue;
+            };
+            if let Binding::Autopilot { get, .. } = d.bind {
+                let want = get(&p);
+                if !holds(v, want) {
+                    let set = ParamValue::from_f64(d.ty, want)
+                        .map(|nv| self.table.set_index(i, nv).is_ok());
+                    if set == Some(true) {
+                        if let Some(m) = self.table.param_value(i) {
+                            self.broadcast(m);
+                        }
                     }
                 }
             }
@@ -137,6 +123,7 @@ impl Vehicle {
     }
 
     pub(super) fn param_changed(&mut self, c: ParamChange) {
+        let before = (self.ap_params.cps_rate_ref, self.ap_params.cps_fixed_rate);
         let new = bind_params(&self.table, &self.ap_params);
         match self.ap.set_params(new.clone()) {
             Ok(()) => self.ap_params = new,
@@ -147,10 +134,15 @@ impl Vehicle {
                 );
             }
         }
-        if c.name == "CPS_K_C" || c.name == "CPS_K_CP_POS" {
+        let cyber_row = self
+            .table
+            .spec(usize::from(c.index))
+            .is_some_and(|d| matches!(d.bind, Binding::Cyber { .. }));
+        if cyber_row {
             self.apply_cyber_gains();
         }
-        if c.name == "CPS_RATE_REF" || c.name == "CPS_MODE" {
+        let rate_ref = (self.ap_params.cps_rate_ref, self.ap_params.cps_fixed_rate);
+        if rate_ref != before {
             let x = *self.sim.state();
             let cmd = Command::SetRateReference {
                 hz: self.ap_params.cps_rate_ref,
@@ -177,7 +169,10 @@ impl Vehicle {
     /// PARAM_SET, a state file read at boot, or a cyber law rebuilt from the
     /// parameter file when leaving fixed-rate mode); announced when changed.
     pub(super) fn apply_cyber_gains(&mut self) {
-        match sync_cyber_gains(&self.table, &mut self.ctl.coregulated_mut().cyber) {
+        let Some(file) = self.params.cyber.clone() else {
+            return;
+        };
+        match sync_cyber_gains(&self.table, &file, &mut self.ctl.coregulated_mut().cyber) {
             Ok(changed) if !changed.is_empty() => {
                 let text = format!("Co-regulation gains: {}", changed.join(", "));
                 self.text(MavSeverity::MAV_SEVERITY_INFO, &text);
@@ -236,6 +231,7 @@ impl Vehicle {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::autopilot::MissionExecution;
     use crate::guidance::Reference;
     use crate::model::{Params, PhysState, Vec3};
 
@@ -259,10 +255,13 @@ mod tests {
     #[test]
     fn table_carries_the_file_gains_and_leaves_them_untouched() {
         let (t, cyber) = table();
-        assert_eq!(t.get("CPS_K_C"), Some(cyber.k_c as f32));
-        assert_eq!(t.get("CPS_K_CP_POS"), Some(cyber.k_cp[0] as f32));
+        assert_eq!(t.get("CPS_K_C"), Some(ParamValue::Real(cyber.k_c as f32)));
+        assert_eq!(
+            t.get("CPS_K_CP_POS"),
+            Some(ParamValue::Real(cyber.k_cp[0] as f32))
+        );
         let mut c = CyberController::new(&cyber, 30.0);
-        assert_eq!(sync_cyber_gains(&t, &mut c), Ok(vec![]));
+        assert_eq!(sync_cyber_gains(&t, &cyber, &mut c), Ok(vec![]));
         assert_eq!(c.k_c, cyber.k_c, "file gain kept bit for bit");
     }
 
@@ -275,12 +274,16 @@ mod tests {
         assert!((before - 30.251).abs() < 0.01, "{before}");
         t.set("CPS_K_CP_POS", 300.0).unwrap();
         t.set("CPS_K_C", 5.0).unwrap();
-        let changed = sync_cyber_gains(&t, &mut c).unwrap();
+        let changed = sync_cyber_gains(&t, &cyber, &mut c).unwrap();
         assert_eq!(changed.len(), 2, "{changed:?}");
         let after = settled_rate(&mut c);
         // 30 + 300 * 0.5 / 5 = 60 Hz.
         assert!((after - 60.0).abs() < 0.01, "{after}");
-        assert_eq!(sync_cyber_gains(&t, &mut c), Ok(vec![]), "idempotent");
+        assert_eq!(
+            sync_cyber_gains(&t, &cyber, &mut c),
+            Ok(vec![]),
+            "idempotent"
+        );
     }
 
     #[test]
@@ -295,5 +298,26 @@ mod tests {
         );
         assert!(t.set("CPS_MIS_MODE", 3.0).is_err(), "out of range");
         assert!(t.set("CPS_MIS_MODE", 1.5).is_err(), "not an integer");
+    }
+
+    #[test]
+    fn boot_defaults_come_from_the_vehicle_and_px4() {
+        let (t, cyber) = table();
+        assert_eq!(
+            t.get("CPS_RATE_REF"),
+            Some(ParamValue::Real(cyber.rate_ref as f32))
+        );
+        assert_eq!(t.get("MAV_SYS_ID"), Some(ParamValue::Int(1)));
+        assert_eq!(t.get("RTL_RETURN_ALT"), Some(ParamValue::Real(60.0)));
+        assert_eq!(t.get("NAV_DLL_ACT"), Some(ParamValue::Int(0)));
+        assert_eq!(t.get("MPC_XY_CRUISE"), Some(ParamValue::Real(5.0)));
+        let base = AutopilotParams::with_cyber(&cyber);
+        assert_eq!(
+            bind_params(&t, &base),
+            base,
+            "the boot table changes nothing"
+        );
+        let t2 = param_table(MavId::new(7, 1), &base, &cyber);
+        assert_eq!(t2.get("MAV_SYS_ID"), Some(ParamValue::Int(7)));
     }
 }

@@ -1,0 +1,189 @@
+//! Autopilot parameters: the struct the state machine reads, and the table
+//! ([`table::PARAMS`]) that gives every field its parameter name, type,
+//! default, range and unit. Where PX4 has the parameter, the field carries
+//! PX4's name and meaning, and the default is PX4's unless its row says why
+//! it differs (the Hummingbird is a 0.5 kg vehicle flying 1-10 m legs, and
+//! its thesis LQR tips over for position steps beyond about 2 m).
+
+mod actions;
+pub mod table;
+
+pub use actions::{FenceAction, LinkLossAction, MissionExecution};
+pub use table::{Binding, ParamDef, ParamType, PARAMS};
+
+use serde::Serialize;
+
+/// Tunables of the autopilot state machine (SI units; heights relative to
+/// home). Each field is bound to one row of [`PARAMS`], which holds its
+/// parameter name, default, range and meaning; [`Default`] takes every
+/// field from there.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AutopilotParams {
+    /// `MIS_TAKEOFF_ALT`, m: take-off height when none is given.
+    pub mis_takeoff_alt: f64,
+    /// `NAV_ACC_RAD`, m: horizontal acceptance radius of a waypoint that sets none.
+    pub nav_acc_rad: f64,
+    /// `NAV_MC_ALT_RAD`, m: vertical acceptance of waypoints and take-off.
+    pub nav_mc_alt_rad: f64,
+    /// `MPC_XY_CRUISE`, m/s: horizontal speed in missions, RTL and repositioning.
+    pub mpc_xy_cruise: f64,
+    /// `MPC_XY_VEL_MAX`, m/s: largest speed `ChangeSpeed` accepts.
+    pub mpc_xy_vel_max: f64,
+    /// `MPC_Z_VEL_MAX_UP`, m/s: climb speed (take-off, RTL climb).
+    pub mpc_z_vel_max_up: f64,
+    /// `MPC_Z_VEL_MAX_DN`, m/s: descent speed outside landing.
+    pub mpc_z_vel_max_dn: f64,
+    /// `MPC_LAND_SPEED`, m/s: descent speed when landing.
+    pub mpc_land_speed: f64,
+    /// `CPS_REF_ACC`, m/s^2: acceleration of the moving reference point
+    /// ("carrot"), and the per-axis acceleration bound of trajectory mode
+    /// (the `a_max` of thesis eq. 5.2).
+    pub carrot_accel: f64,
+    /// `CPS_REF_LEAD`, m: largest distance the moving reference may lead the vehicle.
+    pub carrot_lead: f64,
+    /// `RTL_RETURN_ALT`, m: RTL climbs to this height first (or stays higher).
+    pub rtl_return_alt: f64,
+    /// `COM_DISARM_LAND`, s: auto-disarm this long after touchdown (<= 0: never).
+    pub com_disarm_land: f64,
+    /// `COM_DISARM_PRFLT`, s: auto-disarm this long after arming if the
+    /// vehicle never takes off (<= 0: never).
+    pub com_disarm_prflt: f64,
+    /// `COM_DL_LOSS_T`, s: the data link counts as lost after this long
+    /// without a ground-station heartbeat.
+    pub com_dl_loss_t: f64,
+    /// `NAV_DLL_ACT`: action on data-link loss.
+    pub nav_dll_act: LinkLossAction,
+    /// `COM_OF_LOSS_T`, s: Offboard needs a setpoint younger than this to be
+    /// entered, and falls back to Hold when setpoints stop.
+    pub com_of_loss_t: f64,
+    /// `GF_MAX_HOR_DIST`, m: geofence radius around home (<= 0: off).
+    pub gf_max_hor_dist: f64,
+    /// `GF_MAX_VER_DIST`, m: geofence ceiling above home (<= 0: off).
+    pub gf_max_ver_dist: f64,
+    /// `GF_ACTION`: action on a fence breach.
+    pub gf_action: FenceAction,
+    /// `FD_FAIL_R` (in degrees there), rad: tilt beyond which an armed,
+    /// airborne vehicle counts as crashed (motors off).
+    pub fd_fail_tilt: f64,
+    /// `CPS_FD_IMPACT`, m/s^2: vertical deceleration between two control
+    /// instants that counts as a ground impact (only while descending faster
+    /// than 1 m/s).
+    pub fd_impact_decel: f64,
+    /// `CPS_RATE_REF`, Hz: control-rate reference at boot (thesis 4.3.2: 30 Hz).
+    pub cps_rate_ref: f64,
+    /// `CPS_MODE` = 1: at boot, run the fixed-rate DLQR at `cps_rate_ref`
+    /// instead of co-regulation.
+    pub cps_fixed_rate: bool,
+    /// `CPS_RATE_MIN`, Hz: lowest rate reference accepted.
+    pub cps_rate_min: f64,
+    /// `CPS_RATE_MAX`, Hz: highest rate reference accepted.
+    pub cps_rate_max: f64,
+    /// `CPS_MIS_MODE`: how missions fly their waypoints. Latched when a
+    /// mission starts (MISSION_START, MISSION mode, a restart or a resume);
+    /// a change while one flies applies at its next start.
+    pub cps_mis_mode: MissionExecution,
+}
+
+impl AutopilotParams {
+    /// Defaults, with the rate limits and reference of a `[cyber]` section.
+    pub fn with_cyber(cyber: &crate::model::CyberParams) -> Self {
+        AutopilotParams {
+            cps_rate_ref: cyber.rate_ref,
+            cps_rate_min: cyber.rate_min,
+            cps_rate_max: cyber.rate_max,
+            ..Default::default()
+        }
+    }
+
+    /// Check every value; the error names the parameter and the bad value.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("MIS_TAKEOFF_ALT", self.mis_takeoff_alt),
+            ("NAV_ACC_RAD", self.nav_acc_rad),
+            ("NAV_MC_ALT_RAD", self.nav_mc_alt_rad),
+            ("MPC_XY_CRUISE", self.mpc_xy_cruise),
+            ("MPC_XY_VEL_MAX", self.mpc_xy_vel_max),
+            ("MPC_Z_VEL_MAX_UP", self.mpc_z_vel_max_up),
+            ("MPC_Z_VEL_MAX_DN", self.mpc_z_vel_max_dn),
+            ("MPC_LAND_SPEED", self.mpc_land_speed),
+            ("CPS_REF_ACC", self.carrot_accel),
+            ("CPS_REF_LEAD", self.carrot_lead),
+            ("COM_DL_LOSS_T", self.com_dl_loss_t),
+            ("COM_OF_LOSS_T", self.com_of_loss_t),
+            ("FD_FAIL_R", self.fd_fail_tilt),
+            ("CPS_FD_IMPACT", self.fd_impact_decel),
+            ("CPS_RATE_MIN", self.cps_rate_min),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} = {v}: must be finite and positive"));
+            }
+        }
+        let finite = [
+            ("RTL_RETURN_ALT", self.rtl_return_alt),
+            ("COM_DISARM_LAND", self.com_disarm_land),
+            ("COM_DISARM_PRFLT", self.com_disarm_prflt),
+            ("GF_MAX_HOR_DIST", self.gf_max_hor_dist),
+            ("GF_MAX_VER_DIST", self.gf_max_ver_dist),
+            ("CPS_RATE_MAX", self.cps_rate_max),
+            ("CPS_RATE_REF", self.cps_rate_ref),
+        ];
+        for (name, v) in finite {
+            if !v.is_finite() {
+                return Err(format!("{name} = {v}: must be finite"));
+            }
+        }
+        if self.cps_rate_max < self.cps_rate_min {
+            return Err(format!(
+                "CPS_RATE_MAX = {} is below CPS_RATE_MIN = {}",
+                self.cps_rate_max, self.cps_rate_min
+            ));
+        }
+        if !(self.cps_rate_min..=self.cps_rate_max).contains(&self.cps_rate_ref) {
+            return Err(format!(
+                "CPS_RATE_REF = {} Hz is outside [{}, {}] Hz",
+                self.cps_rate_ref, self.cps_rate_min, self.cps_rate_max
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_bad_values_are_named() {
+        assert_eq!(AutopilotParams::default().validate(), Ok(()));
+        let p = AutopilotParams {
+            mpc_xy_cruise: f64::NAN,
+            ..Default::default()
+        };
+        assert!(p.validate().unwrap_err().contains("MPC_XY_CRUISE"));
+        let p = AutopilotParams {
+            cps_rate_ref: 5000.0,
+            ..Default::default()
+        };
+        assert!(p.validate().unwrap_err().contains("CPS_RATE_REF"));
+    }
+
+    #[test]
+    fn px4_enums_decode() {
+        assert_eq!(
+            LinkLossAction::from_px4(2),
+            Some(LinkLossAction::ReturnToLaunch)
+        );
+        assert_eq!(LinkLossAction::from_px4(4), None);
+        assert_eq!(FenceAction::from_px4(5), Some(FenceAction::Land));
+        assert_eq!(FenceAction::from_px4(9), None);
+        for m in [
+            MissionExecution::Reach,
+            MissionExecution::Timed,
+            MissionExecution::Trajectory,
+        ] {
+            assert_eq!(MissionExecution::from_param(m.param() as i32), Some(m));
+        }
+        assert_eq!(MissionExecution::from_param(3), None);
+    }
+}
