@@ -34,9 +34,10 @@ fn num(t: &ParamTable, name: &str) -> Option<f64> {
     t.get(name).map(ParamValue::as_f64)
 }
 
-/// PARAM_SET of an INT32, the integer's bytes in the float.
-fn set_int(name: &str, v: i32) -> MavMessage {
-    let (param_value, param_type) = ParamValue::Int(v).to_wire();
+/// PARAM_SET of `v` with its type, as MAVSDK sends it (an INT32 as the
+/// integer's bytes in the float).
+fn set_value(name: &str, v: ParamValue) -> MavMessage {
+    let (param_value, param_type) = v.to_wire();
     MavMessage::PARAM_SET(PARAM_SET_DATA {
         param_value,
         target_system: 1,
@@ -46,14 +47,12 @@ fn set_int(name: &str, v: i32) -> MavMessage {
     })
 }
 
+fn set_int(name: &str, v: i32) -> MavMessage {
+    set_value(name, ParamValue::Int(v))
+}
+
 fn set_msg(name: &str, v: f32) -> MavMessage {
-    MavMessage::PARAM_SET(PARAM_SET_DATA {
-        param_value: v,
-        target_system: 1,
-        target_component: 1,
-        param_id: encode_char_array(name),
-        param_type: MavParamType::MAV_PARAM_TYPE_REAL32,
-    })
+    set_value(name, ParamValue::Real(v))
 }
 
 fn read_msg(raw: [u8; 16], index: i16) -> MavMessage {
