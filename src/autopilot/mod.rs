@@ -90,6 +90,7 @@
 
 pub mod carrot;
 pub mod gate;
+pub mod geofence;
 mod machine;
 pub mod params;
 pub mod types;

@@ -1,6 +1,7 @@
 //! Mission transfers and execution as the flight thread sees them: protocol
 //! events, conversion to autopilot items, MISSION_CURRENT and autopilot events.
 
+use crate::autopilot::geofence::Zone;
 use crate::autopilot::{
     Command, Event, EventKind, MissionItem as ApItem, MissionMode as ApMissionMode,
     MissionState as ApMissionState, NavItem, Severity,
@@ -73,7 +74,43 @@ impl Vehicle {
                     &format!("Mission upload failed: {reason}"),
                 );
             }
+            MissionEvent::PlanReplaced {
+                mission_type,
+                items,
+            } => self.plan_replaced(mission_type, &items),
             MissionEvent::Notice(n) => self.text(MavSeverity::MAV_SEVERITY_NOTICE, &n),
+        }
+    }
+
+    /// A plan position in the local ENU frame (flat earth around home,
+    /// [`GeoOrigin::to_local`]); relative altitudes are above home.
+    fn local_of(&self, p: &ItemPosition) -> Vec3 {
+        let home = self.ap.home();
+        match *p {
+            ItemPosition::Global {
+                lat_deg,
+                lon_deg,
+                alt_m,
+                relative_to_home,
+            } => {
+                let mut v = self.origin.to_local(lat_deg, lon_deg, self.origin.alt_m);
+                v.z = if relative_to_home {
+                    home.z + alt_m
+                } else {
+                    alt_m - self.origin.alt_m
+                };
+                v
+            }
+            ItemPosition::LocalNed {
+                north_m,
+                east_m,
+                down_m,
+            } => Vec3::new(east_m, north_m, -down_m),
+            ItemPosition::LocalEnu {
+                east_m,
+                north_m,
+                up_m,
+            } => Vec3::new(east_m, north_m, up_m),
         }
     }
 
@@ -83,34 +120,7 @@ impl Vehicle {
     /// are left out; the seqs of the others are kept.
     pub(super) fn convert_mission(&self, items: &[mp::MissionItem]) -> Vec<ApItem> {
         let home = self.ap.home();
-        let local = |p: &ItemPosition| -> Vec3 {
-            match *p {
-                ItemPosition::Global {
-                    lat_deg,
-                    lon_deg,
-                    alt_m,
-                    relative_to_home,
-                } => {
-                    let mut v = self.origin.to_local(lat_deg, lon_deg, self.origin.alt_m);
-                    v.z = if relative_to_home {
-                        home.z + alt_m
-                    } else {
-                        alt_m - self.origin.alt_m
-                    };
-                    v
-                }
-                ItemPosition::LocalNed {
-                    north_m,
-                    east_m,
-                    down_m,
-                } => Vec3::new(east_m, north_m, -down_m),
-                ItemPosition::LocalEnu {
-                    east_m,
-                    north_m,
-                    up_m,
-                } => Vec3::new(east_m, north_m, up_m),
-            }
-        };
+        let local = |p: &ItemPosition| self.local_of(p);
         let is_here = |p: &ItemPosition| match *p {
             ItemPosition::Global {
                 lat_deg, lon_deg, ..
@@ -162,6 +172,8 @@ impl Vehicle {
                     Some(seq) => NavItem::SetCurrent { seq },
                     None => continue,
                 },
+                // Flown once the autopilot's mission knows jumps.
+                ItemAction::Jump { .. } => continue,
                 ItemAction::ControlRate(req) => NavItem::SetRateReference {
                     hz: req.rate_ref_hz.map(f64::from).unwrap_or(self.rate_ref.0),
                     fixed_rate: req
@@ -173,6 +185,66 @@ impl Vehicle {
             out.push(ApItem { seq: it.seq, item });
         }
         out
+    }
+
+    /// The zones of a fence plan in the local frame: each polygon is a run
+    /// of `param1` vertices (checked by `mp::validate_plan`), each circle
+    /// one item with its radius in param1.
+    pub(super) fn fence_zones(&self, items: &[mp::MissionItem]) -> Vec<Zone> {
+        let east_north = |it: &mp::MissionItem| {
+            let p = self.local_position(it);
+            (p.x, p.y)
+        };
+        let mut zones = Vec::new();
+        let mut i = 0;
+        while i < items.len() {
+            let it = &items[i];
+            match it.command {
+                mp::cmd::FENCE_POLYGON_VERTEX_INCLUSION
+                | mp::cmd::FENCE_POLYGON_VERTEX_EXCLUSION => {
+                    let n = (it.params[0] as usize).max(1).min(items.len() - i);
+                    zones.push(Zone::Polygon {
+                        vertices: items[i..i + n].iter().map(east_north).collect(),
+                        inclusion: it.command == mp::cmd::FENCE_POLYGON_VERTEX_INCLUSION,
+                    });
+                    i += n;
+                }
+                mp::cmd::FENCE_CIRCLE_INCLUSION | mp::cmd::FENCE_CIRCLE_EXCLUSION => {
+                    zones.push(Zone::Circle {
+                        center: east_north(it),
+                        radius: it.params[0] as f64,
+                        inclusion: it.command == mp::cmd::FENCE_CIRCLE_INCLUSION,
+                    });
+                    i += 1;
+                }
+                // The fence return point: PX4 flies there on a breach with
+                // GF_ACTION = RTL only in fixed-wing; kept, not used.
+                _ => i += 1,
+            }
+        }
+        zones
+    }
+
+    /// The local position of a position item (altitudes relative to home).
+    fn local_position(&self, it: &mp::MissionItem) -> Vec3 {
+        match it.position() {
+            Some(p) => self.local_of(&p),
+            None => Vec3::new(f64::NAN, f64::NAN, f64::NAN),
+        }
+    }
+
+    /// A new geofence or rally plan (empty: cleared), said in a STATUSTEXT.
+    pub(super) fn plan_replaced(&mut self, t: MavMissionType, items: &[mp::MissionItem]) {
+        let what = mp::plan_name(t);
+        let text = if items.is_empty() {
+            format!("{what} cleared")
+        } else if t == MavMissionType::MAV_MISSION_TYPE_FENCE {
+            let zones = self.fence_zones(items);
+            format!("{what} stored: {} items, {} zones", items.len(), zones.len())
+        } else {
+            format!("{what} stored: {} items", items.len())
+        };
+        self.text(MavSeverity::MAV_SEVERITY_INFO, &text);
     }
 
     /// Copy the autopilot's mission progress into the store; send

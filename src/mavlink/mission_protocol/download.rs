@@ -3,7 +3,7 @@
 
 use super::super::dialect::{MavMessage, MavMissionResult, MavMissionType, MISSION_COUNT_DATA};
 use super::super::{Dest, MavId, Outgoing};
-use super::{Download, MissionLink, MissionOutput, MissionStore, Transfer, MISSION};
+use super::{kept, Download, MissionLink, MissionOutput, MissionStore, Transfer, MISSION};
 
 impl MissionLink {
     #[allow(clippy::too_many_arguments)]
@@ -17,28 +17,40 @@ impl MissionLink {
         store: &MissionStore,
         out: &mut MissionOutput,
     ) {
-        if mission_type != MISSION {
+        if !kept(mission_type) {
             Self::refuse_type(out, from, mission_type);
             return;
         }
         let items = match &mut self.transfer {
             Transfer::Receiving(_) => return, // not meaningful during an upload
-            Transfer::Sending(d) if d.partner == from => {
+            Transfer::Sending(d) if d.partner == from && d.mission_type == mission_type => {
                 d.last_rx = now_s;
                 d.items.clone()
             }
             Transfer::Sending(_) => {
-                Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, MISSION, 0);
+                Self::ack(
+                    out,
+                    from,
+                    MavMissionResult::MAV_MISSION_ERROR,
+                    mission_type,
+                    0,
+                );
                 return;
             }
-            Transfer::Idle => store.items().clone(),
+            Transfer::Idle => store.plan_items(mission_type).clone(),
+        };
+        // Only the mission has a current item.
+        let current = if mission_type == MISSION {
+            store.current_seq()
+        } else {
+            u16::MAX
         };
         match items.get(seq as usize) {
             Some(it) => {
                 let msg = if is_int {
-                    MavMessage::MISSION_ITEM_INT(it.to_int_msg(from, store.current_seq()))
+                    MavMessage::MISSION_ITEM_INT(it.to_int_msg(from, current))
                 } else {
-                    MavMessage::MISSION_ITEM(it.to_float_msg(from, store.current_seq()))
+                    MavMessage::MISSION_ITEM(it.to_float_msg(from, current))
                 };
                 out.send.push(Outgoing {
                     dest: Dest::Peer(from),
@@ -48,6 +60,7 @@ impl MissionLink {
                     // PX4 lets a client start a download with a request.
                     self.transfer = Transfer::Sending(Download {
                         partner: from,
+                        mission_type,
                         items,
                         last_rx: now_s,
                     });
@@ -59,7 +72,7 @@ impl MissionLink {
                     out,
                     from,
                     MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-                    MISSION,
+                    mission_type,
                     0,
                 );
             }
@@ -74,30 +87,42 @@ impl MissionLink {
         store: &MissionStore,
         out: &mut MissionOutput,
     ) {
-        if mission_type != MISSION {
+        if !kept(mission_type) {
             Self::refuse_type(out, from, mission_type);
             return;
         }
         match &self.transfer {
             Transfer::Receiving(_) => {
-                Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, MISSION, 0);
+                Self::ack(
+                    out,
+                    from,
+                    MavMissionResult::MAV_MISSION_ERROR,
+                    mission_type,
+                    0,
+                );
                 return;
             }
             Transfer::Sending(d) if d.partner != from => {
-                Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, MISSION, 0);
+                Self::ack(
+                    out,
+                    from,
+                    MavMissionResult::MAV_MISSION_ERROR,
+                    mission_type,
+                    0,
+                );
                 return;
             }
             _ => {}
         }
-        let items = store.items().clone();
+        let items = store.plan_items(mission_type).clone();
         out.send.push(Outgoing {
             dest: Dest::Peer(from),
             msg: MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
                 count: items.len() as u16,
                 target_system: from.system,
                 target_component: from.component,
-                mission_type: MISSION,
-                opaque_id: store.opaque_id(),
+                mission_type,
+                opaque_id: store.plan_opaque_id(mission_type),
             }),
         });
         self.transfer = if items.is_empty() {
@@ -105,6 +130,7 @@ impl MissionLink {
         } else {
             Transfer::Sending(Download {
                 partner: from,
+                mission_type,
                 items,
                 last_rx: now_s,
             })

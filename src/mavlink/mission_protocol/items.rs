@@ -1,12 +1,13 @@
 //! Mission items: the protocol-neutral [`MissionItem`], its conversion from
-//! and to MISSION_ITEM(_INT), the opaque mission id, validation with the
-//! specific MAV_MISSION_RESULT, and the typed [`ItemAction`] the autopilot flies.
+//! and to MISSION_ITEM(_INT), the opaque mission id, and the raw parse of an
+//! item rust-mavlink cannot decode. Validation is in `validate`, the typed
+//! action the autopilot flies in `action`.
 
 use super::super::dialect::{
-    MavCmd, MavFrame, MavMissionResult, MavMissionType, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
+    MavCmd, MavFrame, MavMissionType, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
 };
 use super::super::MavId;
-use super::{cmd, frame, RATE_REF_MAX_HZ, RATE_REF_MIN_HZ};
+use super::frame;
 
 /// The x/y fields of an item exactly as they arrived, so that a download in
 /// the same encoding is bit-exact.
@@ -115,7 +116,7 @@ pub enum ItemPosition {
     },
 }
 
-fn is_global(frame: u8) -> bool {
+pub(super) fn is_global(frame: u8) -> bool {
     matches!(
         frame,
         frame::GLOBAL
@@ -125,7 +126,7 @@ fn is_global(frame: u8) -> bool {
     )
 }
 
-fn is_local(frame: u8) -> bool {
+pub(super) fn is_local(frame: u8) -> bool {
     matches!(frame, frame::LOCAL_NED | frame::LOCAL_ENU)
 }
 
@@ -334,20 +335,12 @@ impl MissionItem {
     }
 }
 
-/// MAV_CMD for a stored command. Only validated commands are stored, so the
+/// MAV_CMD for a stored command. Only catalogued commands are stored, so the
 /// fallback is never reached in practice; it keeps the encoder total.
 fn mav_cmd(c: u16) -> MavCmd {
-    match c {
-        cmd::NAV_WAYPOINT => MavCmd::MAV_CMD_NAV_WAYPOINT,
-        cmd::NAV_RETURN_TO_LAUNCH => MavCmd::MAV_CMD_NAV_RETURN_TO_LAUNCH,
-        cmd::NAV_LAND => MavCmd::MAV_CMD_NAV_LAND,
-        cmd::NAV_TAKEOFF => MavCmd::MAV_CMD_NAV_TAKEOFF,
-        cmd::NAV_DELAY => MavCmd::MAV_CMD_NAV_DELAY,
-        cmd::DO_CHANGE_SPEED => MavCmd::MAV_CMD_DO_CHANGE_SPEED,
-        cmd::DO_SET_MISSION_CURRENT => MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT,
-        cmd::USER_1_CONTROL_RATE => MavCmd::MAV_CMD_USER_1,
-        _ => MavCmd::MAV_CMD_NAV_WAYPOINT,
-    }
+    super::catalog::lookup(c)
+        .map(|e| e.mav)
+        .unwrap_or(MavCmd::MAV_CMD_NAV_WAYPOINT)
 }
 
 /// MAV_FRAME for a stored frame (validated items only use 0..=6).
@@ -422,332 +415,6 @@ pub fn mission_opaque_id(items: &[MissionItem]) -> u32 {
     match crc.finish() {
         0 => 1,
         v => v,
-    }
-}
-
-fn nan_or(v: f32, ok: impl Fn(f32) -> bool) -> bool {
-    v.is_nan() || (v.is_finite() && ok(v))
-}
-
-pub(super) fn is_integer(v: f32) -> bool {
-    v.is_finite() && v.fract() == 0.0
-}
-
-/// Largest |coordinate| accepted in a local frame, m (1000 km): anything
-/// larger is a unit error, not a mission.
-const MAX_LOCAL_M: f64 = 1.0e6;
-/// Largest |altitude| accepted, m.
-const MAX_ALT_M: f32 = 1.0e5;
-/// Largest speed accepted in DO_CHANGE_SPEED, m/s.
-const MAX_SPEED_M_S: f32 = 100.0;
-
-/// Validate one item of a mission of `count` items; `Err` carries the
-/// specific MAV_MISSION_RESULT and a human-readable reason (for STATUSTEXT).
-///
-/// Rules: supported commands are those in [`cmd`] (others: UNSUPPORTED);
-/// position items (WAYPOINT, TAKEOFF, LAND) need a global or local frame,
-/// the others accept any of frames 0..=6 and ignore x/y; NaN in a parameter
-/// the command uses means "keep current / default"; infinities, negative
-/// times or radii, out-of-range latitude/longitude (INVALID_PARAM5_X /
-/// INVALID_PARAM6_Y) and non-finite altitudes (INVALID_PARAM7) are refused.
-pub fn validate_item(it: &MissionItem, count: u16) -> Result<(), (MavMissionResult, String)> {
-    use MavMissionResult as R;
-    let c = it.command;
-    let bad = |r: R, what: &str| Err((r, format!("item {} (cmd {}): {}", it.seq, c, what)));
-    if it.mission_type != MavMissionType::MAV_MISSION_TYPE_MISSION as u8 {
-        return bad(
-            R::MAV_MISSION_UNSUPPORTED,
-            "only mission_type MISSION is supported",
-        );
-    }
-    if it.frame > frame::GLOBAL_RELATIVE_ALT_INT {
-        return bad(R::MAV_MISSION_UNSUPPORTED_FRAME, "frame not supported");
-    }
-    let p = it.params;
-    let positional = matches!(c, cmd::NAV_WAYPOINT | cmd::NAV_TAKEOFF | cmd::NAV_LAND);
-    match c {
-        cmd::NAV_WAYPOINT => {
-            if !nan_or(p[0], |v| v >= 0.0) {
-                return bad(R::MAV_MISSION_INVALID_PARAM1, "hold time must be >= 0 s");
-            }
-            if !nan_or(p[1], |v| v >= 0.0) {
-                return bad(
-                    R::MAV_MISSION_INVALID_PARAM2,
-                    "acceptance radius must be >= 0 m",
-                );
-            }
-            if !nan_or(p[3], |_| true) {
-                return bad(R::MAV_MISSION_INVALID_PARAM4, "yaw must be finite or NaN");
-            }
-        }
-        cmd::NAV_TAKEOFF | cmd::NAV_LAND => {
-            if !nan_or(p[3], |_| true) {
-                return bad(R::MAV_MISSION_INVALID_PARAM4, "yaw must be finite or NaN");
-            }
-        }
-        cmd::NAV_RETURN_TO_LAUNCH => {}
-        cmd::NAV_DELAY => {
-            if !(p[0].is_finite() && p[0] >= 0.0) {
-                return bad(
-                    R::MAV_MISSION_INVALID_PARAM1,
-                    "delay must be a finite number of seconds >= 0 (time-of-day delays are not supported)",
-                );
-            }
-        }
-        cmd::DO_CHANGE_SPEED => {
-            if !nan_or(p[0], |v| is_integer(v) && (0.0..=3.0).contains(&v)) {
-                return bad(R::MAV_MISSION_INVALID_PARAM1, "speed type must be 0..3");
-            }
-            if !nan_or(p[1], |v| {
-                v == -1.0 || v == -2.0 || (0.0..=MAX_SPEED_M_S).contains(&v)
-            }) {
-                return bad(
-                    R::MAV_MISSION_INVALID_PARAM2,
-                    "speed must be 0..100 m/s, -1 (no change) or -2 (default)",
-                );
-            }
-        }
-        cmd::DO_SET_MISSION_CURRENT => {
-            if !nan_or(p[0], |v| {
-                v == -1.0 || (is_integer(v) && v >= 0.0 && v < count as f32)
-            }) {
-                return bad(
-                    R::MAV_MISSION_INVALID_PARAM1,
-                    "target seq must be -1 or an item of this mission",
-                );
-            }
-            if !nan_or(p[1], |v| v == 0.0 || v == 1.0) {
-                return bad(R::MAV_MISSION_INVALID_PARAM2, "reset must be 0 or 1");
-            }
-        }
-        cmd::USER_1_CONTROL_RATE => match parse_control_rate(p[0], p[1]) {
-            Ok(_) => {}
-            Err(e @ ControlRateError::RateOutOfRange(_)) => {
-                return bad(R::MAV_MISSION_INVALID_PARAM1, &e.to_string())
-            }
-            Err(e @ ControlRateError::BadMode(_)) => {
-                return bad(R::MAV_MISSION_INVALID_PARAM2, &e.to_string())
-            }
-        },
-        _ => return bad(R::MAV_MISSION_UNSUPPORTED, "command not supported"),
-    }
-    if positional {
-        if !(is_global(it.frame) || is_local(it.frame)) {
-            return bad(
-                R::MAV_MISSION_UNSUPPORTED_FRAME,
-                "position items need a global or local frame",
-            );
-        }
-        let (x, y) = it.xy_f64();
-        if is_global(it.frame) {
-            if !(x.is_finite() && (-90.0..=90.0).contains(&x)) {
-                return bad(
-                    R::MAV_MISSION_INVALID_PARAM5_X,
-                    "latitude must lie in [-90, 90] deg",
-                );
-            }
-            if !(y.is_finite() && (-180.0..=180.0).contains(&y)) {
-                return bad(
-                    R::MAV_MISSION_INVALID_PARAM6_Y,
-                    "longitude must lie in [-180, 180] deg",
-                );
-            }
-        } else {
-            if !(x.is_finite() && x.abs() <= MAX_LOCAL_M) {
-                return bad(
-                    R::MAV_MISSION_INVALID_PARAM5_X,
-                    "local x must be finite and within 1000 km",
-                );
-            }
-            if !(y.is_finite() && y.abs() <= MAX_LOCAL_M) {
-                return bad(
-                    R::MAV_MISSION_INVALID_PARAM6_Y,
-                    "local y must be finite and within 1000 km",
-                );
-            }
-        }
-        // A landing altitude is the ground: NaN ("here") is fine for LAND.
-        let z_ok = if c == cmd::NAV_LAND {
-            nan_or(it.z, |v| v.abs() <= MAX_ALT_M)
-        } else {
-            it.z.is_finite() && it.z.abs() <= MAX_ALT_M
-        };
-        if !z_ok {
-            return bad(
-                R::MAV_MISSION_INVALID_PARAM7,
-                "altitude must be finite and within 100 km",
-            );
-        }
-    }
-    Ok(())
-}
-
-/// How the control rate is chosen (DESIGN.md section 4; `MAV_CMD_USER_1`
-/// param2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ControlRateMode {
-    /// 0: co-regulated, the rate is a state with its own control law
-    /// (thesis 4.1.1) and the reference pulls it towards `rate_ref_hz`.
-    CoRegulated,
-    /// 1: fixed-rate DLQR at the reference rate.
-    FixedRate,
-}
-
-/// A parsed `MAV_CMD_USER_1` (31010), as a COMMAND_LONG or a mission item;
-/// `None` fields were NaN and keep the current setting.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ControlRateRequest {
-    /// New rate reference x_c,ref in Hz, within [1, 1000].
-    pub rate_ref_hz: Option<f32>,
-    /// New mode.
-    pub mode: Option<ControlRateMode>,
-}
-
-/// Why a `MAV_CMD_USER_1` was refused.
-#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-pub enum ControlRateError {
-    /// param1 outside [1, 1000] Hz or infinite.
-    #[error("control-rate reference {0} Hz is outside [1, 1000] Hz")]
-    RateOutOfRange(f32),
-    /// param2 not 0 (co-regulated) or 1 (fixed rate).
-    #[error("control-rate mode {0} is neither 0 (co-regulated) nor 1 (fixed rate)")]
-    BadMode(f32),
-}
-
-/// Parse the parameters of `MAV_CMD_USER_1`: param1 the rate reference in
-/// Hz (NaN keeps the current one), param2 the mode (NaN keeps it). Shared by
-/// the mission validator and the command protocol so both refuse the same
-/// values.
-pub fn parse_control_rate(
-    param1: f32,
-    param2: f32,
-) -> Result<ControlRateRequest, ControlRateError> {
-    let rate_ref_hz = if param1.is_nan() {
-        None
-    } else if (RATE_REF_MIN_HZ..=RATE_REF_MAX_HZ).contains(&param1) {
-        Some(param1)
-    } else {
-        return Err(ControlRateError::RateOutOfRange(param1));
-    };
-    let mode = match param2 {
-        v if v.is_nan() => None,
-        0.0 => Some(ControlRateMode::CoRegulated),
-        1.0 => Some(ControlRateMode::FixedRate),
-        v => return Err(ControlRateError::BadMode(v)),
-    };
-    Ok(ControlRateRequest { rate_ref_hz, mode })
-}
-
-/// DO_CHANGE_SPEED's speed (param2).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum SpeedChange {
-    /// NaN or -1: no change.
-    Keep,
-    /// -2: back to the default (MPC_XY_CRUISE).
-    Default,
-    /// A speed in m/s.
-    Set(f32),
-}
-
-/// What a validated item asks the autopilot to do, NaNs already turned into
-/// `None` ("keep current / use the default").
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ItemAction {
-    /// Fly to `target`, hold there `hold_s` seconds; `acceptance_radius_m`
-    /// `None` (NaN or 0, as QGC writes) means "use NAV_ACC_RAD".
-    Waypoint {
-        /// Where.
-        target: ItemPosition,
-        /// Hold time, s (NaN -> 0).
-        hold_s: f32,
-        /// Acceptance radius, m.
-        acceptance_radius_m: Option<f32>,
-        /// Yaw, degrees (NaN -> keep heading).
-        yaw_deg: Option<f32>,
-    },
-    /// Take off to `target`'s altitude. Latitude/longitude 0/0 is what many
-    /// scripts send for "here"; the autopilot decides.
-    Takeoff {
-        /// Where (altitude is the take-off altitude).
-        target: ItemPosition,
-        /// Yaw, degrees.
-        yaw_deg: Option<f32>,
-    },
-    /// Land at `target` (altitude NaN: the ground wherever it is).
-    Land {
-        /// Where.
-        target: ItemPosition,
-        /// Yaw, degrees.
-        yaw_deg: Option<f32>,
-    },
-    /// Return to launch and land.
-    ReturnToLaunch,
-    /// Wait this long, s.
-    Delay {
-        /// Seconds.
-        seconds: f32,
-    },
-    /// Change the speed.
-    ChangeSpeed {
-        /// 0 airspeed, 1 ground speed, 2 climb, 3 descent (NaN -> None).
-        speed_type: Option<u8>,
-        /// The speed.
-        speed: SpeedChange,
-    },
-    /// Continue at another item.
-    SetCurrent {
-        /// The seq (None: -1/NaN, stay).
-        seq: Option<u16>,
-        /// Reset the mission's progress.
-        reset: bool,
-    },
-    /// Set the control-rate reference and/or mode from here on.
-    ControlRate(ControlRateRequest),
-}
-
-fn opt(v: f32) -> Option<f32> {
-    (!v.is_nan()).then_some(v)
-}
-
-impl MissionItem {
-    /// The typed action of a valid item (`None` if the item would not pass
-    /// [`validate_item`], e.g. an unsupported command).
-    pub fn action(&self) -> Option<ItemAction> {
-        let p = self.params;
-        Some(match self.command {
-            cmd::NAV_WAYPOINT => ItemAction::Waypoint {
-                target: self.position()?,
-                hold_s: opt(p[0]).unwrap_or(0.0),
-                acceptance_radius_m: opt(p[1]).filter(|r| *r > 0.0),
-                yaw_deg: opt(p[3]),
-            },
-            cmd::NAV_TAKEOFF => ItemAction::Takeoff {
-                target: self.position()?,
-                yaw_deg: opt(p[3]),
-            },
-            cmd::NAV_LAND => ItemAction::Land {
-                target: self.position()?,
-                yaw_deg: opt(p[3]),
-            },
-            cmd::NAV_RETURN_TO_LAUNCH => ItemAction::ReturnToLaunch,
-            cmd::NAV_DELAY => ItemAction::Delay { seconds: p[0] },
-            cmd::DO_CHANGE_SPEED => ItemAction::ChangeSpeed {
-                speed_type: opt(p[0]).map(|t| t as u8),
-                speed: match p[1] {
-                    v if v.is_nan() || v == -1.0 => SpeedChange::Keep,
-                    -2.0 => SpeedChange::Default,
-                    v => SpeedChange::Set(v),
-                },
-            },
-            cmd::DO_SET_MISSION_CURRENT => ItemAction::SetCurrent {
-                seq: opt(p[0]).filter(|s| *s >= 0.0).map(|s| s as u16),
-                reset: p[1] == 1.0,
-            },
-            cmd::USER_1_CONTROL_RATE => {
-                ItemAction::ControlRate(parse_control_rate(p[0], p[1]).ok()?)
-            }
-            _ => return None,
-        })
     }
 }
 

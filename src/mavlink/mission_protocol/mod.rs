@@ -35,15 +35,20 @@
 // scripts and MAVSDK send: speaking them is the point of this module.
 #![allow(deprecated)]
 
+mod action;
+pub mod catalog;
 mod download;
 mod items;
 mod store;
 #[cfg(test)]
 mod tests;
 mod upload;
+mod validate;
 
+pub use action::*;
 pub use items::*;
 pub use store::*;
+pub use validate::*;
 
 use std::sync::Arc;
 
@@ -74,7 +79,8 @@ pub const RATE_REF_MIN_HZ: f32 = 1.0;
 /// (x_c,max = 1000 Hz, the thesis' fastest control task).
 pub const RATE_REF_MAX_HZ: f32 = 1000.0;
 
-/// MAV_CMD numbers of the mission items the vehicle flies.
+/// MAV_CMD numbers of the plan items the vehicle acts on (the whole list of
+/// accepted commands is [`catalog::CATALOG`]).
 pub mod cmd {
     /// Fly to a position; p1 hold time s, p2 acceptance radius m, p4 yaw deg.
     pub const NAV_WAYPOINT: u16 = 16;
@@ -94,6 +100,28 @@ pub mod cmd {
     /// reference in Hz within [1, 1000] (NaN keeps the current one), p2 mode,
     /// 0 co-regulated (thesis 4.1.1) or 1 fixed-rate DLQR at p1.
     pub const USER_1_CONTROL_RATE: u16 = 31010;
+    /// Hold at the position until the mission is moved on; p4 yaw deg.
+    pub const NAV_LOITER_UNLIM: u16 = 17;
+    /// Hold at the position p1 seconds (PX4: a waypoint with a hold time).
+    pub const NAV_LOITER_TIME: u16 = 19;
+    /// Reach the position's altitude, then continue.
+    pub const NAV_LOITER_TO_ALT: u16 = 31;
+    /// VTOL take-off: a multicopter takes off as with NAV_TAKEOFF.
+    pub const NAV_VTOL_TAKEOFF: u16 = 84;
+    /// VTOL land: a multicopter lands as with NAV_LAND.
+    pub const NAV_VTOL_LAND: u16 = 85;
+    /// p1 target seq, p2 repeat count (-1: forever).
+    pub const DO_JUMP: u16 = 177;
+    /// Fence polygon vertex, allowed inside; p1 vertex count.
+    pub const FENCE_POLYGON_VERTEX_INCLUSION: u16 = 5001;
+    /// Fence polygon vertex, forbidden inside; p1 vertex count.
+    pub const FENCE_POLYGON_VERTEX_EXCLUSION: u16 = 5002;
+    /// Fence circle, allowed inside; p1 radius m.
+    pub const FENCE_CIRCLE_INCLUSION: u16 = 5003;
+    /// Fence circle, forbidden inside; p1 radius m.
+    pub const FENCE_CIRCLE_EXCLUSION: u16 = 5004;
+    /// A rally point (safe landing place for RTL).
+    pub const NAV_RALLY_POINT: u16 = 5100;
 }
 
 /// MAV_FRAME numbers the vehicle accepts in mission items.
@@ -128,6 +156,14 @@ pub enum MissionEvent {
     },
     /// The mission was cleared (MISSION_CLEAR_ALL or a MISSION_COUNT of 0).
     Cleared,
+    /// The geofence or the rally points were replaced by a complete, valid
+    /// upload, or cleared (`items` empty).
+    PlanReplaced {
+        /// MAV_MISSION_TYPE_FENCE or MAV_MISSION_TYPE_RALLY.
+        mission_type: MavMissionType,
+        /// The new plan.
+        items: Arc<Vec<MissionItem>>,
+    },
     /// The current item was changed by the ground (MISSION_SET_CURRENT or
     /// DO_SET_MISSION_CURRENT); `reset` asks to restart a completed mission.
     SetCurrent {
@@ -160,6 +196,8 @@ pub struct MissionOutput {
 #[derive(Clone, Debug)]
 struct Upload {
     partner: MavId,
+    /// The plan being uploaded (mission, fence or rally).
+    mission_type: MavMissionType,
     count: u16,
     next: u16,
     /// Encoding of the requests we send (true = MISSION_REQUEST_INT).
@@ -178,6 +216,7 @@ struct Upload {
 #[derive(Clone, Debug)]
 struct Download {
     partner: MavId,
+    mission_type: MavMissionType,
     items: Arc<Vec<MissionItem>>,
     last_rx: f64,
 }
@@ -193,6 +232,7 @@ enum Transfer {
 #[derive(Clone, Copy, Debug)]
 struct LastUpload {
     partner: MavId,
+    mission_type: MavMissionType,
     count: u16,
     opaque_id: u32,
 }
@@ -209,6 +249,13 @@ pub struct MissionLink {
 }
 
 const MISSION: MavMissionType = MavMissionType::MAV_MISSION_TYPE_MISSION;
+const FENCE: MavMissionType = MavMissionType::MAV_MISSION_TYPE_FENCE;
+const RALLY: MavMissionType = MavMissionType::MAV_MISSION_TYPE_RALLY;
+
+/// True for the plan types the vehicle keeps (mission, fence, rally).
+fn kept(t: MavMissionType) -> bool {
+    matches!(t, MISSION | FENCE | RALLY)
+}
 
 impl MissionLink {
     /// A link for the vehicle with ids `vehicle` (normally [`MavId::VEHICLE`]).
@@ -268,7 +315,7 @@ impl MissionLink {
     }
 
     /// MISSION_ACK UNSUPPORTED: a mission type this vehicle does not keep
-    /// (fence, rally).
+    /// (anything but mission, fence and rally).
     fn refuse_type(out: &mut MissionOutput, to: MavId, mission_type: MavMissionType) {
         Self::ack(
             out,
@@ -279,20 +326,26 @@ impl MissionLink {
         );
     }
 
-    fn request(out: &mut MissionOutput, to: MavId, seq: u16, int_mode: bool) {
+    fn request(
+        out: &mut MissionOutput,
+        to: MavId,
+        seq: u16,
+        int_mode: bool,
+        mission_type: MavMissionType,
+    ) {
         let msg = if int_mode {
             MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
                 seq,
                 target_system: to.system,
                 target_component: to.component,
-                mission_type: MISSION,
+                mission_type,
             })
         } else {
             MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
                 seq,
                 target_system: to.system,
                 target_component: to.component,
-                mission_type: MISSION,
+                mission_type,
             })
         };
         out.send.push(Outgoing {
@@ -301,8 +354,14 @@ impl MissionLink {
         });
     }
 
-    fn fail(out: &mut MissionOutput, to: MavId, result: MavMissionResult, reason: String) {
-        Self::ack(out, to, result, MISSION, 0);
+    fn fail(
+        out: &mut MissionOutput,
+        to: MavId,
+        result: MavMissionResult,
+        mission_type: MavMissionType,
+        reason: String,
+    ) {
+        Self::ack(out, to, result, mission_type, 0);
         out.events
             .push(MissionEvent::UploadFailed { result, reason });
     }
@@ -410,13 +469,7 @@ impl MissionLink {
         store: &mut MissionStore,
         out: &mut MissionOutput,
     ) {
-        if !matches!(
-            mission_type,
-            MavMissionType::MAV_MISSION_TYPE_MISSION | MavMissionType::MAV_MISSION_TYPE_ALL
-        ) {
-            Self::refuse_type(out, from, mission_type);
-            return;
-        }
+        // Every kept type can be cleared; ALL clears the three at once.
         match &self.transfer {
             Transfer::Receiving(_) => {
                 Self::ack(
@@ -442,7 +495,20 @@ impl MissionLink {
         }
         self.transfer = Transfer::Idle;
         self.last_upload = None;
-        store.clear();
+        let all = mission_type == MavMissionType::MAV_MISSION_TYPE_ALL;
+        if all || mission_type == MISSION {
+            store.clear();
+            out.events.push(MissionEvent::Cleared);
+        }
+        for plan in [FENCE, RALLY] {
+            if all || mission_type == plan {
+                store.replace_plan(plan, Vec::new());
+                out.events.push(MissionEvent::PlanReplaced {
+                    mission_type: plan,
+                    items: store.plan_items(plan).clone(),
+                });
+            }
+        }
         Self::ack(
             out,
             from,
@@ -450,7 +516,6 @@ impl MissionLink {
             mission_type,
             0,
         );
-        out.events.push(MissionEvent::Cleared);
     }
 
     /// Retries and timeouts at time `now_s`: re-send the outstanding request
@@ -463,19 +528,20 @@ impl MissionLink {
         match &mut self.transfer {
             Transfer::Receiving(u) => {
                 if now_s - u.last_rx >= TRANSFER_TIMEOUT_S - TIMER_EPS_S {
-                    let (to, next, count) = (u.partner, u.next, u.count);
+                    let (to, next, count, t) = (u.partner, u.next, u.count, u.mission_type);
                     self.transfer = Transfer::Idle;
                     Self::fail(
                         &mut out,
                         to,
                         MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                        t,
                         format!("mission upload timed out waiting for item {next} of {count}"),
                     );
                 } else if now_s - u.last_tx >= RETRY_INTERVAL_S - TIMER_EPS_S {
                     if u.alternate_on_retry && u.next == 0 {
                         u.int_mode = !u.int_mode;
                     }
-                    Self::request(&mut out, u.partner, u.next, u.int_mode);
+                    Self::request(&mut out, u.partner, u.next, u.int_mode, u.mission_type);
                     u.last_tx = now_s;
                 }
             }

@@ -4,15 +4,26 @@
 use std::sync::Arc;
 
 use super::super::dialect::{
-    MavMessage, MavResult, MissionState, MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA,
+    MavMessage, MavMissionType, MavResult, MissionState, MISSION_CURRENT_DATA,
+    MISSION_ITEM_REACHED_DATA,
 };
 use super::super::{Dest, Outgoing};
-use super::items::is_integer;
+use super::validate::is_integer;
 use super::{mission_opaque_id, MissionEvent, MissionItem, DEFAULT_CAPACITY};
 
-/// The vehicle's active mission and its progress, shared by every link.
+/// A stored geofence or rally plan: the items as uploaded and their opaque id.
+#[derive(Clone, Debug, Default)]
+struct Plan {
+    items: Arc<Vec<MissionItem>>,
+    opaque_id: u32,
+}
+
+/// The vehicle's active mission and its progress, and its geofence and
+/// rally points, shared by every link.
 #[derive(Clone, Debug)]
 pub struct MissionStore {
+    fence: Plan,
+    rally: Plan,
     items: Arc<Vec<MissionItem>>,
     opaque_id: u32,
     current: u16,
@@ -33,6 +44,8 @@ impl MissionStore {
     /// protocol's u16 count).
     pub fn new(capacity: usize) -> Self {
         MissionStore {
+            fence: Plan::default(),
+            rally: Plan::default(),
             items: Arc::new(Vec::new()),
             opaque_id: 0,
             current: 0,
@@ -142,6 +155,37 @@ impl MissionStore {
         self.replace(Vec::new());
     }
 
+    /// The stored plan of type `t` (mission, fence or rally; ALL reads as
+    /// the mission).
+    pub fn plan_items(&self, t: MavMissionType) -> &Arc<Vec<MissionItem>> {
+        match t {
+            MavMissionType::MAV_MISSION_TYPE_FENCE => &self.fence.items,
+            MavMissionType::MAV_MISSION_TYPE_RALLY => &self.rally.items,
+            _ => &self.items,
+        }
+    }
+
+    /// The opaque id of the stored plan of type `t` (0 when empty).
+    pub fn plan_opaque_id(&self, t: MavMissionType) -> u32 {
+        match t {
+            MavMissionType::MAV_MISSION_TYPE_FENCE => self.fence.opaque_id,
+            MavMissionType::MAV_MISSION_TYPE_RALLY => self.rally.opaque_id,
+            _ => self.opaque_id,
+        }
+    }
+
+    /// Replace the stored plan of type `t` (a completed, validated upload;
+    /// empty clears it). The mission goes through [`Self::replace`].
+    pub fn replace_plan(&mut self, t: MavMissionType, items: Vec<MissionItem>) {
+        let plan = match t {
+            MavMissionType::MAV_MISSION_TYPE_FENCE => &mut self.fence,
+            MavMissionType::MAV_MISSION_TYPE_RALLY => &mut self.rally,
+            _ => return self.replace(items),
+        };
+        plan.opaque_id = mission_opaque_id(&items);
+        plan.items = Arc::new(items);
+    }
+
     /// MISSION_CURRENT as streamed at 1 Hz and sent on every change:
     /// `total` is UINT16_MAX without a mission (research note 2.6).
     pub fn mission_current(&self) -> MavMessage {
@@ -155,8 +199,8 @@ impl MissionStore {
             mission_state: self.state,
             mission_mode: self.mission_mode,
             mission_id: self.opaque_id,
-            fence_id: 0,
-            rally_points_id: 0,
+            fence_id: self.fence.opaque_id,
+            rally_points_id: self.rally.opaque_id,
         })
     }
 }

@@ -1,18 +1,21 @@
 //! Upload (ground -> vehicle): MISSION_COUNT, the requests in either
 //! encoding, the items into a scratch list, and the commit.
 
+use super::super::dialect::MavMissionType;
 use super::super::dialect::{MavMissionResult, MISSION_COUNT_DATA};
 use super::super::MavId;
 use super::{
-    validate_item, LastUpload, MissionEvent, MissionItem, MissionLink, MissionOutput, MissionStore,
-    Transfer, Upload, MISSION,
+    kept, plan_name, validate_item, validate_plan, LastUpload, MissionEvent, MissionItem,
+    MissionLink, MissionOutput, MissionStore, Transfer, Upload, MISSION,
 };
 
 impl MissionLink {
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn start_upload(
         &mut self,
         now_s: f64,
         from: MavId,
+        mission_type: MavMissionType,
         count: u16,
         (int_mode, alternate): (bool, bool),
         store: &mut MissionStore,
@@ -25,6 +28,7 @@ impl MissionLink {
                 out,
                 from,
                 MavMissionResult::MAV_MISSION_NO_SPACE,
+                mission_type,
                 format!(
                     "mission of {} items exceeds the capacity of {}",
                     count,
@@ -34,20 +38,29 @@ impl MissionLink {
             return;
         }
         if count == 0 {
-            // PX4: an empty upload clears the mission.
-            store.clear();
+            // PX4: an empty upload clears the plan.
+            if mission_type == MISSION {
+                store.clear();
+                out.events.push(MissionEvent::Cleared);
+            } else {
+                store.replace_plan(mission_type, Vec::new());
+                out.events.push(MissionEvent::PlanReplaced {
+                    mission_type,
+                    items: store.plan_items(mission_type).clone(),
+                });
+            }
             Self::ack(
                 out,
                 from,
                 MavMissionResult::MAV_MISSION_ACCEPTED,
-                MISSION,
+                mission_type,
                 0,
             );
-            out.events.push(MissionEvent::Cleared);
             return;
         }
         let up = Upload {
             partner: from,
+            mission_type,
             count,
             next: 0,
             int_mode,
@@ -57,7 +70,7 @@ impl MissionLink {
             last_rx: now_s,
             scratch: Vec::with_capacity(count as usize),
         };
-        Self::request(out, from, 0, int_mode);
+        Self::request(out, from, 0, int_mode, mission_type);
         self.transfer = Transfer::Receiving(up);
     }
 
@@ -69,41 +82,44 @@ impl MissionLink {
         store: &mut MissionStore,
         out: &mut MissionOutput,
     ) {
-        if d.mission_type != MISSION {
+        if !kept(d.mission_type) {
             Self::refuse_type(out, from, d.mission_type);
             return;
         }
+        let t = d.mission_type;
         let remembered_int = self.int_peers.contains(&from);
         match &mut self.transfer {
             Transfer::Receiving(u) if u.partner == from => {
-                if u.next == 0 {
+                if u.next == 0 || u.mission_type != t {
                     // Our first request was probably lost: start again,
                     // keeping what we learnt about the encoding.
                     let (im, alt) = (u.int_mode, u.alternate_on_retry && u.partner_int.is_none());
-                    self.start_upload(now_s, from, d.count, (im, alt), store, out);
+                    self.start_upload(now_s, from, t, d.count, (im, alt), store, out);
                 } else {
                     let reason = format!(
                         "MISSION_COUNT in the middle of an upload (at item {} of {})",
                         u.next, u.count
                     );
+                    let ut = u.mission_type;
                     self.transfer = Transfer::Idle;
-                    Self::fail(out, from, MavMissionResult::MAV_MISSION_ERROR, reason);
+                    Self::fail(out, from, MavMissionResult::MAV_MISSION_ERROR, ut, reason);
                 }
             }
             Transfer::Receiving(_) => {
-                Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, MISSION, 0);
+                Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, t, 0);
                 out.events.push(MissionEvent::Notice(format!(
                     "mission upload from {}/{} refused: another upload is in progress",
                     from.system, from.component
                 )));
             }
             Transfer::Sending(dl) if dl.partner != from => {
-                Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, MISSION, 0);
+                Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, t, 0);
             }
             // Idle, or our download partner moved on (its final ACK was lost).
             _ => self.start_upload(
                 now_s,
                 from,
+                t,
                 d.count,
                 (remembered_int, remembered_int),
                 store,
@@ -125,81 +141,97 @@ impl MissionLink {
             // Not receiving: a duplicate of the final item of the upload we
             // just committed is re-ACKed (its ACK was lost); late duplicates
             // of earlier items are dropped; anything else is told off.
+            let t = super::plan_type(item.mission_type).unwrap_or(MISSION);
             match self.last_upload {
-                Some(l) if l.partner == from && item.seq < l.count => {
+                Some(l) if l.partner == from && item.seq < l.count && l.mission_type == t => {
                     if item.seq + 1 == l.count {
                         Self::ack(
                             out,
                             from,
                             MavMissionResult::MAV_MISSION_ACCEPTED,
-                            MISSION,
+                            t,
                             l.opaque_id,
                         );
                     }
                 }
-                _ => Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, MISSION, 0),
+                _ => Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, t, 0),
             }
             return;
         };
+        let t = u.mission_type;
         if u.partner != from {
-            Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, MISSION, 0);
+            Self::ack(out, from, MavMissionResult::MAV_MISSION_ERROR, t, 0);
             return;
         }
         u.last_rx = now_s;
         u.partner_int = Some(is_int);
         u.int_mode = is_int;
         u.alternate_on_retry = false;
-        if item.mission_type != MISSION as u8 {
+        if item.mission_type != t as u8 {
             let reason = format!(
-                "item {} has mission_type {} in a MISSION upload",
-                item.seq, item.mission_type
+                "item {} has mission_type {} in a {} upload",
+                item.seq,
+                item.mission_type,
+                plan_name(t)
             );
             self.transfer = Transfer::Idle;
-            Self::fail(out, from, MavMissionResult::MAV_MISSION_ERROR, reason);
+            Self::fail(out, from, MavMissionResult::MAV_MISSION_ERROR, t, reason);
             return;
         }
         if item.seq < u.next {
             return; // a duplicate answer to a retried request
         }
         if item.seq > u.next {
-            Self::request(out, from, u.next, u.int_mode);
+            Self::request(out, from, u.next, u.int_mode, t);
             u.last_tx = now_s;
             return;
         }
         if let Err((result, reason)) = validate_item(&item, u.count) {
             self.transfer = Transfer::Idle;
-            Self::fail(out, from, result, reason);
+            Self::fail(out, from, result, t, reason);
             return;
         }
         u.scratch.push(item);
         if u.next + 1 < u.count {
             u.next += 1;
-            Self::request(out, from, u.next, u.int_mode);
+            Self::request(out, from, u.next, u.int_mode, t);
             u.last_tx = now_s;
             return;
         }
-        // Complete and valid: commit.
+        // Complete: check the plan as a whole, then commit.
         let count = u.count;
         let items = std::mem::take(&mut u.scratch);
         self.transfer = Transfer::Idle;
-        store.replace(items);
-        let opaque_id = store.opaque_id();
+        if let Err((result, reason)) = validate_plan(&items, t) {
+            Self::fail(out, from, result, t, reason);
+            return;
+        }
+        store.replace_plan(t, items);
+        let opaque_id = store.plan_opaque_id(t);
         Self::ack(
             out,
             from,
             MavMissionResult::MAV_MISSION_ACCEPTED,
-            MISSION,
+            t,
             opaque_id,
         );
         self.last_upload = Some(LastUpload {
             partner: from,
+            mission_type: t,
             count,
             opaque_id,
         });
-        out.events.push(MissionEvent::MissionReplaced {
-            items: store.items().clone(),
-            opaque_id,
-            current: store.current_seq(),
+        out.events.push(if t == MISSION {
+            MissionEvent::MissionReplaced {
+                items: store.items().clone(),
+                opaque_id,
+                current: store.current_seq(),
+            }
+        } else {
+            MissionEvent::PlanReplaced {
+                mission_type: t,
+                items: store.plan_items(t).clone(),
+            }
         });
     }
 
@@ -221,7 +253,7 @@ impl MissionLink {
                     u.last_rx = now_s;
                     u.int_mode = u.partner_int.unwrap_or(!u.int_mode);
                     u.alternate_on_retry = false;
-                    Self::request(out, from, u.next, u.int_mode);
+                    Self::request(out, from, u.next, u.int_mode, u.mission_type);
                     u.last_tx = now_s;
                 }
                 other => {
