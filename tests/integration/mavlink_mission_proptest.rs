@@ -452,9 +452,15 @@ fn check(ops: Vec<Vec<(Op, f64)>>) -> Result<usize, TestCaseError> {
                     "invalid item committed: {:?}",
                     it
                 );
+                // Flown commands have a typed action; stored ones (camera,
+                // gimbal, markers) are kept without one.
+                let effect =
+                    coreg::mavlink::mission_protocol::catalog::lookup(it.command).map(|e| e.effect);
                 prop_assert!(
-                    it.action().is_some(),
-                    "a committed item has a typed action: {:?}",
+                    it.action().is_some()
+                        || effect
+                            == Some(coreg::mavlink::mission_protocol::catalog::Effect::Stored),
+                    "a committed flown item has a typed action: {:?}",
                     it
                 );
                 let copies = rec.items.get(&it.seq).cloned().unwrap_or_default();

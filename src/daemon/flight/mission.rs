@@ -240,7 +240,11 @@ impl Vehicle {
             format!("{what} cleared")
         } else if t == MavMissionType::MAV_MISSION_TYPE_FENCE {
             let zones = self.fence_zones(items);
-            format!("{what} stored: {} items, {} zones", items.len(), zones.len())
+            format!(
+                "{what} stored: {} items, {} zones",
+                items.len(),
+                zones.len()
+            )
         } else {
             format!("{what} stored: {} items", items.len())
         };
