@@ -37,6 +37,13 @@ pub struct ServeArgs {
     /// Override the API link's remote port.
     #[arg(long)]
     pub api_remote: Option<u16>,
+    /// Also listen for MAVLink over TCP on this port (on --bind), for
+    /// ground software that prefers TCP (QGC and MAVProxy connect with
+    /// tcp:HOST:PORT; 5760 is the usual SITL TCP port, PX4's own 4560 is
+    /// its simulator port and stays free). Connections get the GCS link's
+    /// streams and signing policy.
+    #[arg(long, value_name = "PORT")]
+    pub tcp: Option<u16>,
     /// Home position LAT,LON,ALT (degrees, degrees, metres AMSL); default
     /// PX4 SITL's 47.397742,8.545594,488.
     #[arg(long)]
@@ -96,6 +103,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
     set(&mut cfg.links[0].0.remote, args.gcs_remote);
     set(&mut cfg.links[1].0.bind, args.api_local);
     set(&mut cfg.links[1].0.remote, args.api_remote);
+    cfg.tcp = args.tcp.map(|p| SocketAddr::new(args.bind, p));
     cfg.state_dir = if args.no_state {
         None
     } else {
@@ -119,13 +127,17 @@ pub fn run(args: ServeArgs) -> Result<()> {
     let observer = start_telemetry(&args, &cfg)?;
     let d = daemon::spawn_observed(cfg.clone(), observer).context("starting the daemon")?;
     eprintln!(
-        "coreg serve: sysid {}, speed {}x; GCS link {} -> {}, API link {} -> {}{}",
+        "coreg serve: sysid {}, speed {}x; GCS link {} -> {}, API link {} -> {}{}{}",
         cfg.sysid,
         cfg.speed,
         d.local_addrs[0],
         cfg.links[0].0.remote,
         d.local_addrs[1],
         cfg.links[1].0.remote,
+        d.local_addrs
+            .get(2)
+            .map(|a| format!(", TCP link {a}"))
+            .unwrap_or_default(),
         cfg.state_dir
             .as_ref()
             .map(|p| format!("; parameters in {}", p.display()))

@@ -1,8 +1,10 @@
-//! `coreg serve`: the MAVLink SITL daemon (issue 5). The vehicle (plant,
-//! controllers, autopilot, protocol state machines) runs on its own OS thread
-//! and owns all flight state; the network side (two UDP links like PX4 SITL,
-//! [`crate::mavlink::link`]) talks to it through channels only (DESIGN.md
-//! section 2).
+//! `coreg serve`: the MAVLink SITL daemon. The vehicle (plant, controllers,
+//! autopilot, protocol state machines) runs on its own OS thread and owns
+//! all flight state; the network side (two UDP links like PX4 SITL and an
+//! optional TCP listener, [`crate::mavlink::link`], [`crate::mavlink::tcp`])
+//! runs as tasks on a tokio runtime the daemon owns, and talks to the
+//! flight thread through bounded channels only: the flight thread never
+//! awaits and never blocks on the network.
 //!
 //! - [`ServeConfig`]: what to fly and where to listen; [`ServeConfig::px4_sitl`]
 //!   gives PX4 SITL's ports and ids for an instance.
@@ -20,7 +22,7 @@ pub use flight::FlightStats;
 pub use observer::DaemonObserver;
 
 use crate::mavlink::frames::GeoOrigin;
-use crate::mavlink::link::{Link, LinkSpec};
+use crate::mavlink::link::{Link, LinkSpec, INBOUND_CAPACITY};
 use crate::mavlink::streams::LinkMode;
 use crate::model::Params;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -39,8 +41,11 @@ pub struct ServeConfig {
     pub speed: f64,
     /// MAVLink system id (PX4: 1 + instance).
     pub sysid: u8,
-    /// The links: where they bind, where they send, which stream set.
+    /// The UDP links: where they bind, where they send, which stream set.
     pub links: Vec<(LinkSpec, LinkMode)>,
+    /// A TCP listener for ground stations (None: no TCP link). Its
+    /// connections get the GCS link's stream set and signing policy.
+    pub tcp: Option<SocketAddr>,
     /// Geodetic position of home (the local origin).
     pub origin: GeoOrigin,
     /// Where the parameter state file lives (None: parameters are not
@@ -84,6 +89,7 @@ impl ServeConfig {
                     LinkMode::Onboard,
                 ),
             ],
+            tcp: None,
             origin: GeoOrigin::PX4_DEFAULT,
             state_dir: None,
             verbose: false,
@@ -119,7 +125,10 @@ pub struct Daemon {
     stop: Arc<AtomicBool>,
     flight: Option<JoinHandle<FlightStats>>,
     links: Vec<Link>,
-    /// The addresses the links bound, in link order (GCS, API).
+    /// The network tasks' runtime (one worker thread: the links' work is
+    /// small and must not compete with the flight thread for cores).
+    runtime: Option<tokio::runtime::Runtime>,
+    /// The addresses the links bound, in link order (GCS, API, then TCP).
     pub local_addrs: Vec<SocketAddr>,
 }
 
@@ -141,6 +150,9 @@ impl Daemon {
         for l in self.links.drain(..) {
             l.join();
         }
+        if let Some(rt) = self.runtime.take() {
+            rt.shutdown_timeout(std::time::Duration::from_secs(1));
+        }
         stats
     }
 }
@@ -159,7 +171,7 @@ pub fn spawn(config: ServeConfig) -> anyhow::Result<Daemon> {
 /// [`spawn`], reporting the flight to `observer` (which the flight thread
 /// finishes when it ends).
 pub fn spawn_observed(
-    config: ServeConfig,
+    mut config: ServeConfig,
     observer: Option<Box<dyn DaemonObserver>>,
 ) -> anyhow::Result<Daemon> {
     if !(config.speed.is_finite() && config.speed >= 0.0 && config.speed <= 1000.0) {
@@ -170,24 +182,54 @@ pub fn spawn_observed(
     }
     config.origin.validate().map_err(anyhow::Error::msg)?;
     let stop = Arc::new(AtomicBool::new(false));
-    let (in_tx, in_rx) = std::sync::mpsc::channel();
-    let mut links = Vec::new();
-    for (i, (spec, _)) in config.links.iter().enumerate() {
-        let signing = config.signing_key.map(|key| {
-            // Link ids 0 (GCS) and 1 (API); only the API link takes unsigned input.
-            let allow_unsigned = i != 0;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .thread_name("net")
+        .enable_io()
+        .enable_time()
+        .build()?;
+    let (in_tx, in_rx) = std::sync::mpsc::sync_channel(INBOUND_CAPACITY);
+    let key = config.signing_key;
+    let signing = |i: usize| {
+        key.map(|key| {
+            // Link ids 0 (GCS), 1 (API), 2 (TCP); only the API link takes
+            // unsigned input (MAVSDK cannot sign).
+            let allow_unsigned = i == 1;
             Arc::new(mavlink::SigningData::from_config(
                 mavlink::SigningConfig::new(key, i as u8, true, allow_unsigned),
             ))
-        });
+        })
+    };
+    let mut links = Vec::new();
+    for (i, (spec, _)) in config.links.iter().enumerate() {
         links.push(Link::open(
+            runtime.handle(),
             i,
             spec.clone(),
             config.sysid,
             in_tx.clone(),
             stop.clone(),
-            signing,
+            signing(i),
         )?);
+    }
+    if let Some(bind) = config.tcp {
+        let i = config.links.len();
+        let spec = LinkSpec {
+            name: "tcp".into(),
+            bind,
+            remote: bind,
+        };
+        links.push(crate::mavlink::tcp::open(
+            runtime.handle(),
+            i,
+            spec.clone(),
+            config.sysid,
+            in_tx.clone(),
+            stop.clone(),
+            signing(i),
+        )?);
+        // The flight thread keeps one protocol state per link, in order.
+        config.links.push((spec, LinkMode::Normal));
     }
     drop(in_tx);
     let local_addrs = links.iter().map(|l| l.local).collect();
@@ -201,6 +243,7 @@ pub fn spawn_observed(
         stop,
         flight: Some(flight),
         links,
+        runtime: Some(runtime),
         local_addrs,
     })
 }
@@ -271,6 +314,59 @@ mod tests {
         assert_eq!(s.plans.len(), 1);
         assert!(s.plans[0].points.is_empty() && s.plans[0].geofence.is_none());
         assert_eq!(s.finished, vec![stats.sim_time]);
+    }
+
+    /// A ground station on the TCP listener hears the vehicle's heartbeat
+    /// and gets its PING answered on the same connection.
+    #[test]
+    #[allow(deprecated)] // PING
+    fn tcp_clients_are_peers_of_their_own_link() {
+        use crate::mavlink::dialect::*;
+        use crate::mavlink::link::{decode_datagram, encode, Inbound, LinkCounters};
+        use crate::mavlink::tcp::take_frames;
+        use std::io::{Read, Write};
+        let sink = std::net::UdpSocket::bind("127.0.0.1:0").expect("udp");
+        let port = sink.local_addr().expect("addr").port();
+        let mut cfg = ServeConfig::loopback(Params::hummingbird(), port, port);
+        cfg.tcp = Some("127.0.0.1:0".parse().expect("addr"));
+        let d = spawn(cfg).expect("daemon starts");
+        let mut s = std::net::TcpStream::connect(d.local_addrs[2]).expect("tcp connects");
+        s.set_read_timeout(Some(std::time::Duration::from_millis(200)))
+            .expect("timeout");
+        let ping = MavMessage::PING(PING_DATA {
+            time_usec: 77,
+            seq: 5,
+            target_system: 0,
+            target_component: 0,
+        });
+        s.write_all(&encode(255, 0, &ping)).expect("write");
+        let (mut heartbeat, mut pong) = (false, false);
+        let mut pending = Vec::new();
+        let mut buf = [0u8; 4096];
+        let c = LinkCounters::default();
+        let end = std::time::Instant::now() + std::time::Duration::from_secs(5);
+        while std::time::Instant::now() < end && !(heartbeat && pong) {
+            if let Ok(n) = s.read(&mut buf) {
+                pending.extend_from_slice(&buf[..n]);
+            }
+            for f in take_frames(&mut pending) {
+                for m in decode_datagram(2, &f, &c) {
+                    if let Inbound::Msg { msg, from, .. } = m {
+                        assert_eq!(from, crate::mavlink::MavId::new(1, 1));
+                        match msg {
+                            MavMessage::HEARTBEAT(_) => heartbeat = true,
+                            MavMessage::PING(p) => {
+                                pong |= p.time_usec == 77 && p.target_system == 255
+                            }
+                            _ => {}
+                        }
+                    }
+                }
+            }
+        }
+        d.stop();
+        assert!(heartbeat, "no HEARTBEAT over TCP");
+        assert!(pong, "PING not answered over TCP");
     }
 
     #[test]

@@ -1,28 +1,42 @@
-//! UDP links as PX4 SITL opens them (research note section 5): one socket per
-//! link, bound to a local port, sending to a default remote (where pymavlink /
-//! MAVSDK listen with `udpin`) and to every peer that has written to it. The
-//! vehicle speaks first: nothing waits for the ground.
+//! Links as PX4 SITL opens them: one UDP socket per link, bound to a local
+//! port, sending to a default remote (where pymavlink / MAVSDK listen with
+//! `udpin`) and to every peer that has written to it; and optionally a TCP
+//! listener whose connections are the peers of a link of their own
+//! ([`super::tcp`]). The vehicle speaks first: nothing waits for the ground.
 //!
-//! Each link runs two network-side threads: a reader that decodes datagrams
-//! (MAVLink 1 or 2) into [`Inbound`] messages for the flight thread, and a
-//! writer that serialises the flight thread's messages as MAVLink 2 from the
-//! vehicle's ids. The threads share nothing with the flight thread but the
-//! channels and the atomic counters.
+//! Each link runs as two tasks on the daemon's tokio runtime: a reader that
+//! decodes datagrams (MAVLink 1 or 2, signing checked) into [`Inbound`]
+//! messages for the flight thread, and a writer that serialises the flight
+//! thread's messages as MAVLink 2 from the vehicle's ids. Both directions
+//! are bounded channels the flight thread never waits on: it hands
+//! messages over with [`LinkTx::send`] (dropped and counted when the
+//! writer is [`OUTBOUND_CAPACITY`] behind) and polls its inbound receiver;
+//! the reader drops and counts what does not fit in [`INBOUND_CAPACITY`].
 //!
 //! Frames are always written with an explicit header `{system_id: sysid,
 //! component_id: 1}`; `MavHeader::default()` would send as 255/0 and MAVSDK
-//! would never find an autopilot (research note pitfall 1).
+//! would never find an autopilot.
 
 use super::dialect::MavMessage;
 use super::MavId;
 use ::mavlink::{MavHeader, MavlinkVersion, Message, SigningData};
 use std::io::ErrorKind;
-use std::net::{SocketAddr, UdpSocket};
+use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+use tokio::runtime::Handle;
+use tokio::task::JoinHandle;
+
+/// Messages a link's writer may lag behind the flight thread before new
+/// ones are dropped (a second of every stream at 1 kHz, plus a full
+/// parameter list).
+pub const OUTBOUND_CAPACITY: usize = 4096;
+/// Decoded messages waiting for the flight thread, all links together.
+pub const INBOUND_CAPACITY: usize = 4096;
+/// How often the network tasks look at the stop flag.
+pub(crate) const STOP_POLL: Duration = Duration::from_millis(50);
 
 /// Forget a peer that has been silent this long (MAVSDK drops remotes idle
 /// for 10 s as well); the default remote is never forgotten.
@@ -184,6 +198,74 @@ pub struct LinkCounters {
     /// Frames refused by MAVLink 2 signing (unsigned where signing is
     /// required, bad signature, replayed timestamp).
     pub rx_signature_rejected: AtomicU64,
+    /// Outgoing messages dropped because the writer was full.
+    pub tx_dropped: AtomicU64,
+    /// Decoded messages dropped because the flight thread's inbound
+    /// channel was full.
+    pub rx_dropped: AtomicU64,
+}
+
+/// The flight thread's handle on a link's writer: a bounded channel that
+/// never blocks. Cloned for every sender of the same link.
+#[derive(Clone, Debug)]
+pub struct LinkTx {
+    tx: tokio::sync::mpsc::Sender<Outbound>,
+    counters: Arc<LinkCounters>,
+}
+
+/// The writer's end of a [`LinkTx`].
+pub struct LinkRx(tokio::sync::mpsc::Receiver<Outbound>);
+
+impl LinkTx {
+    /// A new channel of `capacity` messages and its counters.
+    pub fn channel(capacity: usize) -> (LinkTx, LinkRx) {
+        Self::with_counters(capacity, Arc::new(LinkCounters::default()))
+    }
+
+    fn with_counters(capacity: usize, counters: Arc<LinkCounters>) -> (LinkTx, LinkRx) {
+        let (tx, rx) = tokio::sync::mpsc::channel(capacity.max(1));
+        (LinkTx { tx, counters }, LinkRx(rx))
+    }
+
+    /// Hand `out` to the writer without waiting: when the writer is
+    /// [`OUTBOUND_CAPACITY`] behind (or gone) the message is dropped,
+    /// counted in `tx_dropped` and returned.
+    pub fn send(&self, out: Outbound) -> Result<(), Outbound> {
+        self.tx.try_send(out).map_err(|e| {
+            self.counters.tx_dropped.fetch_add(1, Ordering::Relaxed);
+            match e {
+                tokio::sync::mpsc::error::TrySendError::Full(o)
+                | tokio::sync::mpsc::error::TrySendError::Closed(o) => o,
+            }
+        })
+    }
+}
+
+impl LinkRx {
+    /// Every message waiting now (tests and benches without a writer).
+    pub fn try_iter(&mut self) -> impl Iterator<Item = Outbound> + '_ {
+        std::iter::from_fn(move || self.0.try_recv().ok())
+    }
+
+    /// The next message, or None once every [`LinkTx`] is gone.
+    pub async fn recv(&mut self) -> Option<Outbound> {
+        self.0.recv().await
+    }
+}
+
+/// Hand decoded messages to the flight thread without waiting; what does
+/// not fit is dropped and counted. False once the flight thread is gone.
+pub(crate) fn deliver(inbound: &SyncSender<Inbound>, msgs: Vec<Inbound>, c: &LinkCounters) -> bool {
+    for m in msgs {
+        match inbound.try_send(m) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) => {
+                c.rx_dropped.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(TrySendError::Disconnected(_)) => return false,
+        }
+    }
+    true
 }
 
 /// Where a link binds and whom it talks to by default.
@@ -239,81 +321,106 @@ pub struct Link {
     /// Counters.
     pub counters: Arc<LinkCounters>,
     /// Messages to send from the vehicle on this link.
-    pub tx: Sender<Outbound>,
-    threads: Vec<JoinHandle<()>>,
+    pub tx: LinkTx,
+    tasks: Vec<JoinHandle<()>>,
+    runtime: Handle,
 }
 
 impl Link {
-    /// Bind the socket and start the reader and writer threads. Inbound
-    /// messages go to `inbound`; the threads end when `stop` is set.
+    /// Bind the socket and start the reader and writer tasks on `runtime`.
+    /// Inbound messages go to `inbound`; the tasks end when `stop` is set
+    /// (the writer also when every [`LinkTx`] is gone).
     pub fn open(
+        runtime: &Handle,
         index: usize,
         spec: LinkSpec,
         sysid: u8,
-        inbound: Sender<Inbound>,
+        inbound: SyncSender<Inbound>,
         stop: Arc<AtomicBool>,
         signing: Option<Arc<SigningData>>,
     ) -> std::io::Result<Link> {
-        let socket = UdpSocket::bind(spec.bind).map_err(|e| {
+        let std_socket = std::net::UdpSocket::bind(spec.bind).map_err(|e| {
             std::io::Error::new(
                 e.kind(),
                 format!("{} link: cannot bind {}: {e}", spec.name, spec.bind),
             )
         })?;
-        socket.set_read_timeout(Some(Duration::from_millis(50)))?;
-        let local = socket.local_addr()?;
-        let reader_socket = socket.try_clone()?;
+        std_socket.set_nonblocking(true)?;
+        let local = std_socket.local_addr()?;
+        let socket = {
+            let _enter = runtime.enter();
+            Arc::new(tokio::net::UdpSocket::from_std(std_socket)?)
+        };
         let peers = Arc::new(Mutex::new(Peers {
             default: spec.remote,
             seen: Vec::new(),
         }));
         let counters = Arc::new(LinkCounters::default());
-        let (tx, rx) = std::sync::mpsc::channel::<Outbound>();
-
-        let reader = {
-            let peers = peers.clone();
-            let counters = counters.clone();
-            let stop = stop.clone();
-            let signing = signing.clone();
-            std::thread::Builder::new()
-                .name(format!("link-{}-rx", spec.name))
-                .spawn(move || {
-                    reader_loop(
-                        index,
-                        reader_socket,
-                        peers,
-                        counters,
-                        inbound,
-                        stop,
-                        signing,
-                    )
-                })?
-        };
-        let writer = {
-            let counters = counters.clone();
-            std::thread::Builder::new()
-                .name(format!("link-{}-tx", spec.name))
-                .spawn(move || writer_loop(socket, sysid, peers, counters, rx, stop, signing))?
-        };
+        let (tx, rx) = LinkTx::with_counters(OUTBOUND_CAPACITY, counters.clone());
+        let reader = runtime.spawn(reader_task(
+            index,
+            socket.clone(),
+            peers.clone(),
+            counters.clone(),
+            inbound,
+            stop.clone(),
+            signing.clone(),
+        ));
+        let writer = runtime.spawn(writer_task(
+            socket,
+            sysid,
+            peers,
+            counters.clone(),
+            rx,
+            stop,
+            signing,
+        ));
         Ok(Link {
             spec,
             local,
             counters,
             tx,
-            threads: vec![reader, writer],
+            tasks: vec![reader, writer],
+            runtime: runtime.clone(),
         })
     }
 
-    /// Wait for the link's threads (after `stop` was set).
+    /// A link from tasks already started on `runtime` (the TCP link).
+    pub(crate) fn from_tasks(
+        spec: LinkSpec,
+        local: SocketAddr,
+        counters: Arc<LinkCounters>,
+        tx: LinkTx,
+        tasks: Vec<JoinHandle<()>>,
+        runtime: &Handle,
+    ) -> Link {
+        Link {
+            spec,
+            local,
+            counters,
+            tx,
+            tasks,
+            runtime: runtime.clone(),
+        }
+    }
+
+    /// A new outbound channel sharing `counters` (for link kinds that
+    /// start their own writer).
+    pub(crate) fn channel(counters: &Arc<LinkCounters>) -> (LinkTx, LinkRx) {
+        LinkTx::with_counters(OUTBOUND_CAPACITY, counters.clone())
+    }
+
+    /// Wait for the link's tasks (after `stop` was set). Called from a
+    /// thread outside the runtime (the daemon's owner).
     pub fn join(self) {
         drop(self.tx);
-        for t in self.threads {
-            let _ = t.join();
+        for t in self.tasks {
+            let _ = self.runtime.block_on(t);
         }
     }
 }
 
-fn lock(p: &Mutex<Peers>) -> std::sync::MutexGuard<'_, Peers> {
+pub(crate) fn lock<T>(p: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     // A poisoned lock only means another link thread panicked mid-update;
     // the peer list is still usable.
     p.lock().unwrap_or_else(|e| e.into_inner())
@@ -393,33 +500,32 @@ pub fn decode_datagram_signed(
     out
 }
 
-fn reader_loop(
+async fn reader_task(
     index: usize,
-    socket: UdpSocket,
+    socket: Arc<tokio::net::UdpSocket>,
     peers: Arc<Mutex<Peers>>,
     counters: Arc<LinkCounters>,
-    inbound: Sender<Inbound>,
+    inbound: SyncSender<Inbound>,
     stop: Arc<AtomicBool>,
     signing: Option<Arc<SigningData>>,
 ) {
     let mut buf = vec![0u8; 65536];
     while !stop.load(Ordering::Relaxed) {
-        match socket.recv_from(&mut buf) {
-            Ok((n, from)) => {
+        match tokio::time::timeout(STOP_POLL, socket.recv_from(&mut buf)).await {
+            Ok(Ok((n, from))) => {
                 counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
                 let msgs = decode_datagram_signed(index, &buf[..n], &counters, signing.as_deref());
                 if !msgs.is_empty() {
                     lock(&peers).note(from);
                 }
-                for m in msgs {
-                    if inbound.send(m).is_err() {
-                        return;
-                    }
+                if !deliver(&inbound, msgs, &counters) {
+                    return;
                 }
             }
-            // Timeouts, ICMP port-unreachable (ECONNREFUSED) while no client
-            // listens, interrupted calls: all transient.
-            Err(_) => continue,
+            // Timeouts (to look at `stop`), ICMP port-unreachable
+            // (ECONNREFUSED) while no client listens, interrupted calls:
+            // all transient.
+            Ok(Err(_)) | Err(_) => continue,
         }
     }
 }
@@ -437,46 +543,74 @@ pub fn encode(sysid: u8, sequence: u8, msg: &MavMessage) -> Vec<u8> {
     buf
 }
 
-fn writer_loop(
-    socket: UdpSocket,
+/// The frame of one outgoing message: signed when the link signs (raw
+/// payloads too, when the key signs outgoing frames).
+pub(crate) struct Framer {
+    sysid: u8,
+    seq: u8,
+    signing: Option<Arc<SigningData>>,
+    raw_signing: Option<Arc<SigningData>>,
+}
+
+impl Framer {
+    pub(crate) fn new(sysid: u8, signing: Option<Arc<SigningData>>) -> Self {
+        let raw_signing = signing.clone().filter(|sd| signs_outgoing(sd));
+        Framer {
+            sysid,
+            seq: 0,
+            signing,
+            raw_signing,
+        }
+    }
+
+    pub(crate) fn frame(&mut self, out: &Outbound) -> Vec<u8> {
+        let (sysid, seq) = (self.sysid, self.seq);
+        let frame = match out {
+            Outbound::Msg(msg) => match &self.signing {
+                Some(sd) => encode_signed(sysid, seq, msg, sd),
+                None => encode(sysid, seq, msg),
+            },
+            // Raw payloads (ACKs for unknown MAV_CMDs) are signed too.
+            Outbound::Raw { msg_id, payload } => match &self.raw_signing {
+                Some(sd) => encode_raw_signed(sysid, seq, *msg_id, payload, sd),
+                None => encode_raw(sysid, seq, *msg_id, payload),
+            },
+        };
+        self.seq = seq.wrapping_add(1);
+        frame
+    }
+}
+
+async fn writer_task(
+    socket: Arc<tokio::net::UdpSocket>,
     sysid: u8,
     peers: Arc<Mutex<Peers>>,
     counters: Arc<LinkCounters>,
-    rx: Receiver<Outbound>,
+    mut rx: LinkRx,
     stop: Arc<AtomicBool>,
     signing: Option<Arc<SigningData>>,
 ) {
-    let mut seq: u8 = 0;
-    let raw_signing = signing.clone().filter(|sd| signs_outgoing(sd));
+    let mut framer = Framer::new(sysid, signing);
     loop {
-        match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(out) => {
-                let frame = match &out {
-                    Outbound::Msg(msg) => match &signing {
-                        Some(sd) => encode_signed(sysid, seq, msg, sd),
-                        None => encode(sysid, seq, msg),
-                    },
-                    // Raw payloads (ACKs for unknown MAV_CMDs) are signed too.
-                    Outbound::Raw { msg_id, payload } => match &raw_signing {
-                        Some(sd) => encode_raw_signed(sysid, seq, *msg_id, payload, sd),
-                        None => encode_raw(sysid, seq, *msg_id, payload),
-                    },
-                };
-                seq = seq.wrapping_add(1);
+        match tokio::time::timeout(STOP_POLL, rx.recv()).await {
+            Ok(Some(out)) => {
+                let frame = framer.frame(&out);
                 counters.tx_messages.fetch_add(1, Ordering::Relaxed);
                 let targets = lock(&peers).targets();
                 for t in targets {
-                    if socket.send_to(&frame, t).is_err() {
+                    // A full socket buffer or a closed peer port: the frame
+                    // is lost for that peer, as on any UDP link.
+                    if socket.send_to(&frame, t).await.is_err() {
                         counters.tx_errors.fetch_add(1, Ordering::Relaxed);
                     }
                 }
             }
-            Err(RecvTimeoutError::Timeout) => {
+            Ok(None) => return,
+            Err(_) => {
                 if stop.load(Ordering::Relaxed) {
                     return;
                 }
             }
-            Err(RecvTimeoutError::Disconnected) => return,
         }
     }
 }

@@ -1,23 +1,28 @@
 //! Telemetry streams: one small function per message, built from a
 //! [`Snapshot`] of the vehicle (local ENU, converted to NED / WGS84 here via
-//! [`super::frames`]), and ONE rate table ([`RATES`]) with PX4's default
-//! rates per link mode (research note section 1.1; PX4
-//! `mavlink_main.cpp configure_streams`, normal mode for the GCS link,
-//! onboard mode for the API link).
+//! [`super::frames`]), and ONE rate table ([`RATES`]) with PX4 SITL's rates
+//! per link mode (PX4 `mavlink_main.cpp configure_streams`: normal mode for
+//! the GCS link, with the 50 Hz attitude / position boosts of PX4 SITL's
+//! `px4-rc.mavlink`; onboard mode for the API link).
 //!
-//! Rates are in sim time (the daemon's `--speed` scales them), but the
-//! daemon caps each stream at [`MAX_WALL_RATE_HZ`] of wall time so that a
-//! fast run does not flood Python clients, and HEARTBEAT leaves at least
-//! once per wall second whatever the speed (MAVSDK drops a system after 3 s
-//! of silence).
+//! Rates are in sim time (the daemon's `--speed` scales them). The default
+//! rates are capped at [`MAX_WALL_RATE_HZ`] of wall time so that a fast run
+//! does not flood Python clients; a rate a client asked for with
+//! SET_MESSAGE_INTERVAL is given as asked (up to one message per service
+//! pass of the flight loop). HEARTBEAT leaves at least once per wall second
+//! whatever the speed (MAVSDK drops a system after 3 s of silence).
 
 use super::dialect::*;
 use super::frames::{self, GeoOrigin};
 use crate::autopilot::{FlightMode, LandedState};
 use crate::model::Vec3;
 
-/// Highest wall-clock rate of any one stream, Hz.
+/// Highest wall-clock rate of a stream at its default rate, Hz.
 pub const MAX_WALL_RATE_HZ: f64 = 50.0;
+
+/// Shortest interval SET_MESSAGE_INTERVAL can ask for, s (1 kHz, the
+/// fastest control rate the flight loop runs).
+pub const MIN_INTERVAL_S: f64 = 1e-3;
 
 /// The two stream sets PX4 SITL uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -46,18 +51,23 @@ pub enum Stream {
     MissionCurrent,
     /// NAMED_VALUE_FLOAT CPS_RATE, CPS_RREF, CPS_UTIL (three messages).
     CoRegulation,
+    ServoOutputRaw,
+    Odometry,
+    HighresImu,
+    SystemTime,
 }
 
 /// The rate table: stream, message id, default rate in normal mode and in
 /// onboard mode, Hz (0 = off by default).
-pub const RATES: [(Stream, u32, f64, f64); 14] = [
+pub const RATES: [(Stream, u32, f64, f64); 18] = [
     (Stream::Heartbeat, 0, 1.0, 1.0),
     (Stream::SysStatus, 1, 1.0, 5.0),
     (Stream::ExtendedSysState, 245, 1.0, 5.0),
-    (Stream::Attitude, 30, 15.0, 50.0),
-    (Stream::AttitudeQuaternion, 31, 10.0, 50.0),
-    (Stream::LocalPositionNed, 32, 30.0, 30.0),
-    (Stream::GlobalPositionInt, 33, 5.0, 50.0),
+    // PX4 SITL boosts these four to 50 Hz on the GCS link.
+    (Stream::Attitude, 30, 50.0, 50.0),
+    (Stream::AttitudeQuaternion, 31, 50.0, 50.0),
+    (Stream::LocalPositionNed, 32, 50.0, 30.0),
+    (Stream::GlobalPositionInt, 33, 50.0, 50.0),
     (Stream::GpsRawInt, 24, 1.0, 5.0),
     (Stream::Altitude, 141, 1.0, 10.0),
     (Stream::VfrHud, 74, 4.0, 10.0),
@@ -65,6 +75,10 @@ pub const RATES: [(Stream, u32, f64, f64); 14] = [
     (Stream::BatteryStatus, 147, 0.5, 0.5),
     (Stream::MissionCurrent, 42, 1.0, 1.0),
     (Stream::CoRegulation, 251, 2.0, 5.0),
+    (Stream::ServoOutputRaw, 36, 1.0, 10.0),
+    (Stream::Odometry, 331, 0.0, 30.0),
+    (Stream::HighresImu, 105, 0.0, 50.0),
+    (Stream::SystemTime, 2, 1.0, 1.0),
 ];
 
 /// Default rate of `stream` in `mode`, Hz.
@@ -464,9 +478,31 @@ pub fn coregulation(s: &Snapshot) -> Vec<MavMessage> {
     ]
 }
 
+/// The PX4 release `coreg serve` answers as: flight stacks and clients
+/// gate features on it (QGC needs at least 1.4.1; MAVSDK reads it for
+/// `Info.get_version`). Encoded as PX4 does: `major << 24 | minor << 16 |
+/// patch << 8 | type`, type 255 = FIRMWARE_VERSION_TYPE_OFFICIAL.
+pub const PX4_VERSION: (u32, u32, u32) = (1, 15, 0);
+
+/// `pid.codes`' vendor id for open-source projects, and a product id of its
+/// test range: AUTOPILOT_VERSION must not report zero (QGC shows "unknown
+/// board").
+pub const VENDOR_ID: u16 = 0x1209;
+/// See [`VENDOR_ID`].
+pub const PRODUCT_ID: u16 = 0x0001;
+
+/// The encoded [`PX4_VERSION`].
+pub fn px4_version_word() -> u32 {
+    let (major, minor, patch) = PX4_VERSION;
+    major << 24 | minor << 16 | patch << 8 | 255
+}
+
 /// AUTOPILOT_VERSION with the capabilities implemented: MISSION_FLOAT,
 /// PARAM_FLOAT, MISSION_INT, COMMAND_INT, SET_POSITION_TARGET_LOCAL_NED and
-/// MAVLINK2 (no fence / rally: those mission types are UNSUPPORTED).
+/// MAVLINK2 (no fence / rally mission types, no MAVLink FTP service: they
+/// are refused, so they are not claimed). `flight_custom_version` names
+/// coreg (PX4 puts its git hash there); `uid` and `uid2` are derived from
+/// the system id.
 #[allow(deprecated)]
 pub fn autopilot_version(sysid: u8) -> MavMessage {
     let caps = MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
@@ -475,12 +511,139 @@ pub fn autopilot_version(sysid: u8) -> MavMessage {
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2;
+    let uid = 0xC0_4E_60_00 + sysid as u64;
+    let mut uid2 = [0u8; 18];
+    uid2[..8].copy_from_slice(&uid.to_be_bytes());
     MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
         capabilities: caps,
-        uid: 0xC0_4E_60_00 + sysid as u64,
-        // 0.1.0, type 255 (official release): major<<24 | minor<<16 | patch<<8 | type.
-        flight_sw_version: 1 << 16 | 255,
+        uid,
+        flight_sw_version: px4_version_word(),
+        middleware_sw_version: px4_version_word(),
+        vendor_id: VENDOR_ID,
+        product_id: PRODUCT_ID,
+        flight_custom_version: *b"coreg\0\0\0",
+        middleware_custom_version: *b"coreg\0\0\0",
+        uid2,
         ..Default::default()
+    })
+}
+
+/// Standard gravity, m/s^2.
+const G: f64 = 9.80665;
+
+/// Rotate a NED vector into the FRD body frame of NED/FRD ZYX Euler angles.
+fn ned_to_frd(v: (f64, f64, f64), roll: f64, pitch: f64, yaw: f64) -> (f64, f64, f64) {
+    let (sr, cr) = roll.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let (sy, cy) = yaw.sin_cos();
+    // Rows of R^T, where R = Rz(yaw) Ry(pitch) Rx(roll) maps body to NED.
+    let x = cp * cy * v.0 + cp * sy * v.1 - sp * v.2;
+    let y = (sr * sp * cy - cr * sy) * v.0 + (sr * sp * sy + cr * cy) * v.1 + sr * cp * v.2;
+    let z = (cr * sp * cy + sr * sy) * v.0 + (cr * sp * sy - sr * cy) * v.1 + cr * cp * v.2;
+    (x, y, z)
+}
+
+/// SERVO_OUTPUT_RAW: the four motor outputs as PWM, 1000 us when disarmed,
+/// 1000 + 1000 x throttle when armed (the collective: the mixer's per-rotor
+/// split is not kept in the snapshot).
+pub fn servo_output_raw(s: &Snapshot) -> MavMessage {
+    let pwm = if s.armed {
+        (1000.0 + 1000.0 * s.throttle.clamp(0.0, 1.0)).round() as u16
+    } else {
+        1000
+    };
+    MavMessage::SERVO_OUTPUT_RAW(SERVO_OUTPUT_RAW_DATA {
+        time_usec: (s.t * 1e6).clamp(0.0, u32::MAX as f64) as u32,
+        servo1_raw: pwm,
+        servo2_raw: pwm,
+        servo3_raw: pwm,
+        servo4_raw: pwm,
+        ..Default::default()
+    })
+}
+
+/// ODOMETRY as PX4 sends it: pose in LOCAL_NED, velocity and rates in the
+/// BODY_FRD child frame; covariances unknown (NaN first element).
+pub fn odometry(s: &Snapshot) -> MavMessage {
+    let p = frames::enu_to_ned(&s.position);
+    let v = frames::enu_to_ned(&s.velocity);
+    let (r, pi, y) = s.ned_euler();
+    let q = frames::quaternion_from_euler(r, pi, y);
+    let vb = ned_to_frd((v.x, v.y, v.z), r, pi, y);
+    let (rr, pr, yr) = s.body_rates();
+    let mut unknown = [0.0f32; 21];
+    unknown[0] = f32::NAN;
+    MavMessage::ODOMETRY(ODOMETRY_DATA {
+        time_usec: s.us(),
+        x: p.x as f32,
+        y: p.y as f32,
+        z: p.z as f32,
+        q: [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32],
+        vx: vb.0 as f32,
+        vy: vb.1 as f32,
+        vz: vb.2 as f32,
+        rollspeed: rr as f32,
+        pitchspeed: pr as f32,
+        yawspeed: yr as f32,
+        pose_covariance: unknown,
+        velocity_covariance: unknown,
+        frame_id: MavFrame::MAV_FRAME_LOCAL_NED,
+        child_frame_id: MavFrame::MAV_FRAME_BODY_FRD,
+        reset_counter: 0,
+        estimator_type: MavEstimatorType::MAV_ESTIMATOR_TYPE_NAIVE,
+        quality: 100,
+    })
+}
+
+/// HIGHRES_IMU of a perfect IMU: the specific force in FRD (thrust over
+/// mass along the body axis while the rotors turn, taken as 2 g x throttle
+/// since the throttle is the collective over twice the hover thrust; the
+/// ground's reaction, g upwards, while standing), the body rates, the
+/// Earth field at PX4's default home (0.21 G north, 0.43 G down) and ISA
+/// pressure and temperature at the altitude.
+pub fn highres_imu(s: &Snapshot) -> MavMessage {
+    let (r, p, y) = s.ned_euler();
+    let f = if s.throttle > 0.0 {
+        (0.0, 0.0, -2.0 * G * s.throttle)
+    } else if s.landed == LandedState::OnGround {
+        ned_to_frd((0.0, 0.0, -G), r, p, y)
+    } else {
+        (0.0, 0.0, 0.0)
+    };
+    let (gx, gy, gz) = s.body_rates();
+    let m = ned_to_frd((0.21, 0.0, 0.43), r, p, y);
+    let amsl = s.origin.alt_m + s.position.z;
+    let pressure_hpa = 1013.25 * (1.0 - 2.25577e-5 * amsl).max(0.0).powf(5.25588);
+    MavMessage::HIGHRES_IMU(HIGHRES_IMU_DATA {
+        time_usec: s.us(),
+        xacc: f.0 as f32,
+        yacc: f.1 as f32,
+        zacc: f.2 as f32,
+        xgyro: gx as f32,
+        ygyro: gy as f32,
+        zgyro: gz as f32,
+        xmag: m.0 as f32,
+        ymag: m.1 as f32,
+        zmag: m.2 as f32,
+        abs_pressure: pressure_hpa as f32,
+        diff_pressure: 0.0,
+        pressure_alt: amsl as f32,
+        temperature: (15.0 - 0.0065 * amsl) as f32,
+        fields_updated: HighresImuUpdatedFlags::all(),
+        id: 0,
+    })
+}
+
+/// SYSTEM_TIME: the host's Unix time (MAVSDK's `unix_epoch_time`) and the
+/// sim time since boot.
+pub fn system_time(s: &Snapshot) -> MavMessage {
+    let unix_us = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_micros() as u64)
+        .unwrap_or(0);
+    MavMessage::SYSTEM_TIME(SYSTEM_TIME_DATA {
+        time_unix_usec: unix_us,
+        time_boot_ms: s.ms(),
     })
 }
 
@@ -501,6 +664,10 @@ pub fn messages(stream: Stream, s: &Snapshot, mission_current: &MavMessage) -> V
         Stream::BatteryStatus => vec![battery_status(s)],
         Stream::MissionCurrent => vec![mission_current.clone()],
         Stream::CoRegulation => coregulation(s),
+        Stream::ServoOutputRaw => vec![servo_output_raw(s)],
+        Stream::Odometry => vec![odometry(s)],
+        Stream::HighresImu => vec![highres_imu(s)],
+        Stream::SystemTime => vec![system_time(s)],
     }
 }
 
@@ -515,6 +682,8 @@ pub struct Schedule {
 struct Entry {
     stream: Stream,
     interval: Option<f64>,
+    /// Set by SET_MESSAGE_INTERVAL: the wall cap is the asked rate itself.
+    requested: bool,
     next_sim: f64,
     last_wall: f64,
 }
@@ -530,6 +699,7 @@ impl Schedule {
                     Entry {
                         stream: r.0,
                         interval: (hz > 0.0).then(|| 1.0 / hz),
+                        requested: false,
                         next_sim: 0.0,
                         last_wall: f64::NEG_INFINITY,
                     }
@@ -550,6 +720,7 @@ impl Schedule {
         let Some(e) = self.entries.iter_mut().find(|e| e.stream == stream) else {
             return false;
         };
+        e.requested = interval_us > 0.0;
         e.interval = if interval_us == 0.0 {
             let hz = default_rate(stream, mode);
             (hz > 0.0).then(|| 1.0 / hz)
@@ -557,12 +728,14 @@ impl Schedule {
             // HEARTBEAT cannot be switched off: clients depend on it.
             (stream == Stream::Heartbeat).then_some(1.0)
         } else {
-            Some((interval_us as f64 * 1e-6).max(1e-3))
+            Some((interval_us as f64 * 1e-6).max(MIN_INTERVAL_S))
         };
+        e.next_sim = 0.0;
         true
     }
 
-    /// Current interval of a message, µs (-1 off, 0 not streamed).
+    /// Current interval of a message, µs (-1 off, 0 not streamed), as
+    /// MESSAGE_INTERVAL reports it.
     pub fn interval_us(&self, msg_id: u32) -> i32 {
         match stream_of(msg_id).and_then(|s| self.entries.iter().find(|e| e.stream == s)) {
             Some(Entry {
@@ -583,7 +756,12 @@ impl Schedule {
                 continue;
             };
             // 10 % slack so a stream at exactly the cap does not slip a tick.
-            let wall_ok = t_wall - e.last_wall >= 0.9 / MAX_WALL_RATE_HZ;
+            let cap_hz = if e.requested {
+                1.0 / interval
+            } else {
+                MAX_WALL_RATE_HZ
+            };
+            let wall_ok = t_wall - e.last_wall >= 0.9 / cap_hz;
             let sim_due = t_sim >= e.next_sim;
             let heartbeat_overdue = e.stream == Stream::Heartbeat && t_wall - e.last_wall >= 1.0;
             if (sim_due && wall_ok) || heartbeat_overdue {

@@ -77,6 +77,11 @@ impl Vehicle {
         if !out.send.is_empty() || !out.events.is_empty() {
             self.handle_mission_output(link, out);
         }
+        // TIMESYNC and MAVLink FTP answer at once (services::reply).
+        let now_ns = (self.wall() * 1e9) as i64;
+        if let Some(m) = crate::mavlink::services::reply(&msg, from, self.sysid, now_ns) {
+            self.send_link(link, m);
+        }
         match &msg {
             // A ground station's heartbeat (MAVSDK: type GCS, autopilot INVALID).
             MavMessage::HEARTBEAT(h)
@@ -155,6 +160,16 @@ impl Vehicle {
 
     pub(super) fn command(&mut self, link: usize, from: MavId, cmd: MavCmd, args: CommandArgs) {
         self.stats.commands += 1;
+        if args.command == crate::mavlink::services::CMD_GET_MESSAGE_INTERVAL {
+            let schedule = &self.links[link].schedule;
+            let (result, reply) =
+                crate::mavlink::services::get_message_interval(args.p[0], schedule);
+            self.send_link(link, commands::ack(cmd, result, from));
+            if let Some(m) = reply {
+                self.send_link(link, m);
+            }
+            return;
+        }
         let action = commands::decode(&args, &self.context());
         let (result, reason) = match action {
             Action::Unsupported => (MavResult::MAV_RESULT_UNSUPPORTED, None),
@@ -263,11 +278,12 @@ mod tests {
     use super::super::Vehicle;
     use crate::daemon::ServeConfig;
     use crate::mavlink::dialect::*;
-    use crate::mavlink::link::{decode_datagram, encode_raw, Inbound, LinkCounters, Outbound};
+    use crate::mavlink::link::{
+        decode_datagram, encode_raw, Inbound, LinkCounters, LinkRx, LinkTx, Outbound,
+    };
     use crate::mavlink::{encode_char_array, MavId};
     use crate::model::{Params, Vec3};
     use proptest::prelude::*;
-    use std::sync::mpsc::{channel, Receiver};
     use std::sync::Arc;
 
     const GCS: MavId = MavId::new(255, 190);
@@ -282,14 +298,16 @@ mod tests {
 
     struct Bench {
         v: Vehicle,
-        rx: Vec<Receiver<Outbound>>,
+        rx: Vec<LinkRx>,
         reached: Vec<u16>,
     }
 
     impl Bench {
         fn new() -> Bench {
             let cfg = ServeConfig::loopback(Params::hummingbird(), 9, 9);
-            let (tx, rx) = (0..cfg.links.len()).map(|_| channel()).unzip();
+            let (tx, rx) = (0..cfg.links.len())
+                .map(|_| LinkTx::channel(1 << 16))
+                .unzip();
             let v = Vehicle::new(&cfg, tx).expect("vehicle");
             Bench {
                 v,
@@ -325,7 +343,7 @@ mod tests {
 
         /// Empty the link channels, noting every MISSION_ITEM_REACHED.
         fn drain(&mut self) {
-            for rx in &self.rx {
+            for rx in &mut self.rx {
                 for o in rx.try_iter() {
                     if let Outbound::Msg(MavMessage::MISSION_ITEM_REACHED(r)) = o {
                         if !self.reached.contains(&r.seq) {

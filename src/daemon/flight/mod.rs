@@ -26,7 +26,7 @@ use crate::autopilot::{Autopilot, AutopilotParams, Command, MotorCommand, Refere
 use crate::mavlink::commands::Context;
 use crate::mavlink::dialect::*;
 use crate::mavlink::frames::GeoOrigin;
-use crate::mavlink::link::{Inbound, Outbound};
+use crate::mavlink::link::{Inbound, LinkTx, Outbound};
 use crate::mavlink::mission_protocol::{MissionLink, MissionStore};
 use crate::mavlink::params_protocol::ParamTable;
 use crate::mavlink::streams::{self, Battery, LinkMode, Schedule, Snapshot};
@@ -37,7 +37,7 @@ use crate::sim::{EngineConfig, Ground, Simulation};
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -69,7 +69,7 @@ pub struct FlightStats {
 /// Per-link protocol state.
 struct LinkState {
     mode: LinkMode,
-    tx: Sender<Outbound>,
+    tx: LinkTx,
     mission: MissionLink,
     schedule: Schedule,
     /// Wall time of the last ground-station heartbeat on this link.
@@ -111,7 +111,7 @@ pub(super) struct Vehicle {
 }
 
 impl Vehicle {
-    pub(super) fn new(cfg: &ServeConfig, senders: Vec<Sender<Outbound>>) -> anyhow::Result<Self> {
+    pub(super) fn new(cfg: &ServeConfig, senders: Vec<LinkTx>) -> anyhow::Result<Self> {
         let params = cfg.params.clone();
         let Some(cyber) = params.cyber.clone() else {
             anyhow::bail!("the parameter file has no [cyber] section: co-regulation needs one");
