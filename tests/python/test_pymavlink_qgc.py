@@ -1,0 +1,122 @@
+"""QGroundControl's flows, reproduced with pymavlink 2.4.50 on the GCS link:
+the AUTOPILOT_VERSION it checks (PX4 >= 1.4.1), its take-off order (NAV_TAKEOFF
+while disarmed, arm after ACCEPTED), its mode changes with SET_MODE (msg 11),
+and the stream services it relies on: MESSAGE_INTERVAL, TIMESYNC,
+SYSTEM_TIME, MAVLink FTP (refused at once so parameters load the classic
+way)."""
+
+import time
+
+import pytest
+from conftest import Ground
+
+
+def version_tuple(v):
+    return (v >> 24 & 0xff, v >> 16 & 0xff, v >> 8 & 0xff, v & 0xff)
+
+
+def test_autopilot_version_as_qgc_reads_it(serve):
+    d = serve(55, speed=4.0)
+    g = Ground(d)
+    ml = g.mavutil.mavlink
+    assert g.command(ml.MAV_CMD_REQUEST_MESSAGE, 148) == ml.MAV_RESULT_ACCEPTED
+    v = g.wait(["AUTOPILOT_VERSION"], timeout=5)
+    major, minor, patch, kind = version_tuple(v.flight_sw_version)
+    assert (major, minor, patch) >= (1, 4, 1), (major, minor, patch)
+    assert kind == 255, "FIRMWARE_VERSION_TYPE_OFFICIAL"
+    caps = v.capabilities
+    for bit in ("MISSION_INT", "COMMAND_INT", "PARAM_FLOAT", "MAVLINK2",
+                "SET_POSITION_TARGET_LOCAL_NED"):
+        flag = getattr(ml, f"MAV_PROTOCOL_CAPABILITY_{bit}")
+        assert caps & flag, f"capability {bit} missing"
+    # MAVLink FTP only refuses (no files are kept): not claimed, so QGC
+    # does not try it first.
+    assert not caps & ml.MAV_PROTOCOL_CAPABILITY_FTP
+    assert v.vendor_id and v.product_id and v.uid
+    assert bytes(v.flight_custom_version).startswith(b"coreg")
+
+
+def test_message_interval_get_and_set_at_any_rate(serve):
+    d = serve(56, speed=1.0)
+    g = Ground(d)
+    ml = g.mavutil.mavlink
+    # GET_MESSAGE_INTERVAL answers MESSAGE_INTERVAL with the current rate.
+    assert g.command(ml.MAV_CMD_GET_MESSAGE_INTERVAL, 30) == ml.MAV_RESULT_ACCEPTED
+    mi = g.wait(["MESSAGE_INTERVAL"], lambda m: m.message_id == 30, timeout=5)
+    assert mi.interval_us > 0
+    # 100 Hz ATTITUDE (PX4 SITL gives it; the flight loop runs faster).
+    assert g.command(ml.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 10_000) == ml.MAV_RESULT_ACCEPTED
+    g.command(ml.MAV_CMD_GET_MESSAGE_INTERVAL, 30)
+    mi = g.wait(["MESSAGE_INTERVAL"], lambda m: m.message_id == 30, timeout=5)
+    assert mi.interval_us == 10_000
+    t0, n = time.time(), 0
+    while time.time() - t0 < 2.0:
+        if g.m.recv_match(type="ATTITUDE", blocking=True, timeout=0.2) is not None:
+            n += 1
+    assert n > 150, f"{n / 2:.0f} Hz of ATTITUDE at 100 Hz asked"
+    # A message that is not streamed: MESSAGE_INTERVAL says 0 (not available).
+    g.command(ml.MAV_CMD_GET_MESSAGE_INTERVAL, 30000)
+    mi = g.wait(["MESSAGE_INTERVAL"], lambda m: m.message_id == 30000, timeout=5)
+    assert mi.interval_us == 0
+
+
+def test_timesync_system_time_and_ftp_refusal(serve):
+    d = serve(57, speed=1.0)
+    g = Ground(d)
+    ml = g.mavutil.mavlink
+    st = g.wait(["SYSTEM_TIME"], timeout=5)
+    assert abs(st.time_unix_usec / 1e6 - time.time()) < 5.0
+    g.m.mav.timesync_send(0, 123456789)
+    ts = g.wait(["TIMESYNC"], lambda m: m.ts1 == 123456789 and m.tc1 != 0, timeout=5)
+    assert ts.tc1 > 0
+    # FTP OpenFileRO of PX4's parameter file: a NAK at once (FileNotFound or
+    # Fail), so MAVProxy and QGC fall back to PARAM_REQUEST_LIST.
+    payload = bytearray(251)
+    payload[0:2] = (7).to_bytes(2, "little")  # seq
+    payload[3] = 4                             # OpenFileRO
+    name = b"@PARAM/param.pck"
+    payload[4] = len(name)
+    payload[12:12 + len(name)] = name
+    t0 = time.time()
+    g.m.mav.file_transfer_protocol_send(0, g.m.target_system, 1, payload)
+    r = g.wait(["FILE_TRANSFER_PROTOCOL"], timeout=3)
+    dt = time.time() - t0
+    p = bytes(r.payload)
+    assert p[3] == 129, f"opcode {p[3]}: NAK expected"   # Nak
+    assert p[5] == 4, "req_opcode echoes OpenFileRO"
+    assert int.from_bytes(p[0:2], "little") == 8, "seq is the request's + 1"
+    assert p[12] in (1, 10), f"error {p[12]}"           # Fail / FileNotFound
+    assert dt < 1.0
+
+
+@pytest.mark.xfail(strict=True, reason="NAV_TAKEOFF while disarmed is DENIED ('vehicle not "
+                   "armed'); QGC arms only after ACCEPTED (autopilot work)")
+def test_qgc_takeoff_order(serve):
+    d = serve(58, speed=4.0)
+    g = Ground(d)
+    ml = g.mavutil.mavlink
+    nan = float("nan")
+    assert g.command(ml.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, nan) == \
+        ml.MAV_RESULT_ACCEPTED
+    assert g.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ml.MAV_RESULT_ACCEPTED
+    g.wait(["GLOBAL_POSITION_INT"], lambda p: p.relative_alt > 2000, timeout=30)
+
+
+@pytest.mark.xfail(strict=True, reason="SET_MODE (msg 11) is ignored (autopilot work)")
+def test_qgc_set_mode_message(serve):
+    d = serve(59, speed=4.0)
+    g = Ground(d)
+    ml = g.mavutil.mavlink
+    g.m.wait_heartbeat()
+    assert g.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ml.MAV_RESULT_ACCEPTED
+    # Takeoff: main 4 (AUTO), sub 2 (TAKEOFF), as QGC's PX4 plugin sends it.
+    custom = 4 << 16 | 2 << 24
+    g.m.mav.set_mode_send(g.m.target_system, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom)
+    g.wait(["HEARTBEAT"], lambda h: h.get_srcSystem() == d.sysid and
+           h.custom_mode == custom, timeout=5)
+    g.wait(["GLOBAL_POSITION_INT"], lambda p: p.relative_alt > 2000, timeout=30)
+    # Hold (loiter): main 4, sub 3.
+    custom = 4 << 16 | 3 << 24
+    g.m.mav.set_mode_send(g.m.target_system, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom)
+    g.wait(["HEARTBEAT"], lambda h: h.get_srcSystem() == d.sysid and
+           h.custom_mode == custom, timeout=5)
