@@ -22,7 +22,7 @@ pub use flight::FlightStats;
 pub use observer::DaemonObserver;
 
 use crate::mavlink::frames::GeoOrigin;
-use crate::mavlink::link::{Link, LinkSpec, INBOUND_CAPACITY};
+use crate::mavlink::link::{Link, LinkSetup, LinkSpec, INBOUND_CAPACITY};
 use crate::mavlink::streams::LinkMode;
 use crate::model::Params;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -200,36 +200,37 @@ pub fn spawn_observed(
             ))
         })
     };
-    let mut links = Vec::new();
-    for (i, (spec, _)) in config.links.iter().enumerate() {
-        links.push(Link::open(
-            runtime.handle(),
-            i,
-            spec.clone(),
-            config.sysid,
-            in_tx.clone(),
-            stop.clone(),
-            signing(i),
-        )?);
-    }
+    // (spec, over TCP): the UDP links, then the TCP listener; the flight
+    // thread keeps one protocol state per link, in the same order.
+    let mut specs: Vec<(LinkSpec, bool)> = config
+        .links
+        .iter()
+        .map(|(s, _)| (s.clone(), false))
+        .collect();
     if let Some(bind) = config.tcp {
-        let i = config.links.len();
         let spec = LinkSpec {
             name: "tcp".into(),
             bind,
             remote: bind,
         };
-        links.push(crate::mavlink::tcp::open(
-            runtime.handle(),
-            i,
-            spec.clone(),
-            config.sysid,
-            in_tx.clone(),
-            stop.clone(),
-            signing(i),
-        )?);
-        // The flight thread keeps one protocol state per link, in order.
-        config.links.push((spec, LinkMode::Normal));
+        config.links.push((spec.clone(), LinkMode::Normal));
+        specs.push((spec, true));
+    }
+    let mut links = Vec::new();
+    for (i, (spec, tcp)) in specs.into_iter().enumerate() {
+        let setup = LinkSetup {
+            runtime: runtime.handle(),
+            index: i,
+            sysid: config.sysid,
+            inbound: in_tx.clone(),
+            stop: stop.clone(),
+            signing: signing(i),
+        };
+        links.push(if tcp {
+            crate::mavlink::tcp::open(setup, spec)?
+        } else {
+            Link::open(setup, spec)?
+        });
     }
     drop(in_tx);
     let local_addrs = links.iter().map(|l| l.local).collect();

@@ -326,25 +326,44 @@ pub struct Link {
     runtime: Handle,
 }
 
+/// What every link needs to start, whatever its transport.
+pub struct LinkSetup<'a> {
+    /// The runtime its tasks run on.
+    pub runtime: &'a Handle,
+    /// Link index (0 GCS, 1 API, 2 TCP): tags its inbound messages.
+    pub index: usize,
+    /// The vehicle's system id, the sender of every frame.
+    pub sysid: u8,
+    /// Where decoded messages go (the flight thread).
+    pub inbound: SyncSender<Inbound>,
+    /// Set when the daemon stops: the tasks end.
+    pub stop: Arc<AtomicBool>,
+    /// MAVLink 2 signing of this link, if any.
+    pub signing: Option<Arc<SigningData>>,
+}
+
+/// The error of a socket that cannot be bound, naming the link and address.
+pub(crate) fn bind_error(spec: &LinkSpec, e: std::io::Error) -> std::io::Error {
+    std::io::Error::new(
+        e.kind(),
+        format!("{} link: cannot bind {}: {e}", spec.name, spec.bind),
+    )
+}
+
 impl Link {
-    /// Bind the socket and start the reader and writer tasks on `runtime`.
-    /// Inbound messages go to `inbound`; the tasks end when `stop` is set
-    /// (the writer also when every [`LinkTx`] is gone).
-    pub fn open(
-        runtime: &Handle,
-        index: usize,
-        spec: LinkSpec,
-        sysid: u8,
-        inbound: SyncSender<Inbound>,
-        stop: Arc<AtomicBool>,
-        signing: Option<Arc<SigningData>>,
-    ) -> std::io::Result<Link> {
-        let std_socket = std::net::UdpSocket::bind(spec.bind).map_err(|e| {
-            std::io::Error::new(
-                e.kind(),
-                format!("{} link: cannot bind {}: {e}", spec.name, spec.bind),
-            )
-        })?;
+    /// Bind the UDP socket and start the reader and writer tasks. Inbound
+    /// messages go to `setup.inbound`; the tasks end when `setup.stop` is
+    /// set (the writer also when every [`LinkTx`] is gone).
+    pub fn open(setup: LinkSetup<'_>, spec: LinkSpec) -> std::io::Result<Link> {
+        let LinkSetup {
+            runtime,
+            index,
+            sysid,
+            inbound,
+            stop,
+            signing,
+        } = setup;
+        let std_socket = std::net::UdpSocket::bind(spec.bind).map_err(|e| bind_error(&spec, e))?;
         std_socket.set_nonblocking(true)?;
         let local = std_socket.local_addr()?;
         let socket = {

@@ -11,15 +11,14 @@
 //! up the others or the flight thread).
 
 use super::link::{
-    decode_datagram_signed, deliver, lock, Framer, Inbound, Link, LinkCounters, LinkRx, LinkSpec,
-    MAX_PEERS, STOP_POLL,
+    bind_error, decode_datagram_signed, deliver, lock, Framer, Inbound, Link, LinkCounters, LinkRx,
+    LinkSetup, LinkSpec, MAX_PEERS, STOP_POLL,
 };
 use ::mavlink::SigningData;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::SyncSender;
 use std::sync::{Arc, Mutex};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::runtime::Handle;
 
 /// Frames queued per connection before it loses frames.
 const CLIENT_QUEUE: usize = 1024;
@@ -74,22 +73,17 @@ pub fn take_frames(pending: &mut Vec<u8>) -> Vec<Vec<u8>> {
     frames
 }
 
-/// Listen on `spec.bind` and start the link's tasks on `runtime`.
-pub fn open(
-    runtime: &Handle,
-    index: usize,
-    spec: LinkSpec,
-    sysid: u8,
-    inbound: SyncSender<Inbound>,
-    stop: Arc<AtomicBool>,
-    signing: Option<Arc<SigningData>>,
-) -> std::io::Result<Link> {
-    let std_listener = std::net::TcpListener::bind(spec.bind).map_err(|e| {
-        std::io::Error::new(
-            e.kind(),
-            format!("{} link: cannot listen on {}: {e}", spec.name, spec.bind),
-        )
-    })?;
+/// Listen on `spec.bind` and start the link's tasks.
+pub fn open(setup: LinkSetup<'_>, spec: LinkSpec) -> std::io::Result<Link> {
+    let LinkSetup {
+        runtime,
+        index,
+        sysid,
+        inbound,
+        stop,
+        signing,
+    } = setup;
+    let std_listener = std::net::TcpListener::bind(spec.bind).map_err(|e| bind_error(&spec, e))?;
     std_listener.set_nonblocking(true)?;
     let local = std_listener.local_addr()?;
     let listener = {

@@ -12,7 +12,11 @@ soon as the feature lands."""
 
 import asyncio
 import math
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -96,8 +100,33 @@ def yaw_error(a, b):
     return abs((a - b + 180.0) % 360.0 - 180.0)
 
 
-def run(coro, timeout):
-    asyncio.run(asyncio.wait_for(coro, timeout=timeout))
+def run(script, timeout, *args):
+    """Run the example `script(*args)` in its own Python process, as a user
+    runs an example: libmavsdk aborts the process if its Mavsdk instance is
+    collected before a System it handed out, which a failing test's
+    traceback can cause, so one example cannot take the test session down."""
+    here = str(Path(__file__).resolve().parent)
+    code = (f"import sys; sys.path.insert(0, {here!r}); import test_mavsdk_native as t; "
+            f"t._child({script.__name__!r}, {args!r}, {timeout!r})")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=timeout + 30)
+    assert r.returncode == 0, f"{script.__name__} failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+
+
+def _child(name, args, timeout):
+    """The example process: run, print any failure, and leave without
+    running libmavsdk's destructors (os._exit)."""
+    import traceback
+
+    try:
+        asyncio.run(asyncio.wait_for(globals()[name](*args), timeout=timeout))
+        code = 0
+    except BaseException:
+        traceback.print_exc()
+        code = 1
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 # ------------------------------------------------------------ takeoff_and_land
@@ -127,7 +156,7 @@ async def takeoff_and_land(port):
 
 def test_takeoff_and_land(serve):
     d = serve(41, speed=2.0)
-    run(takeoff_and_land(d.api_port), 120)
+    run(takeoff_and_land, 120, d.api_port)
 
 
 # ------------------------------------------------------------------------ goto
@@ -159,7 +188,7 @@ async def goto(port):
 
 def test_goto(serve):
     d = serve(42, speed=4.0)
-    run(goto(d.api_port), 120)
+    run(goto, 120, d.api_port)
 
 
 # ----------------------------------------------------------------------- orbit
@@ -193,7 +222,7 @@ async def orbit(port):
 @pytest.mark.xfail(strict=True, reason="DO_ORBIT is answered UNSUPPORTED (autopilot work)")
 def test_orbit(serve):
     d = serve(43, speed=2.0)
-    run(orbit(d.api_port), 120)
+    run(orbit, 120, d.api_port)
 
 
 # -------------------------------------------------------------------- offboard
@@ -247,7 +276,7 @@ async def offboard_velocity_ned(port):
                    "ground, yaw ignored (autopilot offboard work)")
 def test_offboard_velocity_ned_from_the_ground(serve):
     d = serve(44, speed=1.0)
-    run(offboard_velocity_ned(d.api_port), 120)
+    run(offboard_velocity_ned, 120, d.api_port)
 
 
 async def offboard_position_ned(port):
@@ -295,7 +324,7 @@ async def offboard_position_ned(port):
                    "(autopilot offboard work)")
 def test_offboard_position_ned_with_yaw(serve):
     d = serve(45, speed=1.0)
-    run(offboard_position_ned(d.api_port), 120)
+    run(offboard_position_ned, 120, d.api_port)
 
 
 async def offboard_velocity_body(port):
@@ -342,7 +371,7 @@ async def offboard_velocity_body(port):
                    "(autopilot offboard work)")
 def test_offboard_velocity_body(serve):
     d = serve(46, speed=1.0)
-    run(offboard_velocity_body(d.api_port), 120)
+    run(offboard_velocity_body, 120, d.api_port)
 
 
 # --------------------------------------------------------------------- mission
@@ -385,7 +414,7 @@ async def mission_example(port):
                    "the plan, which is refused UNSUPPORTED (mission work)")
 def test_official_mission_example(serve):
     d = serve(47, speed=4.0)
-    run(mission_example(d.api_port), 180)
+    run(mission_example, 180, d.api_port)
 
 
 async def mission_camera_gimbal(port):
@@ -418,7 +447,7 @@ async def mission_camera_gimbal(port):
                    "items are refused UNSUPPORTED (mission work)")
 def test_mission_with_camera_and_gimbal(serve):
     d = serve(48, speed=4.0)
-    run(mission_camera_gimbal(d.api_port), 150)
+    run(mission_camera_gimbal, 150, d.api_port)
 
 
 # -------------------------------------------------------------------- geofence
@@ -449,7 +478,7 @@ async def geofence(port):
 @pytest.mark.xfail(strict=True, reason="the fence mission type is refused (mission work)")
 def test_geofence_upload(serve):
     d = serve(49, speed=4.0)
-    run(geofence(d.api_port), 60)
+    run(geofence, 60, d.api_port)
 
 
 # ------------------------------------------------------------------ parameters
@@ -469,7 +498,7 @@ async def params_int(port, sysid):
                    "MAV_SYS_ID / NAV_RCL_ACT are missing (parameter work)")
 def test_params_int(serve):
     d = serve(50, speed=4.0)
-    run(params_int(d.api_port, d.sysid), 60)
+    run(params_int, 60, d.api_port, d.sysid)
 
 
 async def params_float(port):
@@ -484,7 +513,7 @@ async def params_float(port):
 
 def test_params_float(serve):
     d = serve(51, speed=4.0)
-    run(params_float(d.api_port), 60)
+    run(params_float, 60, d.api_port)
 
 
 # ------------------------------------------------------------------- telemetry
@@ -511,7 +540,7 @@ async def telemetry_streams(port):
 
 def test_telemetry_odometry_imu_unix_epoch_time(serve):
     d = serve(52, speed=1.0)
-    run(telemetry_streams(d.api_port), 60)
+    run(telemetry_streams, 60, d.api_port)
 
 
 async def autopilot_version(port):
@@ -528,4 +557,4 @@ async def autopilot_version(port):
 
 def test_info_version_and_identification(serve):
     d = serve(53, speed=4.0)
-    run(autopilot_version(d.api_port), 60)
+    run(autopilot_version, 60, d.api_port)
