@@ -213,6 +213,10 @@ pub struct LinkTx {
     counters: Arc<LinkCounters>,
 }
 
+/// A message [`LinkTx::send`] could not hand over (counted, not kept).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Dropped;
+
 /// The writer's end of a [`LinkTx`].
 pub struct LinkRx(tokio::sync::mpsc::Receiver<Outbound>);
 
@@ -228,15 +232,12 @@ impl LinkTx {
     }
 
     /// Hand `out` to the writer without waiting: when the writer is
-    /// [`OUTBOUND_CAPACITY`] behind (or gone) the message is dropped,
-    /// counted in `tx_dropped` and returned.
-    pub fn send(&self, out: Outbound) -> Result<(), Outbound> {
-        self.tx.try_send(out).map_err(|e| {
+    /// [`OUTBOUND_CAPACITY`] behind (or gone) the message is dropped and
+    /// counted in `tx_dropped`.
+    pub fn send(&self, out: Outbound) -> Result<(), Dropped> {
+        self.tx.try_send(out).map_err(|_| {
             self.counters.tx_dropped.fetch_add(1, Ordering::Relaxed);
-            match e {
-                tokio::sync::mpsc::error::TrySendError::Full(o)
-                | tokio::sync::mpsc::error::TrySendError::Closed(o) => o,
-            }
+            Dropped
         })
     }
 }
