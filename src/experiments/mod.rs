@@ -12,6 +12,8 @@ pub mod flight;
 pub mod output;
 pub mod plot;
 pub mod runner;
+#[cfg(feature = "telemetry")]
+pub mod telemetry;
 pub mod tracking;
 pub mod tune;
 

@@ -12,27 +12,16 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
-/// The observer of one flight of an experiment (e.g. its Rerun feed): moved
-/// to the worker thread that flies it, finished after the flight.
-pub trait FlightObserver: Observer + Send {
-    /// The flight is over (ended or lost control); flush what is pending.
-    fn finish(self: Box<Self>);
-}
+pub use crate::sim::FlightObserver;
 
-/// Gives every flight of an experiment its own observer (`coreg experiment
-/// --rrd`: one Rerun feed per flight, all in one recording). Without one
-/// the flights run unobserved, exactly as fast as without telemetry.
-pub trait FlightObservers: Send + Sync {
-    /// Called once per [`fly_all`] batch before any of its flights starts,
-    /// with every flight of the batch (so a viewer layout can name them all
-    /// up front). Returns one observer per job, in job order (`None`: that
-    /// flight is not observed).
-    fn observers(
-        &self,
-        params: &Params,
-        jobs: &[(Mission, FlightSettings)],
-    ) -> Vec<Option<Box<dyn FlightObserver>>>;
-}
+/// What an experiment's observer factory sees of each flight of a batch.
+pub type FlightJob = (Mission, FlightSettings);
+
+/// The observer factory of the experiments: one observer per flight
+/// ([`crate::sim::FlightObservers`] over the experiments' jobs).
+pub trait FlightObservers: crate::sim::FlightObservers<FlightJob> {}
+
+impl<T: crate::sim::FlightObservers<FlightJob>> FlightObservers for T {}
 
 /// The observer factory a [`Context`] carries (a named wrapper, so that the
 /// context stays `Debug` and cheap to clone).

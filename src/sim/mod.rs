@@ -10,6 +10,8 @@ pub mod record;
 pub use engine::{Engine, EngineConfig, Ground, Observer, Simulation, StepReport, Stopwatch};
 pub use record::{FlightRecord, Hold, Outcome, Sample};
 
+use crate::model::Params;
+
 use crate::guidance::Reference;
 use crate::model::rotors::Actuation;
 use crate::model::{Input, PhysState};
@@ -60,4 +62,25 @@ pub trait Controller {
     fn counters(&self) -> ControlCounters;
     /// Short description for reports, e.g. `dlqr@50Hz`.
     fn label(&self) -> String;
+}
+
+/// The observer of one whole flight run off the caller's thread (e.g. one
+/// Rerun feed of an experiment): moved to the worker thread that flies it,
+/// finished after the flight.
+pub trait FlightObserver: Observer + Send {
+    /// The flight is over (ended or lost control); flush what is pending.
+    fn finish(self: Box<Self>);
+}
+
+/// Gives every flight of a batch its own [`FlightObserver`] (`coreg
+/// experiment --rrd`: one Rerun feed per flight, all in one recording).
+/// `Job` is what the caller knows of each flight (for the experiments: the
+/// mission and the flight settings). Without one the flights run unobserved,
+/// exactly as fast as without telemetry.
+pub trait FlightObservers<Job>: Send + Sync {
+    /// Called once per batch before any of its flights starts, with every
+    /// flight of the batch (so a viewer layout can name them all up front).
+    /// Returns one observer per job, in job order (`None`: that flight is not
+    /// observed).
+    fn observers(&self, params: &Params, jobs: &[Job]) -> Vec<Option<Box<dyn FlightObserver>>>;
 }

@@ -6,13 +6,9 @@ use super::{
     scene, FeedStats, FlightFeed, FlightInfo, Rates, Recorder, RecorderConfig, Sink, Stats,
     TelemetryError,
 };
-use crate::experiments::flight::{trajectory_reference, FlightSettings, ReferenceMode};
-use crate::experiments::runner::{FlightObserver, FlightObservers};
-use crate::guidance::lspb::SegmentKind;
 use crate::guidance::mission::Mission;
-use crate::model::rotors::{ChannelLimits, SaturationMode};
 use crate::model::Params;
-use crate::sim::{Hold, Observer, Sample};
+use crate::sim::{FlightObserver, FlightObservers, Hold, Observer, Sample};
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -282,18 +278,29 @@ pub fn start_for_flight(
     }))
 }
 
+/// What telemetry needs to know of a headless flight's settings. The
+/// caller's settings type implements it (the reproductions' flight settings
+/// do), so that the Rerun face names no type of theirs.
+pub trait DescribeFlight {
+    /// The controller's label, e.g. "DLQR @ 50 Hz".
+    fn label(&self) -> String;
+    /// What a recording keeps about this flight of `mission`: the controller
+    /// label, the settings, the parameters, the input limits (with channel
+    /// saturation) and the planned trajectory (trajectory references).
+    fn info(&self, params: &Params, mission: &Mission) -> FlightInfo;
+}
+
 /// [`start_for_flight`] for `coreg fly`: names the recording
 /// "<mission> / <controller>", records to [`default_rrd_path`] unless told
-/// otherwise, and keeps the settings, parameters and (with channel
-/// saturation) the input limits with the recording.
+/// otherwise, and keeps what [`DescribeFlight::info`] gives with the recording.
 pub fn start_for_fly(
     args: &TelemetryArgs,
     params: &Params,
     mission: &Mission,
-    settings: &FlightSettings,
+    settings: &impl DescribeFlight,
 ) -> Result<Option<FlightLogger>, TelemetryError> {
-    let label = settings.controller.label();
-    let info = flight_info(params, mission, settings);
+    let label = settings.label();
+    let info = settings.info(params, mission);
     let name = format!("{} / {label}", mission.name);
     start_for_flight(
         args,
@@ -303,30 +310,13 @@ pub fn start_for_fly(
     )
 }
 
-/// What a recording keeps about a headless flight: the controller label,
-/// the settings, the parameters and (with channel saturation) the input limits.
-pub fn flight_info(params: &Params, mission: &Mission, settings: &FlightSettings) -> FlightInfo {
-    let label = settings.controller.label();
-    let settings_json = serde_json::to_value(settings).unwrap_or(serde_json::Value::Null);
-    let mut info = FlightInfo::new(&label, mission, params, settings_json);
-    if settings.saturation == SaturationMode::Channel {
-        info.input_limits = Some(ChannelLimits::from_vehicle(&params.vehicle));
-    }
-    if let ReferenceMode::Trajectory { timing, pseudo } = &settings.reference {
-        // The flight itself reports a trajectory that cannot be planned.
-        if let Ok(r) = trajectory_reference(params, mission, settings, *timing, *pseudo) {
-            info.trajectory = r
-                .trajectory()
-                .sampled_pieces(0.02)
-                .into_iter()
-                .map(|(kind, pts)| {
-                    let blend = kind == SegmentKind::Blend;
-                    (blend, pts.iter().map(|v| [v[0], v[1], v[2]]).collect())
-                })
-                .collect();
-        }
-    }
-    info
+/// What a recording keeps about a headless flight ([`DescribeFlight::info`]).
+pub fn flight_info(
+    params: &Params,
+    mission: &Mission,
+    settings: &impl DescribeFlight,
+) -> FlightInfo {
+    settings.info(params, mission)
 }
 
 /// How long an experiment's flight waits for room in a full channel before
@@ -338,7 +328,7 @@ pub const EXPERIMENT_BACKPRESSURE: Duration = Duration::from_secs(10);
 /// recording holding every flight of the comparison, each under its own
 /// prefix `flights/<name>` ([`scene::flight_prefix`]) so that their paths
 /// overlay in one 3D view (thesis Fig. 3.3). Put it in the experiment's
-/// context ([`crate::experiments::runner::Context::observers`]); every
+/// context (the reproductions keep it as their observer factory); every
 /// batch of flights extends the viewer layout before it flies.
 pub struct ExperimentLogger {
     recorder: Recorder,
@@ -391,11 +381,11 @@ fn unique_flight_prefix(
     used: &mut HashSet<String>,
     tag: Option<&str>,
     mission: &str,
-    settings: &FlightSettings,
+    label: &str,
 ) -> String {
     let name = match tag {
-        Some(t) => format!("{t} {mission} {}", settings.controller.label()),
-        None => format!("{mission} {}", settings.controller.label()),
+        Some(t) => format!("{t} {mission} {label}"),
+        None => format!("{mission} {label}"),
     };
     let base = scene::flight_prefix(&name);
     let mut prefix = base.clone();
@@ -413,11 +403,11 @@ impl FlightObserver for FlightFeed {
     }
 }
 
-impl FlightObservers for ExperimentLogger {
+impl<S: DescribeFlight> FlightObservers<(Mission, S)> for ExperimentLogger {
     fn observers(
         &self,
         params: &Params,
-        jobs: &[(Mission, FlightSettings)],
+        jobs: &[(Mission, S)],
     ) -> Vec<Option<Box<dyn FlightObserver>>> {
         let Ok(mut state) = self.state.lock() else {
             return Vec::new();
@@ -425,14 +415,16 @@ impl FlightObservers for ExperimentLogger {
         let state = &mut *state;
         let prefixes: Vec<String> = jobs
             .iter()
-            .map(|(m, s)| unique_flight_prefix(&mut state.used, state.tag.as_deref(), &m.name, s))
+            .map(|(m, s)| {
+                unique_flight_prefix(&mut state.used, state.tag.as_deref(), &m.name, &s.label())
+            })
             .collect();
         state.prefixes.extend(prefixes.iter().cloned());
         self.recorder.send_layout(&state.prefixes);
         jobs.iter()
             .zip(&prefixes)
             .map(|((m, s), prefix)| {
-                let info = flight_info(params, m, s);
+                let info = s.info(params, m);
                 let feed = self
                     .recorder
                     .flight(prefix, &info, &self.rates)

@@ -55,7 +55,7 @@ mod signals;
 mod writer;
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 use crate::control::physical::HoverFeedforward;
 use crate::guidance::mission::Mission;
@@ -69,8 +69,8 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 pub use cli::{
-    start_for_experiment, start_for_flight, start_for_fly, DecimationArgs, ExperimentLogger,
-    FlightLogger, TelemetryArgs,
+    start_for_experiment, start_for_flight, start_for_fly, DecimationArgs, DescribeFlight,
+    ExperimentLogger, FlightLogger, TelemetryArgs,
 };
 pub use daemon::{start_for_serve, DaemonTelemetry, ServeTelemetryArgs};
 

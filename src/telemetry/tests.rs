@@ -2,8 +2,8 @@
 //! compare with the flight record; the producer never blocks.
 
 use super::*;
+use crate::control::coregulated::CoRegulated;
 use crate::control::gains::GainSourceKind;
-use crate::experiments::flight::ControllerSpec;
 use crate::guidance::timed::TimedWaypoints;
 use crate::model::PhysState;
 use crate::sim::{Engine, EngineConfig, FlightRecord};
@@ -25,7 +25,7 @@ position = [0.5, 0.2, 0.4]
 position = [0.3, -0.2, 0.6]
 "#;
 
-fn mission() -> Mission {
+pub(crate) fn mission() -> Mission {
     Mission::from_toml_str(MISSION, Path::new("test.toml")).expect("test mission parses")
 }
 
@@ -34,11 +34,12 @@ fn mission() -> Mission {
 fn fly(obs: &mut dyn Observer, t_stop: f64) -> FlightRecord {
     let params = Params::hummingbird();
     let m = mission();
-    let spec = ControllerSpec::Coreg {
-        rate_ref_hz: 50.0,
-        gains: GainSourceKind::Dare,
-    };
-    let mut controller = spec.build(&params).expect("coreg controller builds");
+    let cyber = params
+        .cyber
+        .as_ref()
+        .expect("hummingbird has cyber parameters");
+    let mut controller = CoRegulated::new(&params, cyber, 50.0, GainSourceKind::Dare)
+        .expect("coreg controller builds");
     let mut reference = TimedWaypoints::new(&m, None);
     let cfg = EngineConfig {
         t_stop,
@@ -46,7 +47,7 @@ fn fly(obs: &mut dyn Observer, t_stop: f64) -> FlightRecord {
     };
     let mut engine = Engine::new(&params.vehicle, cfg).with_observer(obs);
     let x0 = PhysState::zeros();
-    engine.run(controller.as_mut(), &mut reference, x0)
+    engine.run(&mut controller, &mut reference, x0)
 }
 
 fn info() -> FlightInfo {
@@ -57,6 +58,18 @@ fn info() -> FlightInfo {
         &params,
         serde_json::json!({"controller": "coreg"}),
     )
+}
+
+/// Every time-stamped row of a `Scalars` entity, by `sim_time` (seconds).
+pub(crate) fn scalar_rows(msgs: &[LogMsg], entity: &str) -> Vec<(f64, Vec<f64>)> {
+    series::<rerun::components::Scalar>(
+        msgs,
+        entity,
+        rerun::Scalars::descriptor_scalars().component,
+    )
+    .into_iter()
+    .map(|(t, v)| (t, v.iter().map(|s| s.0 .0).collect()))
+    .collect()
 }
 
 /// Every time-stamped value of one component of one entity, by `sim_time`
@@ -99,7 +112,7 @@ pub(crate) fn entities(msgs: &[LogMsg]) -> std::collections::BTreeSet<String> {
         .collect()
 }
 
-fn decode_file(path: &Path) -> Vec<LogMsg> {
+pub(crate) fn decode_file(path: &Path) -> Vec<LogMsg> {
     let r = std::io::BufReader::new(std::fs::File::open(path).expect("rrd exists"));
     DecoderApp::decode_lazy(r)
         .map(|m| m.expect("message decodes"))
@@ -107,7 +120,7 @@ fn decode_file(path: &Path) -> Vec<LogMsg> {
 }
 
 /// Samples by time in whole milliseconds (the engine's 1 ms grid).
-fn by_ms(samples: &[Sample]) -> BTreeMap<i64, &Sample> {
+pub(crate) fn by_ms(samples: &[Sample]) -> BTreeMap<i64, &Sample> {
     samples
         .iter()
         .map(|s| ((s.t * 1e3).round() as i64, s))
@@ -418,30 +431,6 @@ fn flights_share_one_recording_under_prefixes() {
     assert!(names.contains("/flights/dlqr_50_hz/world/vehicle"));
 }
 
-/// Benchmark figure for the resolution report (not part of the test run):
-/// the logging-cost part of `coreg bench` alone
-/// ([`crate::experiments::bench::logging_cost`]: 20 s and 200 s lockstep
-/// flights with and without an `.rrd`, five rounds), printed as JSON.
-/// `cargo test --release telemetry::tests::logging_cost -- --ignored --nocapture`
-#[test]
-#[ignore]
-fn logging_cost_ratio() {
-    let ctx = crate::experiments::runner::Context::new(
-        Params::hummingbird(),
-        Path::new("missions"),
-        &std::env::temp_dir(),
-    );
-    let m = ctx.mission("five_waypoint").expect("mission loads");
-    let v = crate::experiments::bench::logging_cost(&ctx, &m, 5).expect("bench runs");
-    println!("{}", serde_json::to_string_pretty(&v).expect("json"));
-    for f in v["flights"].as_object().expect("flights").values() {
-        for length in ["flight_20s", "flight_200s"] {
-            assert_eq!(f[length]["dropped"], 0);
-            assert!(f[length]["ratio_on_off"].as_f64().expect("ratio") > 0.0);
-        }
-    }
-}
-
 /// The in-process gRPC server listens while the recording is open, a busy
 /// port is refused up front, and bad flags name what was wrong.
 #[test]
@@ -512,129 +501,5 @@ fn serve_sink_listens_and_bad_input_is_refused() {
         start_for_flight(&none, "x", Some("out/x.rrd".into()), &info())
             .expect("ok")
             .is_none()
-    );
-}
-
-/// A `trajectory`-mode flight's recording carries its LSPB trajectory with
-/// blends and linear segments as separate entities (coloured apart); a
-/// `timed` one has neither.
-#[test]
-fn trajectory_flights_draw_blends_apart_from_linear_segments() {
-    use crate::experiments::flight::{FlightSettings, ReferenceMode};
-    use crate::guidance::trajectory::TrajectoryTiming;
-    let params = Params::hummingbird();
-    let m = mission();
-    let dir = std::env::temp_dir().join(format!("coreg-telemetry-traj-{}", std::process::id()));
-    for trajectory in [true, false] {
-        let mut settings = FlightSettings::for_mission(&m, ControllerSpec::Dlqr { rate_hz: 100.0 });
-        if trajectory {
-            settings.reference = ReferenceMode::Trajectory {
-                timing: TrajectoryTiming::Minimum,
-                pseudo: false,
-            };
-        }
-        let info = cli::flight_info(&params, &m, &settings);
-        assert_eq!(!info.trajectory.is_empty(), trajectory);
-        let blends = info.trajectory.iter().filter(|(b, _)| *b).count();
-        let linear = info.trajectory.len() - blends;
-        if trajectory {
-            // Two legs: start, corner and end blends; the short second leg
-            // never reaches cruise speed, so at least one linear segment.
-            assert_eq!(blends, 3, "{:?}", info.trajectory);
-            assert!(linear >= 1, "{:?}", info.trajectory);
-        }
-        let path = dir.join(format!("traj-{trajectory}.rrd"));
-        let args = TelemetryArgs {
-            rrd: Some(path.clone()),
-            ..TelemetryArgs::default()
-        };
-        let logger = start_for_flight(&args, "trajectory", None, &info)
-            .expect("telemetry starts")
-            .expect("a file sink is on");
-        logger.finish().expect("telemetry finishes");
-        let names = entities(&decode_file(&path));
-        for e in [
-            "/world/mission/trajectory/blends",
-            "/world/mission/trajectory/linear",
-        ] {
-            assert_eq!(names.contains(e), trajectory, "{e} in {names:?}");
-        }
-    }
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// `state/attitude` carries the control law's attitude reference beside the
-/// attitude: in a `trajectory` flight it is the feed-forward tilt of the
-/// sample's reference acceleration (thesis 5.5.2), tilting towards it
-/// (theta_ref with a_x, phi_ref against a_y) and zero between blends; the
-/// vehicle follows it.
-#[test]
-fn trajectory_flights_log_the_attitude_reference() {
-    use crate::experiments::flight::{fly_observed, FlightSettings, ReferenceMode};
-    use crate::guidance::trajectory::TrajectoryTiming;
-    let params = Params::hummingbird();
-    let m = mission();
-    let mut settings = FlightSettings::for_mission(&m, ControllerSpec::Dlqr { rate_hz: 200.0 });
-    settings.reference = ReferenceMode::Trajectory {
-        timing: TrajectoryTiming::Total(3.0),
-        pseudo: false,
-    };
-    settings.duration = 4.0;
-    let info = cli::flight_info(&params, &m, &settings);
-    let path = std::env::temp_dir().join(format!("coreg-att-ref-{}.rrd", std::process::id()));
-    let args = TelemetryArgs {
-        rrd: Some(path.clone()),
-        ..TelemetryArgs::default()
-    };
-    let mut logger = start_for_flight(&args, "att-ref", None, &info)
-        .expect("telemetry starts")
-        .expect("a file sink is on");
-    let flight = fly_observed(&params, &m, &settings, false, Some(&mut logger)).expect("flies");
-    logger.finish().expect("telemetry finishes");
-    let msgs = decode_file(&path);
-    let _ = std::fs::remove_file(&path);
-    let by_time = by_ms(&flight.record.samples);
-    let rows = series::<rerun::components::Scalar>(
-        &msgs,
-        "/state/attitude",
-        rerun::Scalars::descriptor_scalars().component,
-    );
-    assert!(
-        rows.len() > 100,
-        "{} rows; {:?} at {}",
-        rows.len(),
-        flight.record.outcome,
-        flight.record.t_end
-    );
-    let (mut tilted, mut level, mut err_sum) = (0, 0, 0.0);
-    for (t, v) in &rows {
-        let v: Vec<f64> = v.iter().map(|s| s.0 .0).collect();
-        assert_eq!(v.len(), 6, "t = {t}");
-        let s = by_time[&((t * 1e3).round() as i64)];
-        let a = s.reference.acceleration;
-        assert_eq!(&v[..3], &[s.state[3], s.state[4], s.state[5]], "t = {t}");
-        assert_eq!(v[5], 0.0, "psi_ref at t = {t}");
-        if a.norm() == 0.0 {
-            assert_eq!((v[3], v[4]), (0.0, 0.0), "level between blends, t = {t}");
-            level += 1;
-        } else {
-            for (angle, push) in [(v[4], a[0]), (-v[3], a[1])] {
-                if push.abs() > 0.1 {
-                    assert_eq!(angle.signum(), push.signum(), "tilt towards a at t = {t}");
-                }
-            }
-            tilted += 1;
-        }
-        err_sum += (v[3] - v[0]).abs() + (v[4] - v[1]).abs();
-    }
-    assert!(
-        tilted > 10 && level > 10,
-        "{tilted} tilted, {level} level rows"
-    );
-    // The law tracks it: on average within a few hundredths of a radian.
-    let mean_err = err_sum / (2 * rows.len()) as f64;
-    assert!(
-        mean_err < 0.05,
-        "mean |attitude - reference| {mean_err} rad"
     );
 }
