@@ -5,7 +5,7 @@
 //!
 //! The thesis sums over ode45's internal steps `t_i` without a step weight, so
 //! its numbers change with the solver's step choice. Here every metric reads
-//! the record's uniform sample grid `t_i = i dt` (DESIGN.md section 3), and
+//! the record's uniform sample grid `t_i = i dt` (not the solver steps), and
 //! every time-weighted average is the time integral it approximates,
 //!
 //! ```text
@@ -155,7 +155,7 @@ pub struct Metrics {
     /// Physical state error, eq. 4.3, s (the state errors are dimensionless).
     #[serde(rename = "PSE")]
     pub pse: f64,
-    /// Computational rate, eq. 4.2 as DESIGN.md reads it, dimensionless.
+    /// Computational rate, eq. 4.2 normalised by `x_c,max`, dimensionless.
     #[serde(rename = "CR")]
     pub cr: f64,
     /// Time-weighted average propulsion power, eq. 4.6, W s.
@@ -195,7 +195,7 @@ impl Metrics {
 /// - PSE, eq. 4.3: `|| (A[e_j^2] / X_p,j,max^2)_{j=1..12} ||_2`, `e_j` the
 ///   [`state_error`] of physical state `j`, `X_p,j,max` from
 ///   [`MetricConfig::state_max`].
-/// - CR, eq. 4.2 as DESIGN.md defines it: `(N_exec / t_tot) / x_c,max`, with
+/// - CR, eq. 4.2 normalised by the rate limit: `(N_exec / t_tot) / x_c,max`, with
 ///   `N_exec` control task executions (the holds of `record.holds` that
 ///   start before `t_tot - 1 ns`: a hold starting at the end of the flight
 ///   controls no time, and the engine's accumulated floating-point time can
@@ -396,6 +396,8 @@ fn over(
         mxp: max_of(max_power, nan_power),
     }
 }
+
+pub mod running;
 
 #[cfg(test)]
 mod tests;

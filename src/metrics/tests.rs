@@ -530,3 +530,50 @@ fn engine_record_of_a_hover_gives_the_hand_computed_metrics() {
         rec.holds.len()
     );
 }
+
+/// Feeds the running metrics from the engine, as a telemetry feed does.
+struct Running(running::RunningMetrics, f64);
+
+impl crate::sim::Observer for Running {
+    fn on_hold(&mut self, hold: &Hold) {
+        self.0.on_hold(hold.t);
+    }
+    fn on_sample(&mut self, sample: &Sample) {
+        self.0.on_sample(sample);
+        self.1 = sample.t;
+    }
+}
+
+#[test]
+fn running_metrics_at_the_last_sample_equal_the_offline_metrics() {
+    // The hover of the test above, observed while it flies: CSE, TE and CR
+    // of the flight so far, at its last sample, are `compute`'s (the same
+    // trapezoidal sums in the same order; only the final division by the
+    // last sample time instead of `t_end` may round differently).
+    let v = vehicle();
+    let cfg = MetricConfig::default();
+    let mut obs = Running(running::RunningMetrics::new(cfg.rate_max), f64::NAN);
+    let mut engine =
+        crate::sim::Engine::new(&v, crate::sim::EngineConfig::default()).with_observer(&mut obs);
+    let mut x0 = PhysState::zeros();
+    x0[2] = 0.5;
+    let rec = engine.run(
+        &mut Idle { period: 0.02 },
+        &mut HoldAt(Vec3::new(0.0, 0.0, 1.0)),
+        x0,
+    );
+    drop(engine);
+    let m = compute(&rec, &v, &cfg);
+    let [cse, te, cr] = obs.0.values(obs.1);
+    assert_eq!(obs.1, rec.t_end);
+    for (name, got, want) in [("CSE", cse, m.cse), ("TE", te, m.te), ("CR", cr, m.cr)] {
+        assert!(want > 0.0, "{name} {want}");
+        assert!(
+            close(got, want, 1e-12),
+            "{name}: running {got}, offline {want}"
+        );
+    }
+    // Before any time has passed every value is 0.
+    let cut = running::RunningMetrics::new(cfg.rate_max).values(0.0);
+    assert_eq!(cut, [0.0; 3]);
+}

@@ -1,4 +1,4 @@
-//! Telemetry of `coreg serve` (issue 6): the daemon's flight, its status,
+//! Telemetry of `coreg serve`: the daemon's flight, its status,
 //! mission and events, live in Rerun and optionally in an `.rrd` file.
 //!
 //! [`DaemonTelemetry`] implements the core's

@@ -1,7 +1,16 @@
 //! Telemetry tests: fly through the logger, decode the recording back and
 //! compare with the flight record; the producer never blocks.
 
+use super::feed::SNAPSHOT_BATCH;
 use super::*;
+use crate::guidance::mission::Mission;
+use crate::model::Params;
+use crate::sim::{Observer, Sample};
+use std::sync::atomic::{AtomicU32, AtomicU64};
+use std::sync::mpsc::sync_channel;
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
 use crate::control::coregulated::CoRegulated;
 use crate::control::gains::GainSourceKind;
 use crate::guidance::timed::TimedWaypoints;
