@@ -1,4 +1,4 @@
-//! Telemetry to Rerun: watch a flight live, keep it as an `.rrd` recording
+//! Telemetry to Rerun: watch a flight live, keep it as an `.rrd` recording.
 //! The only module that imports `rerun`
 //! (cargo feature `telemetry`, on by default).
 //!
@@ -52,6 +52,7 @@ pub mod channel;
 pub mod cli;
 pub mod config;
 pub mod daemon;
+mod daemon_scene;
 pub mod error;
 pub mod feed;
 pub mod protocol;
@@ -75,6 +76,6 @@ pub use daemon::{start_for_serve, DaemonTelemetry, ServeTelemetryArgs};
 pub use error::TelemetryError;
 pub(crate) use feed::Decimator;
 pub use feed::{FeedStats, FlightFeed};
+pub(crate) use protocol::{DaemonMsg, Msg, Snapshot, PATH, PLOTS, POSE};
 pub use protocol::{FlightInfo, Level, APP_ID};
-pub(crate) use protocol::{Msg, Snapshot, PATH, PLOTS, POSE};
 pub use recorder::{Recorder, StartOptions, FINISH_TIMEOUT, RELEASE_TIMEOUT};

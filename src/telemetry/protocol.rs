@@ -3,10 +3,14 @@
 //! The entity paths they become are listed in the module documentation of
 //! [`crate::telemetry`].
 
-use super::{daemon, Rates};
+use super::Rates;
+use crate::daemon::observer::{Plan, VehicleStatus};
 use crate::guidance::mission::Mission;
 use crate::model::rotors::ChannelLimits;
 use crate::model::{Params, VehicleParams};
+
+/// The timeline every entity is logged on: simulated time, s.
+pub const TIMELINE: &str = "sim_time";
 
 /// Application id of every recording (Rerun matches blueprints by it).
 pub const APP_ID: &str = "coreg";
@@ -121,6 +125,23 @@ pub(crate) enum Msg {
     /// Replace the viewer layout: the blueprint of these flight prefixes.
     Layout(Vec<String>),
     /// Status and plan of `coreg serve` ([`daemon`]).
-    Daemon(daemon::DaemonMsg),
+    Daemon(DaemonMsg),
     Shutdown,
+}
+
+/// What the daemon adds to a flight's messages: its status and its plan.
+#[derive(Debug, Clone)]
+pub(crate) enum DaemonMsg {
+    Status(VehicleStatus),
+    Plan(Plan),
+}
+
+/// Reports a refused `log` call (counted by the writer).
+pub(crate) type Check<'a> = &'a dyn Fn(Result<(), rerun::RecordingStreamError>);
+
+/// Entities a face adds to the writer's scene, written on the logging
+/// thread from its [`Msg::Daemon`] messages (`coreg serve`: the daemon's
+/// status and plan). Without one those messages are counted and ignored.
+pub(crate) trait SceneExtension: Send {
+    fn write(&mut self, rec: &rerun::RecordingStream, msg: DaemonMsg, check: Check<'_>);
 }

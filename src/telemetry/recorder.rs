@@ -27,6 +27,8 @@ pub struct StartOptions {
     /// Bytes the stream's batcher may hold before `log` blocks (default
     /// Rerun's 100 MiB).
     pub max_bytes_in_flight: Option<u64>,
+    /// Entities the writer adds from [`Msg::Daemon`] messages (`coreg serve`).
+    pub(crate) scene: Option<Box<dyn super::protocol::SceneExtension>>,
 }
 
 /// How long finishing waits for the logging thread to flush and write the
@@ -63,8 +65,10 @@ impl Recorder {
             ));
         }
         let handles_signals = !opts.caller_handles_signals;
+        let mut opts = opts;
+        let scene = opts.scene.take();
         let (rec, endpoints) = writer::open(cfg, opts)?;
-        let mut r = Recorder::with_stream(rec, cfg.queue, cfg.layout.clone());
+        let mut r = Recorder::with_stream(rec, cfg.queue, cfg.layout.clone(), scene);
         r.endpoints = endpoints;
         r.files = cfg
             .sinks
@@ -85,6 +89,7 @@ impl Recorder {
         rec: rerun::RecordingStream,
         queue: usize,
         layout: Vec<String>,
+        scene: Option<Box<dyn super::protocol::SceneExtension>>,
     ) -> Recorder {
         let (tx, rx): (SyncSender<Msg>, Receiver<Msg>) = sync_channel(queue.max(1));
         let shared = Arc::new(Shared {
@@ -102,7 +107,7 @@ impl Recorder {
         let s = shared.clone();
         let thread = std::thread::Builder::new()
             .name("coreg-telemetry".into())
-            .spawn(move || writer::run(rec, rx, s))
+            .spawn(move || writer::run(rec, rx, s, scene))
             .ok();
         if thread.is_none() {
             // No thread: nothing will ever drain the channel; mark done so

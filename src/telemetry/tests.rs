@@ -398,7 +398,7 @@ fn flights_share_one_recording_under_prefixes() {
         .expect("memory sink");
     let names = ["DLQR @ 50 Hz".to_string(), "Co-Reg @ 50 Hz".to_string()];
     let prefixes: Vec<String> = names.iter().map(|n| scene::flight_prefix(n)).collect();
-    let recorder = Recorder::with_stream(rec, 1024, prefixes.clone());
+    let recorder = Recorder::with_stream(rec, 1024, prefixes.clone(), None);
     let rates = Rates {
         path_piece_points: 4,
         ..Rates::default()

@@ -1,6 +1,7 @@
 //! The logging thread: opens the sinks, turns messages into Rerun archetypes
 //! on the `sim_time` timeline, and finalises the recording.
 
+use super::protocol::SceneExtension;
 use super::scene::{self, join};
 use super::{
     FlightInfo, Level, Msg, Rates, RecorderConfig, Shared, Sink, Snapshot, StartOptions,
@@ -16,7 +17,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// The timeline every message is placed on, seconds of simulated time.
-pub const TIMELINE: &str = "sim_time";
+pub use super::protocol::TIMELINE;
 
 /// How long the final flush may take per sink before the stream is dropped anyway.
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(5);
@@ -772,14 +773,18 @@ impl Writer {
 /// Body of the logging thread: log every message until `Shutdown` (or
 /// until every sender is gone), then flush, drop the stream (this writes the
 /// file footer) and tell whoever waits.
-pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) {
+pub(crate) fn run(
+    rec: RecordingStream,
+    rx: Receiver<Msg>,
+    shared: Arc<Shared>,
+    mut scene: Option<Box<dyn SceneExtension>>,
+) {
     let mut w = Writer {
         rec,
         shared: shared.clone(),
         flights: HashMap::new(),
         global_events: EntityPath::from("events"),
     };
-    let mut daemon_scene = super::daemon::DaemonScene::default();
     loop {
         // Idle: wait for the next message, but no longer than until the
         // oldest buffered row is due (so a live viewer lags at most
@@ -819,8 +824,10 @@ pub(crate) fn run(rec: RecordingStream, rx: Receiver<Msg>, shared: Arc<Shared>) 
             Msg::End { flight, t } => w.end(flight, t),
             Msg::Layout(prefixes) => w.layout(&prefixes),
             Msg::Daemon(m) => {
-                let check = |r: Result<(), rerun::RecordingStreamError>| w.check(r);
-                daemon_scene.write(&w.rec, m, &check);
+                if let Some(scene) = scene.as_mut() {
+                    let check = |r: Result<(), rerun::RecordingStreamError>| w.check(r);
+                    scene.write(&w.rec, m, &check);
+                }
             }
             Msg::Shutdown => {
                 shared.logged.fetch_add(1, Ordering::Relaxed);
