@@ -553,16 +553,17 @@ fn running_metrics_at_the_last_sample_equal_the_offline_metrics() {
     let v = vehicle();
     let cfg = MetricConfig::default();
     let mut obs = Running(running::RunningMetrics::new(cfg.rate_max), f64::NAN);
-    let mut engine =
-        crate::sim::Engine::new(&v, crate::sim::EngineConfig::default()).with_observer(&mut obs);
     let mut x0 = PhysState::zeros();
     x0[2] = 0.5;
-    let rec = engine.run(
-        &mut Idle { period: 0.02 },
-        &mut HoldAt(Vec3::new(0.0, 0.0, 1.0)),
-        x0,
-    );
-    drop(engine);
+    let rec = {
+        let mut engine = crate::sim::Engine::new(&v, crate::sim::EngineConfig::default())
+            .with_observer(&mut obs);
+        engine.run(
+            &mut Idle { period: 0.02 },
+            &mut HoldAt(Vec3::new(0.0, 0.0, 1.0)),
+            x0,
+        )
+    };
     let m = compute(&rec, &v, &cfg);
     let [cse, te, cr] = obs.0.values(obs.1);
     assert_eq!(obs.1, rec.t_end);
