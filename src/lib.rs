@@ -3,8 +3,8 @@
 //!
 //! Core (no I/O, no clocks, deterministic): [`model`], [`control`], [`sim`],
 //! [`guidance`], [`metrics`], [`autopilot`].
-//! Shell: [`files`] (loading from disk), [`experiments`] (figures, tables,
-//! progress), [`mavlink`] (the MAVLink face), and the CLI in `main.rs`.
+//! Shell: [`files`] (loading from disk), [`plot`] (PNG figures),
+//! [`experiments`] (the reproductions: tables, progress), [`mavlink`] (the MAVLink face), and the CLI in `main.rs`.
 
 // Index loops in the numerical code mirror the equations they implement.
 #![allow(clippy::needless_range_loop)]
@@ -18,6 +18,7 @@ pub mod guidance;
 pub mod mavlink;
 pub mod metrics;
 pub mod model;
+pub mod plot;
 pub mod sim;
 #[cfg(feature = "telemetry")]
 pub mod telemetry;

@@ -10,7 +10,7 @@ pub mod chapter5_runs;
 pub mod figures;
 pub mod flight;
 pub mod output;
-pub mod plot;
+pub use crate::plot;
 pub mod runner;
 #[cfg(feature = "telemetry")]
 pub mod telemetry;
