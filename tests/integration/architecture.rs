@@ -66,14 +66,7 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
         [&ext_math[..], &["model", "sim", "control", "guidance"]].concat(),
     );
     // ---- shell ----
-    let core = [
-        "model",
-        "sim",
-        "control",
-        "guidance",
-        "metrics",
-        "autopilot",
-    ];
+    let core = CORE;
     let std_io = [
         "std::fs",
         "std::net",
