@@ -10,8 +10,10 @@ pub mod chapter5_runs;
 pub mod figures;
 pub mod flight;
 pub mod output;
-pub mod plot;
+pub use crate::plot;
 pub mod runner;
+#[cfg(feature = "telemetry")]
+pub mod telemetry;
 pub mod tracking;
 pub mod tune;
 
