@@ -1,5 +1,5 @@
 //! The autopilot state machine (modes, arming, mission execution, failsafes)
-//! of the MAVLink daemon (issue 5 item 8). Pure and clock-free: time is the
+//! of the MAVLink daemon. Pure and clock-free: time is the
 //! sim time the caller passes in; no I/O, threads or network.
 //!
 //! # Frame
@@ -25,7 +25,7 @@
 //!   speed-, acceleration- and lead-limited, never a multi-metre step, since
 //!   the thesis LQR tips over for position steps beyond about 2 m.
 //! - TAKEOFF climbs vertically at `MPC_Z_VEL_MAX_UP` to the altitude, then HOLD.
-//! - MISSION (DESIGN.md section 3 `reach` mode): each waypoint is flown along
+//! - MISSION (`reach` mode, the default): each waypoint is flown along
 //!   the straight leg at the cruise speed and reached inside its acceptance
 //!   radius (horizontal) and `NAV_MC_ALT_RAD` (vertical) once its hold time has
 //!   elapsed; NAV items emit `ItemReached(seq)`, DO items apply and advance at
@@ -89,12 +89,20 @@
 //!   yaw is accepted and ignored.
 
 pub mod carrot;
+mod commands;
+mod detect;
+mod error;
+mod failsafe;
 pub mod gate;
 mod machine;
+mod mission;
+mod motion;
 pub mod params;
+mod trajectory_mode;
 pub mod types;
 
 pub use crate::guidance::Reference;
+pub use error::AutopilotError;
 pub use machine::Autopilot;
 pub use params::{AutopilotParams, FenceAction, LinkLossAction, MissionExecution};
 pub use types::*;

@@ -1,4 +1,4 @@
-//! COMMAND_LONG / COMMAND_INT decoding (research note section 3): each
+//! COMMAND_LONG / COMMAND_INT decoding: each
 //! command becomes one [`Action`] that the daemon turns into exactly one
 //! final COMMAND_ACK from the vehicle, targeted to the sender.
 //!

@@ -1,5 +1,4 @@
-//! Frame conversions at the MAVLink boundary, and only here (DESIGN.md
-//! section 3): the core flies in local ENU metres with FLU body axes and
+//! Frame conversions at the MAVLink boundary, and only here: the core flies in local ENU metres with FLU body axes and
 //! ZYX Euler angles; MAVLink speaks NED/FRD and WGS84 latitude/longitude.
 //!
 //! - ENU -> NED: `x_ned = y_enu`, `y_ned = x_enu`, `z_ned = -z_enu`.

@@ -402,7 +402,7 @@ fn bad_missions_are_refused_and_the_active_one_kept() {
         ),
     ];
     for (items, text) in bad {
-        let e = a.replace_mission(items).unwrap_err();
+        let e = a.replace_mission(items).unwrap_err().to_string();
         assert!(e.contains(text), "{e:?} lacks {text:?}");
         assert_eq!(a.mission().len(), 2);
         assert_eq!(a.mission_status().state, MissionState::NotStarted);
@@ -494,6 +494,7 @@ fn hostile_input_never_panics() {
         Vec3::zeros()
     )
     .unwrap_err()
+    .to_string()
     .contains("NAV_ACC_RAD"));
     assert!(Autopilot::new(AutopilotParams::default(), Vec3::new(f64::NAN, 0.0, 0.0)).is_err());
 }

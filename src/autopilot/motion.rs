@@ -1,0 +1,369 @@
+//! The motion primitives ([`Task`]) every mode is made of, and how each one
+//! drives the moving reference point ([`super::carrot`]) once per instant.
+
+use super::carrot::{Carrot, Limits};
+use super::machine::Autopilot;
+use super::types::*;
+use crate::guidance::Reference;
+use crate::model::Vec3;
+
+/// Offboard lifts off once the setpoint is this far above the vehicle, m;
+/// counts as in the air this far above its lift-off point, m.
+const OFFBOARD_LIFTOFF: f64 = 0.2;
+const OFFBOARD_IN_AIR: f64 = 0.5;
+
+/// One motion primitive; every mode is a sequence of these.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Task {
+    /// Landed: motors off, the reference follows the vehicle.
+    Idle,
+    /// Vertical climb (or descent) to `target` (take-off).
+    Climb {
+        target: Vec3,
+    },
+    /// Fly to `target` and stay there (Hold, waypoints, repositioning).
+    Fly {
+        target: Vec3,
+    },
+    /// Land: first fly to `xy` at the current height (if given), then descend.
+    Land {
+        xy: Option<(f64, f64)>,
+        descending: bool,
+    },
+    /// RTL: climb to `z`, fly home at `z`, then land at home.
+    RtlClimb {
+        z: f64,
+    },
+    RtlReturn {
+        z: f64,
+    },
+    /// Follow the offboard setpoint.
+    Offboard,
+    /// Follow the planned trajectory segment (`TrajectoryMode::run`).
+    Trajectory,
+}
+
+/// The last offboard setpoint: when it came (sim time, s), where to be, and
+/// the velocity to fly once there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Setpoint {
+    pub t: f64,
+    pub position: Vec3,
+    pub velocity: Option<Vec3>,
+}
+
+/// What the vehicle is doing and where its reference point is.
+#[derive(Debug, Clone)]
+pub(super) struct Motion {
+    pub task: Task,
+    pub carrot: Carrot,
+    /// Start of the current leg (the controller's cross-track reference).
+    pub leg_start: Vec3,
+    /// Horizontal speed set by DO_CHANGE_SPEED, m/s (None: `MPC_XY_CRUISE`).
+    pub speed: Option<f64>,
+    pub offboard: Option<Setpoint>,
+    /// Height the last take-off started from, m.
+    pub liftoff_z: f64,
+}
+
+impl Motion {
+    /// At rest at `p`, idle.
+    pub fn at(p: Vec3) -> Self {
+        Motion {
+            task: Task::Idle,
+            carrot: Carrot::at(p),
+            leg_start: p,
+            speed: None,
+            offboard: None,
+            liftoff_z: p.z,
+        }
+    }
+}
+
+impl Autopilot {
+    /// Braking point: where the reference stops if it decelerates now.
+    pub(super) fn stop_point(&self) -> Vec3 {
+        let v = self.motion.carrot.vel.norm();
+        self.motion.carrot.pos + self.motion.carrot.vel * (v / (2.0 * self.p.carrot_accel))
+    }
+
+    /// The moving reference's limits with descent speed `down`, m/s.
+    pub(super) fn limits(&self, down: f64) -> Limits {
+        Limits {
+            horizontal: self.motion.speed.unwrap_or(self.p.mpc_xy_cruise),
+            up: self.p.mpc_z_vel_max_up,
+            down,
+            accel: self.p.carrot_accel,
+            lead: self.p.carrot_lead,
+        }
+    }
+
+    /// Climb vertically to `target`; from the ground this is a take-off.
+    pub(super) fn start_climb(&mut self, target: Vec3) {
+        if self.landed == LandedState::OnGround {
+            self.motion.liftoff_z = self.motion.carrot.pos.z;
+            self.set_landed(LandedState::Takeoff);
+        }
+        self.motion.leg_start = self.motion.carrot.pos;
+        self.motion.task = Task::Climb { target };
+    }
+
+    /// Straight above the reference point, `altitude` m above home.
+    pub(super) fn takeoff_target(&self, altitude: f64) -> Vec3 {
+        Vec3::new(
+            self.motion.carrot.pos.x,
+            self.motion.carrot.pos.y,
+            self.home.z + altitude,
+        )
+    }
+
+    /// Whether an offboard setpoint came within `COM_OF_LOSS_T` before `t`.
+    pub(super) fn offboard_fresh(&self, t: f64) -> bool {
+        self.motion
+            .offboard
+            .is_some_and(|s| t - s.t <= self.p.com_of_loss_t && t >= s.t - 1e-9)
+    }
+
+    /// The reference while flying: the moving point, the trajectory's
+    /// feed-forward acceleration in trajectory mode, and in OFFBOARD
+    /// (`flying`) the setpoint's velocity as feed-forward once close to it.
+    pub(super) fn motion_reference(&self, flying: bool) -> Reference {
+        let mut reference = Reference {
+            position: self.motion.carrot.pos,
+            velocity: self.motion.carrot.vel,
+            acceleration: if self.motion.task == Task::Trajectory {
+                self.traj.ff_accel
+            } else {
+                Vec3::zeros()
+            },
+            leg_start: self.motion.leg_start,
+            waypoint: self.mission.cur,
+            rate_ref: None,
+        };
+        if self.mode == FlightMode::Offboard && flying {
+            if let Some(sp) = self.motion.offboard {
+                if let Some(v) = sp.velocity {
+                    if (self.motion.carrot.pos - sp.position).norm() < 0.5 * self.p.carrot_lead {
+                        reference.velocity = v;
+                    }
+                }
+            }
+        }
+        reference
+    }
+
+    /// One instant of motion: the mission step, offboard lift-off, then the
+    /// task's move of the reference point and what follows when it ends.
+    pub(super) fn step_tasks(&mut self, t: f64, dt: f64, pos: &Vec3) {
+        if !self.armed {
+            self.motion.task = Task::Idle;
+        }
+        if self.mode == FlightMode::Mission && self.armed {
+            self.step_mission(t, pos);
+        }
+        if self.mode == FlightMode::Offboard && self.armed {
+            if let Some(sp) = self.motion.offboard {
+                if self.landed == LandedState::OnGround && sp.position.z > pos.z + OFFBOARD_LIFTOFF
+                {
+                    self.motion.liftoff_z = pos.z;
+                    self.set_landed(LandedState::Takeoff);
+                    self.motion.carrot = Carrot::at(*pos);
+                }
+                if self.landed == LandedState::Takeoff
+                    && pos.z > self.motion.liftoff_z + OFFBOARD_IN_AIR
+                {
+                    self.set_landed(LandedState::InAir);
+                }
+                if self.in_air() {
+                    self.motion.task = Task::Offboard;
+                }
+            }
+        }
+        if self.move_carrot(dt, pos) {
+            // The primitive finished.
+            match (self.motion.task, self.mode) {
+                (Task::Climb { target }, FlightMode::Takeoff) => {
+                    self.set_landed(LandedState::InAir);
+                    self.set_mode(FlightMode::Hold);
+                    self.motion.task = Task::Fly { target };
+                }
+                (Task::Climb { target }, _) => {
+                    self.set_landed(LandedState::InAir);
+                    self.motion.task = Task::Fly { target };
+                }
+                _ => {}
+            }
+        }
+    }
+
+    /// Move the reference for the current task; true when a climb, RTL
+    /// stage or approach finished.
+    fn move_carrot(&mut self, dt: f64, pos: &Vec3) -> bool {
+        let down = self.p.mpc_z_vel_max_dn;
+        let land = self.p.mpc_land_speed;
+        match self.motion.task {
+            Task::Idle => {
+                self.motion.carrot = Carrot::at(*pos);
+                false
+            }
+            Task::Climb { target } => {
+                let lim = self.limits(down);
+                self.motion.carrot.advance(&target, dt, &lim, pos);
+                self.motion.carrot.arrived(&target)
+                    && (pos.z - target.z).abs() < self.p.nav_mc_alt_rad
+            }
+            Task::Fly { target } => {
+                let lim = self.limits(down);
+                self.motion.carrot.advance(&target, dt, &lim, pos);
+                false
+            }
+            Task::Offboard => {
+                if let Some(sp) = self.motion.offboard {
+                    let lim = self.limits(down);
+                    self.motion.carrot.advance(&sp.position, dt, &lim, pos);
+                }
+                false
+            }
+            Task::Trajectory => {
+                self.follow_trajectory(pos);
+                false
+            }
+            Task::Land { xy, descending } => {
+                let c = self.motion.carrot.pos;
+                if !descending {
+                    let (x, y) = xy.unwrap_or((c.x, c.y));
+                    let target = Vec3::new(x, y, c.z);
+                    let lim = self.limits(down);
+                    self.motion.carrot.advance(&target, dt, &lim, pos);
+                    if self.motion.carrot.arrived(&target)
+                        && (pos.xy() - target.xy()).norm() < self.p.nav_acc_rad
+                    {
+                        self.motion.task = Task::Land {
+                            xy,
+                            descending: true,
+                        };
+                        self.set_landed(LandedState::Landing);
+                    }
+                } else {
+                    let (x, y) = xy.unwrap_or((c.x, c.y));
+                    // A target far below: the lead limit keeps the carrot
+                    // within reach once the ground stops the vehicle.
+                    let target = Vec3::new(x, y, c.z - 1e3);
+                    let lim = self.limits(land);
+                    self.motion.carrot.advance(&target, dt, &lim, pos);
+                }
+                false
+            }
+            Task::RtlClimb { z } => {
+                let c = self.motion.carrot.pos;
+                let target = Vec3::new(c.x, c.y, z);
+                let lim = self.limits(down);
+                self.motion.carrot.advance(&target, dt, &lim, pos);
+                if self.motion.carrot.arrived(&target) && (pos.z - z).abs() < self.p.nav_mc_alt_rad
+                {
+                    self.motion.leg_start = self.motion.carrot.pos;
+                    self.motion.task = Task::RtlReturn { z };
+                    self.emit(
+                        EventKind::Info,
+                        Severity::Info,
+                        "RTL: returning home".into(),
+                    );
+                }
+                false
+            }
+            Task::RtlReturn { z } => {
+                let target = Vec3::new(self.home.x, self.home.y, z);
+                let lim = self.limits(down);
+                self.motion.carrot.advance(&target, dt, &lim, pos);
+                if self.motion.carrot.arrived(&target)
+                    && (pos.xy() - target.xy()).norm() < self.p.nav_acc_rad
+                {
+                    self.motion.task = Task::Land {
+                        xy: Some((self.home.x, self.home.y)),
+                        descending: true,
+                    };
+                    self.set_landed(LandedState::Landing);
+                    self.emit(EventKind::Info, Severity::Info, "RTL: landing".into());
+                }
+                false
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::autopilot::AutopilotParams;
+
+    fn flying_at(p: Vec3) -> Autopilot {
+        let mut a = Autopilot::new(AutopilotParams::default(), Vec3::zeros()).unwrap();
+        a.armed = true;
+        a.landed = LandedState::InAir;
+        a.motion = Motion::at(p);
+        a
+    }
+
+    #[test]
+    fn stop_point_is_the_braking_distance_ahead() {
+        let mut a = flying_at(Vec3::new(1.0, 0.0, 2.0));
+        a.motion.carrot.vel = Vec3::new(2.0, 0.0, 0.0);
+        let d = 2.0 * 2.0 / (2.0 * a.p.carrot_accel);
+        assert!((a.stop_point() - Vec3::new(1.0 + d, 0.0, 2.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn limits_take_the_commanded_speed_over_cruise() {
+        let mut a = flying_at(Vec3::zeros());
+        assert_eq!(a.limits(1.0).horizontal, a.p.mpc_xy_cruise);
+        a.motion.speed = Some(3.5);
+        let l = a.limits(0.7);
+        assert_eq!((l.horizontal, l.down), (3.5, 0.7));
+    }
+
+    #[test]
+    fn a_descending_landing_moves_the_reference_down_at_most_the_land_speed() {
+        let p = Vec3::new(0.0, 0.0, 3.0);
+        let mut a = flying_at(p);
+        a.motion.task = Task::Land {
+            xy: None,
+            descending: true,
+        };
+        for _ in 0..100 {
+            a.move_carrot(0.02, &p);
+        }
+        let c = a.motion.carrot;
+        assert!(c.pos.z < p.z, "{:?}", c.pos);
+        assert!(-c.vel.z <= a.p.mpc_land_speed + 1e-9, "{:?}", c.vel);
+        assert_eq!(c.pos.xy(), p.xy());
+    }
+
+    #[test]
+    fn a_finished_take_off_climb_switches_to_hold_there() {
+        let target = Vec3::new(0.0, 0.0, 2.0);
+        let mut a = flying_at(target);
+        a.mode = FlightMode::Takeoff;
+        a.landed = LandedState::Takeoff;
+        a.motion.task = Task::Climb { target };
+        a.step_tasks(0.0, 0.02, &target);
+        assert_eq!(a.mode, FlightMode::Hold);
+        assert_eq!(a.landed, LandedState::InAir);
+        assert_eq!(a.motion.task, Task::Fly { target });
+    }
+
+    #[test]
+    fn offboard_velocity_feeds_forward_only_near_the_setpoint() {
+        let mut a = flying_at(Vec3::new(0.0, 0.0, 2.0));
+        a.mode = FlightMode::Offboard;
+        let v = Vec3::new(1.0, 0.0, 0.0);
+        a.motion.offboard = Some(Setpoint {
+            t: 0.0,
+            position: Vec3::new(0.0, 0.0, 2.0),
+            velocity: Some(v),
+        });
+        assert_eq!(a.motion_reference(true).velocity, v);
+        assert_eq!(a.motion_reference(false).velocity, Vec3::zeros());
+        a.motion.offboard.as_mut().unwrap().position.x = 10.0;
+        assert_eq!(a.motion_reference(true).velocity, Vec3::zeros());
+    }
+}

@@ -1,0 +1,109 @@
+//! COMMAND_LONG / COMMAND_INT: decode to an action, carry it out (the
+//! autopilot, the mission store or the link's stream schedule), ACK it with
+//! the MAV_RESULT, say why in a STATUSTEXT when refused, and send a fresh
+//! HEARTBEAT so the mode change shows at once.
+
+use crate::autopilot::{Command, RefusalKind};
+use crate::mavlink::commands::{self, Action, CommandArgs};
+use crate::mavlink::dialect::*;
+use crate::mavlink::mission_protocol::{self as mp};
+use crate::mavlink::streams::{self};
+use crate::mavlink::MavId;
+
+use super::super::Vehicle;
+
+impl Vehicle {
+    pub(super) fn command(&mut self, link: usize, from: MavId, cmd: MavCmd, args: CommandArgs) {
+        self.stats.commands += 1;
+        let action = commands::decode(&args, &self.context());
+        let (result, reason) = match action {
+            Action::Unsupported => (MavResult::MAV_RESULT_UNSUPPORTED, None),
+            Action::Denied(r) => (MavResult::MAV_RESULT_DENIED, Some(r)),
+            Action::RequestMessage(id) => match self.requested_message(id) {
+                Some(msgs) => {
+                    // ACK first, then the message (MAVSDK accepts either order).
+                    self.send_link(
+                        link,
+                        commands::ack(cmd, MavResult::MAV_RESULT_ACCEPTED, from),
+                    );
+                    for m in msgs {
+                        self.send_link(link, m);
+                    }
+                    return;
+                }
+                None => (MavResult::MAV_RESULT_UNSUPPORTED, None),
+            },
+            Action::SetMessageInterval {
+                msg_id,
+                interval_us,
+            } => {
+                let mode = self.links[link].mode;
+                if self.links[link]
+                    .schedule
+                    .set_interval(msg_id, interval_us, mode)
+                {
+                    (MavResult::MAV_RESULT_ACCEPTED, None)
+                } else {
+                    (MavResult::MAV_RESULT_UNSUPPORTED, None)
+                }
+            }
+            Action::SetMissionCurrent { p1, p2 } => {
+                let o = mp::do_set_mission_current(&mut self.store, p1, p2);
+                let result = o.result;
+                let reason = o.reason.clone();
+                if result == MavResult::MAV_RESULT_ACCEPTED {
+                    let seq = self.store.current_seq();
+                    let x = *self.sim.state();
+                    let _ = self
+                        .ap
+                        .handle(self.sim.time(), &x, Command::SetCurrentItem(seq));
+                }
+                self.send_out(link, o.send);
+                (result, reason)
+            }
+            Action::Autopilot(c) => {
+                let x = *self.sim.state();
+                match self.ap.handle(self.sim.time(), &x, c) {
+                    Ok(_) => {
+                        if let Command::SetRateReference { hz, fixed_rate } = c {
+                            self.mirror_rate_params(hz, fixed_rate);
+                        }
+                        (MavResult::MAV_RESULT_ACCEPTED, None)
+                    }
+                    Err(r) => (
+                        match r.kind {
+                            RefusalKind::Denied => MavResult::MAV_RESULT_DENIED,
+                            RefusalKind::TemporarilyRejected => {
+                                MavResult::MAV_RESULT_TEMPORARILY_REJECTED
+                            }
+                            RefusalKind::Unsupported => MavResult::MAV_RESULT_UNSUPPORTED,
+                            RefusalKind::Failed => MavResult::MAV_RESULT_FAILED,
+                        },
+                        Some(r.reason),
+                    ),
+                }
+            }
+        };
+        self.send_link(link, commands::ack(cmd, result, from));
+        if let Some(r) = reason {
+            self.text(MavSeverity::MAV_SEVERITY_WARNING, &r);
+        }
+        // Mode changes show in the next HEARTBEAT; pymavlink scripts poll it.
+        let snap = self.snapshot();
+        self.send_link(link, streams::heartbeat(&snap));
+    }
+
+    /// The message(s) REQUEST_MESSAGE asks for, if this vehicle has them.
+    pub(super) fn requested_message(&self, id: u32) -> Option<Vec<MavMessage>> {
+        if id == 148 {
+            return Some(vec![streams::autopilot_version(self.sysid)]);
+        }
+        let stream = streams::stream_of(id)?;
+        let snap = self.snapshot();
+        Some(streams::messages(
+            stream,
+            &snap,
+            &self.store.mission_current(),
+        ))
+    }
+}
