@@ -81,7 +81,7 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
     rules.insert("files", shell(&["ext:toml", "ext:anyhow"]));
     // Figures: a plotting library that knows nothing of the chapters.
     rules.insert("plot", shell(&["ext:plotters", "ext:anyhow"]));
-    rules.insert("mavlink", shell(&["ext:mavlink", "ext:toml"]));
+    rules.insert("mavlink", shell(&["ext:mavlink", "ext:toml", "ext:tokio"]));
     // The Rerun face implements the daemon's observer trait; it never sees
     // the reproductions.
     rules.insert(
@@ -90,7 +90,13 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
     );
     rules.insert(
         "daemon",
-        shell(&["mavlink", "ext:mavlink", "ext:anyhow", "ext:libc"]),
+        shell(&[
+            "mavlink",
+            "ext:mavlink",
+            "ext:anyhow",
+            "ext:libc",
+            "ext:tokio",
+        ]),
     );
     rules.insert(
         "experiments",
