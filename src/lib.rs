@@ -18,6 +18,7 @@ pub mod guidance;
 pub mod mavlink;
 pub mod metrics;
 pub mod model;
+pub mod os;
 pub mod plot;
 pub mod sim;
 #[cfg(feature = "telemetry")]

@@ -23,10 +23,10 @@ pub struct ExperimentArgs {
     #[arg(long, default_value = "missions")]
     pub missions: PathBuf,
     /// Input saturation mode of every flight.
-    #[arg(long, value_enum, default_value_t = SaturationMode::Rotor)]
+    #[arg(long, value_parser = super::values::saturation(), default_value = "rotor")]
     pub saturation: SaturationMode,
     /// Gain source of the co-regulated flights.
-    #[arg(long, value_enum, default_value_t = GainSourceKind::Schedule)]
+    #[arg(long, value_parser = super::values::gain_source(), default_value = "schedule")]
     pub gain_source: GainSourceKind,
     /// Skip the PNG figures.
     #[arg(long)]

@@ -29,7 +29,7 @@ pub struct FlyArgs {
     #[arg(long)]
     pub rate_ref: Option<f64>,
     /// Where co-regulation gets its gain for each new period.
-    #[arg(long, value_enum, default_value_t = GainSourceKind::Schedule)]
+    #[arg(long, value_parser = super::values::gain_source(), default_value = "schedule")]
     pub gain_source: GainSourceKind,
     /// Reference mode: `timed` waypoints (thesis Chapters 3-4) or the
     /// Chapter 5 LSPB `trajectory` tracked with acceleration feed-forward.
@@ -56,7 +56,7 @@ pub struct FlyArgs {
     #[arg(long)]
     pub duration: Option<f64>,
     /// Input saturation mode.
-    #[arg(long, value_enum, default_value_t = SaturationMode::Rotor)]
+    #[arg(long, value_parser = super::values::saturation(), default_value = "rotor")]
     pub saturation: SaturationMode,
     /// Relative tolerance of the DP5(4) integrator.
     #[arg(long, default_value_t = 1e-6)]

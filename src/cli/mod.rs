@@ -7,6 +7,7 @@ mod fly;
 mod serve;
 mod trajgen;
 mod tune;
+mod values;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -8,6 +8,7 @@ use coreg::model::Params;
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 #[derive(Args)]
 pub struct ServeArgs {
@@ -77,12 +78,6 @@ pub struct ServeArgs {
     pub telemetry: Box<coreg::telemetry::ServeTelemetryArgs>,
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::SeqCst);
-}
-
 pub fn run(args: ServeArgs) -> Result<()> {
     let params = match &args.params {
         Some(p) => Params::load(p)?,
@@ -119,11 +114,8 @@ pub fn run(args: ServeArgs) -> Result<()> {
             bail!("--duration {d}: must be a positive number of seconds");
         }
     }
-    // SAFETY: installing a handler that only stores to an atomic.
-    unsafe {
-        libc::signal(libc::SIGINT, on_signal as *const () as usize);
-        libc::signal(libc::SIGTERM, on_signal as *const () as usize);
-    }
+    let stop = Arc::new(AtomicBool::new(false));
+    coreg::os::signals::stop_on_terminate(Arc::clone(&stop)).context("Ctrl-C/SIGTERM handler")?;
     let observer = start_telemetry(&args, &cfg)?;
     let d = daemon::spawn_observed(cfg.clone(), observer).context("starting the daemon")?;
     eprintln!(
@@ -144,7 +136,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
             .unwrap_or_default()
     );
     let start = std::time::Instant::now();
-    while !STOP.load(Ordering::SeqCst) && !d.finished() {
+    while !stop.load(Ordering::SeqCst) && !d.finished() {
         if args
             .duration
             .is_some_and(|t| start.elapsed().as_secs_f64() >= t)

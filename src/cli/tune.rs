@@ -20,9 +20,9 @@ pub struct TuneArgs {
     /// Largest number of cost evaluations (two flights each).
     #[arg(long, default_value_t = 120)]
     pub max_evals: usize,
-    #[arg(long, value_enum, default_value_t = SaturationMode::Rotor)]
+    #[arg(long, value_parser = super::values::saturation(), default_value = "rotor")]
     pub saturation: SaturationMode,
-    #[arg(long, value_enum, default_value_t = GainSourceKind::Schedule)]
+    #[arg(long, value_parser = super::values::gain_source(), default_value = "schedule")]
     pub gain_source: GainSourceKind,
     #[arg(long, default_value = "params/hummingbird.toml")]
     pub params: PathBuf,

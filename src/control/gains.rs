@@ -17,7 +17,7 @@ use crate::model::linear::{AugA, AugB};
 use serde::{Deserialize, Serialize};
 
 /// Which gain source a co-regulated controller uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum GainSourceKind {
     Dare,

@@ -62,12 +62,7 @@ pub struct CpuUse {
 /// Process user and system CPU time so far, s (`None` if `getrusage`
 /// fails, which it does not for `RUSAGE_SELF` on Linux).
 pub fn process_cpu_times() -> Option<(f64, f64)> {
-    // SAFETY: getrusage only writes the struct we pass; zeroed is a valid
-    // rusage value.
-    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
-    let rc = unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut ru) };
-    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-    (rc == 0).then(|| (secs(ru.ru_utime), secs(ru.ru_stime)))
+    crate::os::cpu::process_times()
 }
 
 /// The start of a span whose [`CpuUse`] is wanted.

@@ -187,13 +187,7 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
 /// CPU time of the whole process so far (every thread), s.
 #[cfg(feature = "telemetry")]
 fn process_cpu_s() -> f64 {
-    // SAFETY: getrusage only writes the struct we pass.
-    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
-        return f64::NAN;
-    }
-    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-    tv(u.ru_utime) + tv(u.ru_stime)
+    crate::os::cpu::process_times().map_or(f64::NAN, |(u, s)| u + s)
 }
 
 /// Logging cost (issue 6): the lockstep wall time of the five-waypoint

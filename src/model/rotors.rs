@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 pub type RotorThrusts = Vector4<f64>;
 
 /// How the commanded input is limited before it reaches the plant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SaturationMode {
     /// No limits: the plant receives whatever the controller asks for.

@@ -2,8 +2,8 @@
 //! exits: an `.rrd` gets its footer only when its stream is dropped, and a
 //! default signal would kill the process before that.
 //!
-//! The first [`register`] installs handlers for SIGINT and SIGTERM (with
-//! `signal-hook`, which needs only libc) and starts a thread that waits for
+//! The first [`register`] installs handlers for SIGINT and SIGTERM (through
+//! [`crate::os::signals`]) and starts a thread that waits for
 //! them. On a signal the thread asks every registered recorder's logging
 //! thread to flush and finalise, waits for each (bounded), and exits with
 //! `128 + signal`, as a shell would report the default action.
@@ -39,42 +39,30 @@ pub(crate) fn unregister(id: u64) {
 }
 
 fn install() {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let mut signals = match signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("warning: telemetry: cannot install the Ctrl-C/SIGTERM handler ({e}); an interrupted recording will lack its footer");
-            return;
+    let spawned = crate::os::signals::spawn_on_terminate("coreg-signals", |sig| {
+        let open: Vec<Arc<Shared>> = REGISTRY
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .drain(..)
+            .map(|(_, s)| s)
+            .collect();
+        if !open.is_empty() {
+            eprintln!(
+                "coreg: signal {sig}: finalising {} recording(s)",
+                open.len()
+            );
         }
-    };
-    let spawned = std::thread::Builder::new()
-        .name("coreg-signals".into())
-        .spawn(move || {
-            if let Some(sig) = signals.forever().next() {
-                let open: Vec<Arc<Shared>> = REGISTRY
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .drain(..)
-                    .map(|(_, s)| s)
-                    .collect();
-                if !open.is_empty() {
-                    eprintln!(
-                        "coreg: signal {sig}: finalising {} recording(s)",
-                        open.len()
-                    );
-                }
-                for s in open {
-                    if !s.shutdown_and_wait(FINALISE_TIMEOUT) {
-                        eprintln!(
-                            "coreg: a recording did not finalise within {} s",
-                            FINALISE_TIMEOUT.as_secs()
-                        );
-                    }
-                }
-                std::process::exit(128 + sig);
+        for s in open {
+            if !s.shutdown_and_wait(FINALISE_TIMEOUT) {
+                eprintln!(
+                    "coreg: a recording did not finalise within {} s",
+                    FINALISE_TIMEOUT.as_secs()
+                );
             }
-        });
+        }
+        std::process::exit(128 + sig);
+    });
     if let Err(e) = spawned {
-        eprintln!("warning: telemetry: cannot start the signal thread ({e})");
+        eprintln!("warning: telemetry: cannot install the Ctrl-C/SIGTERM handler ({e}); an interrupted recording will lack its footer");
     }
 }

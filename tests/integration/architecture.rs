@@ -43,15 +43,13 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
     ];
     let mut rules: BTreeMap<&'static str, Vec<&'static str>> = BTreeMap::new();
     // ---- core: pure, deterministic ----
-    // `clap` derives `ValueEnum` on a few core enums (rotors' saturation
-    // mode, the gain source); allowed until those map at the CLI edge.
-    rules.insert("model", [&ext_math[..], &["ext:toml", "ext:clap"]].concat());
+    rules.insert("model", [&ext_math[..], &["ext:toml"]].concat());
     // The engine drives a `guidance::Reference` through the `Controller`.
     rules.insert("sim", [&ext_math[..], &["model", "guidance"]].concat());
     // The control laws implement `sim::Controller` and read the reference.
     rules.insert(
         "control",
-        [&ext_math[..], &["model", "sim", "guidance", "ext:clap"]].concat(),
+        [&ext_math[..], &["model", "sim", "guidance"]].concat(),
     );
     rules.insert(
         "guidance",
@@ -79,6 +77,9 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
         [&core[..], &ext_math[..], &std_io[..], own].concat()
     };
     rules.insert("files", shell(&["ext:toml", "ext:anyhow"]));
+    // The operating-system calls (signals, getrusage), written once; the
+    // only shell module that may use libc or signal-hook.
+    rules.insert("os", shell(&["ext:libc", "ext:signal_hook"]));
     // Figures: a plotting library that knows nothing of the chapters.
     rules.insert("plot", shell(&["ext:plotters", "ext:anyhow"]));
     rules.insert("mavlink", shell(&["ext:mavlink", "ext:toml", "ext:tokio"]));
@@ -86,17 +87,11 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
     // the reproductions.
     rules.insert(
         "telemetry",
-        shell(&["daemon", "ext:rerun", "ext:signal_hook", "ext:clap"]),
+        shell(&["daemon", "os", "ext:rerun", "ext:clap"]),
     );
     rules.insert(
         "daemon",
-        shell(&[
-            "mavlink",
-            "ext:mavlink",
-            "ext:anyhow",
-            "ext:libc",
-            "ext:tokio",
-        ]),
+        shell(&["mavlink", "os", "ext:mavlink", "ext:anyhow", "ext:tokio"]),
     );
     rules.insert(
         "experiments",
@@ -104,10 +99,10 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
             "files",
             "plot",
             "telemetry",
+            "os",
             "ext:anyhow",
             "ext:plotters",
             "ext:indicatif",
-            "ext:libc",
         ]),
     );
     rules.insert(
@@ -119,10 +114,10 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
             "daemon",
             "telemetry",
             "experiments",
+            "os",
             "ext:clap",
             "ext:anyhow",
             "ext:toml",
-            "ext:libc",
             "ext:indicatif",
             "ext:mavlink",
         ]),

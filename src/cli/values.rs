@@ -1,0 +1,104 @@
+//! Command-line spellings of the core's enums. The core stays free of
+//! `clap`; each flag parses its text here into the core type, with the same
+//! lower-case names the enums' serde form uses.
+
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use coreg::control::gains::GainSourceKind;
+use coreg::model::rotors::SaturationMode;
+
+/// A parser accepting exactly `values`' names (shown in `--help` with their
+/// help text) and yielding the matching core value.
+fn one_of<T: Copy + Send + Sync + 'static>(
+    values: &'static [(&'static str, &'static str, T)],
+) -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(
+        values
+            .iter()
+            .map(|(n, h, _)| PossibleValue::new(*n).help(*h)),
+    )
+    .try_map(move |s: String| {
+        values
+            .iter()
+            .find(|(n, _, _)| *n == s)
+            .map(|(_, _, v)| *v)
+            .ok_or_else(|| format!("unknown value {s:?}"))
+    })
+}
+
+/// `--saturation`: how the commanded input is limited before the plant.
+pub fn saturation() -> impl TypedValueParser<Value = SaturationMode> {
+    one_of(&[
+        (
+            "none",
+            "No limits: the plant receives whatever the controller asks for",
+            SaturationMode::None,
+        ),
+        (
+            "channel",
+            "Each input channel clipped to its own bound",
+            SaturationMode::Channel,
+        ),
+        (
+            "rotor",
+            "Rotor thrusts brought into [T_min, T_max], roll/pitch first (physical)",
+            SaturationMode::Rotor,
+        ),
+    ])
+}
+
+/// `--gain-source`: where a co-regulated controller's gains come from.
+pub fn gain_source() -> impl TypedValueParser<Value = GainSourceKind> {
+    one_of(&[
+        (
+            "dare",
+            "Discretise and solve the DARE at every step",
+            GainSourceKind::Dare,
+        ),
+        (
+            "fprb",
+            "One forward Riccati recursion step per control step (FPRB)",
+            GainSourceKind::Fprb,
+        ),
+        (
+            "schedule",
+            "Gains precomputed on a grid of rates, interpolated in log(rate)",
+            GainSourceKind::Schedule,
+        ),
+    ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct T {
+        #[arg(long, value_parser = saturation(), default_value = "rotor")]
+        saturation: SaturationMode,
+        #[arg(long, value_parser = gain_source(), default_value = "schedule")]
+        gain_source: GainSourceKind,
+    }
+
+    #[test]
+    fn names_parse_to_the_core_values_and_others_are_refused() {
+        let t = T::try_parse_from(["t"]).unwrap();
+        assert_eq!(
+            (t.saturation, t.gain_source),
+            (SaturationMode::Rotor, GainSourceKind::Schedule)
+        );
+        let t = T::try_parse_from(["t", "--saturation", "none", "--gain-source", "fprb"]).unwrap();
+        assert_eq!(
+            (t.saturation, t.gain_source),
+            (SaturationMode::None, GainSourceKind::Fprb)
+        );
+        let t =
+            T::try_parse_from(["t", "--saturation", "channel", "--gain-source", "dare"]).unwrap();
+        assert_eq!(
+            (t.saturation, t.gain_source),
+            (SaturationMode::Channel, GainSourceKind::Dare)
+        );
+        assert!(T::try_parse_from(["t", "--saturation", "Rotor"]).is_err());
+        assert!(T::try_parse_from(["t", "--gain-source", "lqr"]).is_err());
+    }
+}
