@@ -18,5 +18,6 @@ mod experiment_rrd;
 mod lspb_properties;
 mod mavlink_mission_proptest;
 mod mavlink_params_proptest;
+mod runs_anywhere;
 mod thesis_claims;
 mod tracking;
