@@ -36,10 +36,12 @@ mod tests {
     #[test]
     fn round_trip_and_missing() {
         let dir = std::env::temp_dir().join(format!("coreg-state-test-{}", std::process::id()));
+        // Best-effort cleanup of a scratch path (absent is fine).
         let _ = std::fs::remove_dir_all(&dir);
         assert_eq!(read(&dir), Ok(None));
         write(&dir, "[params]\nA = 1.0\n").unwrap();
         assert_eq!(read(&dir).unwrap().as_deref(), Some("[params]\nA = 1.0\n"));
+        // Best-effort cleanup of a scratch path (absent is fine).
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

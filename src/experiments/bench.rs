@@ -168,6 +168,7 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
     let t = Instant::now();
     super::chapter3::table_3_3(&quiet)?;
     let table_3_3_s = t.elapsed().as_secs_f64();
+    // Best-effort cleanup of a scratch path (absent is fine).
     let _ = std::fs::remove_dir_all(&quiet.out_dir);
 
     Ok(json!({
@@ -237,6 +238,7 @@ pub fn logging_cost(
                    "marginal_ratio": marginal, "fixed_cost_s": fixed}),
         );
     }
+    // Best-effort cleanup of a scratch path (absent is fine).
     let _ = std::fs::remove_dir_all(&dir);
     let rates = crate::telemetry::Rates::default();
     Ok(json!({"rounds": rounds,

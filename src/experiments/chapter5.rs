@@ -317,6 +317,7 @@ pub fn write_trajectory_csv(path: &Path, samples: &[TrajSample]) -> std::io::Res
 
 /// The metrics as text lines, for `coreg trajgen`.
 pub fn format_metrics(m: &TrajMetrics) -> String {
+    // Every `let _ = write!` below writes into a String, which cannot fail.
     let mut s = String::new();
     let _ = writeln!(s, "mission time        {:>10.4} s", m.duration);
     let _ = writeln!(s, "cross-track max     {:>10.4} m", m.cross_track_max);
@@ -504,6 +505,7 @@ fn build_table(
 /// The table as text: per trajectory, one block with our value, the thesis's
 /// and the difference (ours - thesis) for each mission time.
 pub fn format_table(table: &Table) -> String {
+    // Every `let _ = write!` below writes into a String, which cannot fail.
     let mut s = String::new();
     let _ = writeln!(s, "{}", table.title);
     let _ = writeln!(

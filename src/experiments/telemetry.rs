@@ -121,6 +121,7 @@ mod tests {
                 assert_eq!(names.contains(e), trajectory, "{e} in {names:?}");
             }
         }
+        // Best-effort cleanup of a scratch path (absent is fine).
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -151,6 +152,7 @@ mod tests {
         let flight = fly_observed(&params, &m, &settings, false, Some(&mut logger)).expect("flies");
         logger.finish().expect("telemetry finishes");
         let msgs = decode_file(&path);
+        // Best-effort cleanup of a scratch path (absent is fine).
         let _ = std::fs::remove_file(&path);
         let by_time = by_ms(&flight.record.samples);
         let rows = scalar_rows(&msgs, "/state/attitude");

@@ -106,7 +106,15 @@ pub fn encode_signed(sysid: u8, sequence: u8, msg: &MavMessage, signing: &Signin
         sequence,
     };
     let mut buf = Vec::with_capacity(300);
-    let _ = ::mavlink::write_v2_msg_signed(&mut buf, header, msg, Some(signing));
+    if let Err(e) = ::mavlink::write_v2_msg_signed(&mut buf, header, msg, Some(signing)) {
+        // Writing into a Vec does not fail; should the library's encoder
+        // ever refuse a message, say which rather than send a torn frame.
+        eprintln!(
+            "warning: MAVLink: cannot encode message {}: {e}",
+            msg.message_id()
+        );
+        buf.clear();
+    }
     buf
 }
 
@@ -435,6 +443,8 @@ impl Link {
     pub fn join(self) {
         drop(self.tx);
         for t in self.tasks {
+            // A task's JoinError is its panic, already printed; the link is
+            // shutting down either way.
             let _ = self.runtime.block_on(t);
         }
     }
@@ -558,8 +568,15 @@ pub fn encode(sysid: u8, sequence: u8, msg: &MavMessage) -> Vec<u8> {
         sequence,
     };
     let mut buf = Vec::with_capacity(300);
-    // Writing into a Vec cannot fail.
-    let _ = ::mavlink::write_versioned_msg(&mut buf, MavlinkVersion::V2, header, msg);
+    if let Err(e) = ::mavlink::write_versioned_msg(&mut buf, MavlinkVersion::V2, header, msg) {
+        // Writing into a Vec does not fail; should the library's encoder
+        // ever refuse a message, say which rather than send a torn frame.
+        eprintln!(
+            "warning: MAVLink: cannot encode message {}: {e}",
+            msg.message_id()
+        );
+        buf.clear();
+    }
     buf
 }
 
@@ -767,6 +784,7 @@ mod tests {
                     }
                 })
                 .collect();
+            // Fuzzing for panics: any result, accepted or refused, is fine.
             let _ = decode_datagram(0, &bytes, &c);
         }
     }

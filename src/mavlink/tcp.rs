@@ -134,6 +134,8 @@ async fn accept_task(
         else {
             continue;
         };
+        // Nagle only adds latency; a socket that refuses TCP_NODELAY still
+        // works, so the error is not worth refusing the client for.
         let _ = stream.set_nodelay(true);
         let (read, write) = stream.into_split();
         let (ctx, crx) = tokio::sync::mpsc::channel(CLIENT_QUEUE);

@@ -230,6 +230,8 @@ impl Recorder {
             .unwrap_or_else(|e| e.into_inner())
             .take();
         if released {
+            // The logging thread reports its errors through `first_error`
+            // (taken above); a panic there has already been printed.
             let _ = thread.join();
         } else {
             // Leave the thread behind (the process exit ends it).

@@ -311,6 +311,7 @@ fn flight_recording_reads_back() {
     let mut want: Vec<i64> = (0..=52).map(|k| k * 20).collect();
     want.push(1050);
     assert_eq!(times, want);
+    // Best-effort cleanup of a scratch path (absent is fine).
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -211,6 +211,8 @@ impl Vehicle {
     fn send_link(&self, link: usize, msg: MavMessage) {
         self.observe_sent(&msg);
         if let Some(l) = self.links.get(link) {
+            // A full or closed link drops the message and counts it in
+            // tx_dropped (LinkTx::send); the flight loop never waits.
             let _ = l.tx.send(Outbound::Msg(msg));
         }
     }
@@ -218,12 +220,14 @@ impl Vehicle {
     fn send_raw(&self, link: usize, msg_id: u32, payload: Vec<u8>) {
         self.observe_sent_raw(msg_id, &payload);
         if let Some(l) = self.links.get(link) {
+            // Dropped and counted by LinkTx::send, as above.
             let _ = l.tx.send(Outbound::Raw { msg_id, payload });
         }
     }
 
     fn broadcast(&self, msg: MavMessage) {
         for l in &self.links {
+            // Dropped and counted by LinkTx::send, as above.
             let _ = l.tx.send(Outbound::Msg(msg.clone()));
         }
     }
@@ -309,6 +313,8 @@ impl Vehicle {
                     .is_some_and(|h| h.elapsed().as_secs_f64() < 1.5);
                 if alive {
                     let x = *self.sim.state();
+                    // A heartbeat only refreshes the link-loss timer; there
+                    // is no sender to acknowledge, so the result is moot.
                     let _ = self
                         .ap
                         .handle(t, &x, Command::GroundStationHeartbeat(i as u8));
@@ -380,6 +386,8 @@ impl Vehicle {
                 } else {
                     0.0
                 };
+                // A forced disarm after a crash; the STATUSTEXT below tells
+                // the operator, so the command's own result is not needed.
                 let _ = self.ap.handle(t, &rest, Command::Disarm { force: true });
                 self.sim.set_state(rest);
                 self.ctl.reset_integrators();
@@ -390,6 +398,8 @@ impl Vehicle {
                 // The sim does not advance on a failed step: advance the
                 // clock by one idle hold so time keeps moving.
                 self.ctl.motors = MotorCommand::Off;
+                // An idle hold on the ground after the reset; if it fails too
+                // the next loop iteration reports the crash again.
                 let _ = self.sim.step(
                     &mut self.ctl,
                     &mut Held(Reference::hold(Vec3::zeros())),
