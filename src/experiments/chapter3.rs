@@ -245,23 +245,9 @@ pub fn metrics_table(text: &mut String, flights: &[Flight]) -> std::fmt::Result 
 
 // ---------------------------------------------------------------- sweep
 
-/// One period of the sweep (Figs. 3.4-3.7).
-#[derive(Debug, Clone, Serialize)]
-pub struct SweepRow {
-    pub period: f64,
-    pub gain_norm: f64,
-    pub h2_norm: f64,
-    pub closed_loop_radius: f64,
-    pub riccati_residual: f64,
-    pub step_cse: f64,
-    pub step_mse: f64,
-    pub step_ce: f64,
-    pub step_completed: bool,
-    pub traj_cse: f64,
-    pub traj_mse: f64,
-    pub traj_ce: f64,
-    pub traj_completed: bool,
-}
+// The sweep row lives with the figure that draws it, so that figures
+// never imports this file.
+pub use super::figures::SweepRow;
 
 /// Log-spaced periods from 1 ms to 1 s.
 pub fn sweep_periods(n: usize) -> Vec<f64> {

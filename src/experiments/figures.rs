@@ -1,11 +1,28 @@
 //! The thesis figures drawn from experiment results (PNG via [`super::plot`]).
 //! Time series are decimated to 10 ms (enough for a figure), paths to 20 ms.
 
-use super::chapter3::SweepRow;
 use super::flight::Flight;
 use super::plot::{save_panels, save_paths_3d, Panel, Path3, Series};
 use crate::guidance::mission::Mission;
 use std::path::Path;
+
+/// One period of the sweep (Figs. 3.4-3.7).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SweepRow {
+    pub period: f64,
+    pub gain_norm: f64,
+    pub h2_norm: f64,
+    pub closed_loop_radius: f64,
+    pub riccati_residual: f64,
+    pub step_cse: f64,
+    pub step_mse: f64,
+    pub step_ce: f64,
+    pub step_completed: bool,
+    pub traj_cse: f64,
+    pub traj_mse: f64,
+    pub traj_ce: f64,
+    pub traj_completed: bool,
+}
 
 const WIDE: (u32, u32) = (1500, 560);
 const GRID: (u32, u32) = (1500, 1000);
