@@ -168,6 +168,7 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
     let t = Instant::now();
     super::chapter3::table_3_3(&quiet)?;
     let table_3_3_s = t.elapsed().as_secs_f64();
+    // Best-effort cleanup of a scratch path (absent is fine).
     let _ = std::fs::remove_dir_all(&quiet.out_dir);
 
     Ok(json!({
@@ -187,13 +188,7 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
 /// CPU time of the whole process so far (every thread), s.
 #[cfg(feature = "telemetry")]
 fn process_cpu_s() -> f64 {
-    // SAFETY: getrusage only writes the struct we pass.
-    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
-        return f64::NAN;
-    }
-    let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
-    tv(u.ru_utime) + tv(u.ru_stime)
+    crate::os::cpu::process_times().map_or(f64::NAN, |(u, s)| u + s)
 }
 
 /// Logging cost (issue 6): the lockstep wall time of the five-waypoint
@@ -243,6 +238,7 @@ pub fn logging_cost(
                    "marginal_ratio": marginal, "fixed_cost_s": fixed}),
         );
     }
+    // Best-effort cleanup of a scratch path (absent is fine).
     let _ = std::fs::remove_dir_all(&dir);
     let rates = crate::telemetry::Rates::default();
     Ok(json!({"rounds": rounds,
