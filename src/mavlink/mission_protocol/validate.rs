@@ -34,6 +34,10 @@ const MAX_SPEED_M_S: f32 = 100.0;
 /// infinities, negative times or radii, out-of-range latitude/longitude
 /// (INVALID_PARAM5_X / INVALID_PARAM6_Y) and non-finite altitudes
 /// (INVALID_PARAM7) are refused.
+// One arm per command, each listing its checks in order: turning the
+// single-check arms into match guards would make them read differently from
+// the multi-check ones and send a failed guard to the catch-all arm.
+#[allow(clippy::collapsible_match)]
 pub fn validate_item(it: &MissionItem, count: u16) -> Result<(), (MavMissionResult, String)> {
     use MavMissionResult as R;
     let c = it.command;
