@@ -2,7 +2,8 @@
 //! (disarm), data-link loss (`NAV_DLL_ACT`), the geofence cylinder
 //! (`GF_ACTION`) and lost offboard setpoints.
 
-use super::machine::Autopilot;
+use super::geofence::Geofence;
+use super::machine::{finite3, Autopilot};
 use super::params::{FenceAction, LinkLossAction};
 use super::types::*;
 use crate::model::{PhysState, Vec3};
@@ -14,6 +15,11 @@ pub(super) struct FailsafeState {
     pub links: Vec<(u8, f64)>,
     pub dl_lost: bool,
     pub fence_out: bool,
+    /// The uploaded fence plan (polygons and circles), beside the cylinder
+    /// of GF_MAX_HOR_DIST / GF_MAX_VER_DIST.
+    pub zones: Geofence,
+    /// The uploaded rally points: RTL goes to the closest of these and home.
+    pub rally: Vec<Vec3>,
 }
 
 impl Autopilot {
@@ -33,7 +39,42 @@ impl Autopilot {
                 self.p.gf_max_ver_dist
             ));
         }
-        None
+        self.failsafe
+            .zones
+            .violation(p.x, p.y)
+            .map(|why| format!("{why} of the uploaded geofence"))
+    }
+
+    /// Use `fence` (from a fence-plan upload; empty clears it). It is
+    /// enforced like the cylinder, with `GF_ACTION`.
+    pub fn set_geofence(&mut self, fence: Geofence) {
+        self.failsafe.zones = fence;
+        self.failsafe.fence_out = false;
+    }
+
+    /// The uploaded geofence.
+    pub fn uploaded_geofence(&self) -> &Geofence {
+        &self.failsafe.zones
+    }
+
+    /// Use `points` (local ENU, from a rally-plan upload; empty clears them)
+    /// as RTL destinations besides home. Non-finite points are dropped.
+    pub fn set_rally_points(&mut self, points: Vec<Vec3>) {
+        self.failsafe.rally = points.into_iter().filter(|p| finite3(p)).collect();
+    }
+
+    /// Where RTL goes from `from`: the closest (horizontally) of home and the
+    /// rally points, home on a tie, as PX4's RTL_TYPE 0 returns to the
+    /// closest safe point. Index 0 is home, k the k-th rally point.
+    pub(super) fn rtl_destination(&self, from: &Vec3) -> (usize, Vec3) {
+        let d = |p: &Vec3| (p.xy() - from.xy()).norm();
+        let mut best = (0, self.home);
+        for (k, r) in self.failsafe.rally.iter().enumerate() {
+            if d(r) < d(&best.1) {
+                best = (k + 1, *r);
+            }
+        }
+        best
     }
 
     /// A ground-station heartbeat on `link` at `t`; ends a data-link loss.
@@ -196,6 +237,38 @@ mod tests {
         assert!(why.contains("GF_MAX_HOR_DIST"), "{why}");
         let why = a.outside_fence(&Vec3::new(0.0, 0.0, 5.5)).unwrap();
         assert!(why.contains("GF_MAX_VER_DIST"), "{why}");
+    }
+
+    #[test]
+    fn an_uploaded_fence_zone_is_enforced_beside_the_cylinder() {
+        use crate::autopilot::geofence::Zone;
+        let mut a = airborne(AutopilotParams::default());
+        assert_eq!(a.outside_fence(&Vec3::new(500.0, 0.0, 2.0)), None);
+        a.set_geofence(Geofence::new(vec![Zone::Circle {
+            center: (0.0, 0.0),
+            radius: 20.0,
+            inclusion: true,
+        }]));
+        assert_eq!(a.outside_fence(&Vec3::new(10.0, 10.0, 2.0)), None);
+        let why = a.outside_fence(&Vec3::new(20.0, 10.0, 2.0)).unwrap();
+        assert!(why.contains("inclusion"), "{why}");
+        a.set_geofence(Geofence::default());
+        assert_eq!(a.outside_fence(&Vec3::new(20.0, 10.0, 2.0)), None);
+    }
+
+    #[test]
+    fn rtl_goes_to_the_closest_of_home_and_the_rally_points() {
+        let mut a = airborne(AutopilotParams::default());
+        let far = Vec3::new(100.0, 0.0, 5.0);
+        assert_eq!(a.rtl_destination(&far), (0, Vec3::zeros()));
+        a.set_rally_points(vec![
+            Vec3::new(80.0, 0.0, 0.0),
+            Vec3::new(f64::NAN, 0.0, 0.0),
+            Vec3::new(0.0, 90.0, 0.0),
+        ]);
+        assert_eq!(a.rtl_destination(&far), (1, Vec3::new(80.0, 0.0, 0.0)));
+        assert_eq!(a.rtl_destination(&Vec3::new(0.0, 70.0, 5.0)).0, 2);
+        assert_eq!(a.rtl_destination(&Vec3::new(1.0, 1.0, 5.0)).0, 0);
     }
 
     #[test]

@@ -29,6 +29,8 @@ pub(super) struct MissionProgress {
     pub takeoff: bool,
     /// How the waypoints of the running mission are flown (latched at start).
     pub exec: MissionExecution,
+    /// How often each DO_JUMP (by item index) has been taken.
+    pub jumps_taken: Vec<u32>,
 }
 
 impl MissionProgress {
@@ -45,6 +47,7 @@ impl MissionProgress {
             item_t0: 0.0,
             takeoff: false,
             exec,
+            jumps_taken: Vec::new(),
         }
     }
 
@@ -114,10 +117,8 @@ impl Autopilot {
                         "{at}: waypoint position {position:?} is not finite"
                     ));
                 }
-                if !(hold_s.is_finite() && hold_s >= 0.0) {
-                    return Err(format!(
-                        "{at}: hold time {hold_s} s must be finite and >= 0"
-                    ));
+                if !(hold_s >= 0.0) {
+                    return Err(format!("{at}: hold time {hold_s} s must be >= 0"));
                 }
                 if acceptance_radius.is_infinite() {
                     return Err(format!("{at}: acceptance radius is infinite"));
@@ -155,7 +156,7 @@ impl Autopilot {
             NavItem::SetRateReference { hz, .. } => {
                 self.check_rate(hz).map_err(|e| format!("{at}: {e}"))?;
             }
-            NavItem::SetCurrent { seq } => {
+            NavItem::SetCurrent { seq } | NavItem::Jump { seq, .. } => {
                 if !items.iter().any(|o| o.seq == seq) {
                     return Err(format!(
                         "{at}: jumps to seq {seq}, which is not in the mission"
@@ -222,6 +223,7 @@ impl Autopilot {
         m.started = false;
         m.in_radius_since = None;
         m.takeoff = false;
+        m.jumps_taken = vec![0; m.items.len()];
         self.end_run();
         self.traj.reach_until = None;
     }
@@ -386,18 +388,16 @@ impl Autopilot {
                     self.set_rate(hz, fixed_rate);
                     self.advance_item();
                 }
-                NavItem::SetCurrent { seq } => {
-                    let m = &mut self.mission;
-                    m.cur = m.index_of(seq).unwrap_or(m.items.len());
-                    m.begun = None;
-                    m.in_radius_since = None;
-                    if let Some(item) = m.items.get(m.cur) {
-                        let seq = item.seq;
-                        self.emit(
-                            EventKind::CurrentItemChanged(seq),
-                            Severity::Info,
-                            format!("Mission: jump to item {seq}"),
-                        );
+                NavItem::SetCurrent { seq } => self.jump_to(seq),
+                NavItem::Jump { seq, repeat } => {
+                    let cur = self.mission.cur;
+                    self.mission.jumps_taken.resize(self.mission.items.len(), 0);
+                    let taken = self.mission.jumps_taken[cur];
+                    if repeat < 0 || (taken as i64) < repeat as i64 {
+                        self.mission.jumps_taken[cur] = taken.saturating_add(1);
+                        self.jump_to(seq);
+                    } else {
+                        self.advance_item();
                     }
                 }
                 _ => break,
@@ -408,6 +408,22 @@ impl Autopilot {
             return false;
         }
         self.mission.items[self.mission.cur].item.is_nav()
+    }
+
+    /// Continue the mission at item `seq` (DO_SET_MISSION_CURRENT, DO_JUMP).
+    fn jump_to(&mut self, seq: u16) {
+        let m = &mut self.mission;
+        m.cur = m.index_of(seq).unwrap_or(m.items.len());
+        m.begun = None;
+        m.in_radius_since = None;
+        if let Some(item) = m.items.get(m.cur) {
+            let seq = item.seq;
+            self.emit(
+                EventKind::CurrentItemChanged(seq),
+                Severity::Info,
+                format!("Mission: jump to item {seq}"),
+            );
+        }
     }
 
     /// One instant of MISSION mode: DO items, the implicit take-off, begin
@@ -596,6 +612,52 @@ mod tests {
         a.mission.cur = 0;
         assert!(!a.apply_do_items());
         assert!(!a.mission.finished);
+    }
+
+    #[test]
+    fn do_jump_repeats_its_count_then_goes_on() {
+        // 0: waypoint, 1: jump to 0 twice, 2: waypoint.
+        let mut a = flying();
+        a.replace_mission(vec![
+            wp(0, 1.0, 0.0),
+            MissionItem {
+                seq: 1,
+                item: NavItem::Jump { seq: 0, repeat: 2 },
+            },
+            wp(2, 3.0, 0.0),
+        ])
+        .unwrap();
+        a.reset_progress();
+        let mut visits = Vec::new();
+        for _ in 0..4 {
+            a.mission.cur = 1; // the jump, as after reaching item 0
+            assert!(a.apply_do_items());
+            visits.push(a.mission.items[a.mission.cur].seq);
+        }
+        assert_eq!(visits, vec![0, 0, 2, 2]);
+        // A jump to a seq that is not in the mission is refused.
+        let e = a
+            .replace_mission(vec![MissionItem {
+                seq: 0,
+                item: NavItem::Jump { seq: 9, repeat: 1 },
+            }])
+            .unwrap_err();
+        assert!(e.to_string().contains("seq 9"), "{e}");
+    }
+
+    #[test]
+    fn an_infinite_hold_is_accepted_and_never_ends_by_itself() {
+        let mut a = flying();
+        a.mode = FlightMode::Mission;
+        a.replace_mission(vec![wp(0, 0.0, f64::INFINITY), wp(1, 5.0, 0.0)])
+            .unwrap();
+        a.reset_progress();
+        a.mission.begun = Some(0);
+        let here = Vec3::new(0.0, 0.0, 2.0);
+        for k in 0..100 {
+            assert!(!a.item_done(k as f64 * 100.0, &here));
+        }
+        assert!(a.replace_mission(vec![wp(0, 0.0, f64::NAN)]).is_err());
     }
 
     #[test]

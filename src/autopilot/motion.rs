@@ -263,23 +263,24 @@ impl Autopilot {
                 {
                     self.motion.leg_start = self.motion.carrot.pos;
                     self.motion.task = Task::RtlReturn { z };
-                    self.emit(
-                        EventKind::Info,
-                        Severity::Info,
-                        "RTL: returning home".into(),
-                    );
+                    let text = match self.rtl_destination(pos).0 {
+                        0 => "RTL: returning home".to_string(),
+                        k => format!("RTL: returning to rally point {k}"),
+                    };
+                    self.emit(EventKind::Info, Severity::Info, text);
                 }
                 false
             }
             Task::RtlReturn { z } => {
-                let target = Vec3::new(self.home.x, self.home.y, z);
+                let (_, to) = self.rtl_destination(pos);
+                let target = Vec3::new(to.x, to.y, z);
                 let lim = self.limits(down);
                 self.motion.carrot.advance(&target, dt, &lim, pos);
                 if self.motion.carrot.arrived(&target)
                     && (pos.xy() - target.xy()).norm() < self.p.nav_acc_rad
                 {
                     self.motion.task = Task::Land {
-                        xy: Some((self.home.x, self.home.y)),
+                        xy: Some((to.x, to.y)),
                         descending: true,
                     };
                     self.set_landed(LandedState::Landing);

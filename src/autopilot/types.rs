@@ -66,7 +66,8 @@ pub enum MotorCommand {
 pub enum NavItem {
     /// MAV_CMD_NAV_WAYPOINT: fly to `position`; reached inside
     /// `acceptance_radius` (horizontal; NaN or <= 0: `NAV_ACC_RAD`) and
-    /// `NAV_MC_ALT_RAD` (vertical), then wait `hold_s`. `yaw` (rad, ENU) is
+    /// `NAV_MC_ALT_RAD` (vertical), then wait `hold_s` (infinite: hold until
+    /// the ground moves the mission on, PX4's NAV_LOITER_UNLIM). `yaw` (rad, ENU) is
     /// kept for the record: the reference has no yaw, the controller holds psi = 0.
     Waypoint {
         position: Vec3,
@@ -91,6 +92,9 @@ pub enum NavItem {
     SetRateReference { hz: f64, fixed_rate: bool },
     /// MAV_CMD_DO_SET_MISSION_CURRENT as an item: continue at item `seq`.
     SetCurrent { seq: u16 },
+    /// MAV_CMD_DO_JUMP: continue at item `seq`, `repeat` times (-1: every
+    /// time), then go on past the jump (PX4's `do_jump_repeat_count`).
+    Jump { seq: u16, repeat: i32 },
 }
 
 impl NavItem {

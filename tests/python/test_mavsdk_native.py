@@ -410,8 +410,6 @@ async def mission_example(port):
     assert progress.current == progress.total == 3, (progress.current, progress.total)
 
 
-@pytest.mark.xfail(strict=True, reason="MAVSDK adds DO_GIMBAL_MANAGER_CONFIGURE (1001) to "
-                   "the plan, which is refused UNSUPPORTED (mission work)")
 def test_official_mission_example(serve):
     d = serve(47, speed=4.0)
     run(mission_example, 180, d.api_port)
@@ -443,8 +441,6 @@ async def mission_camera_gimbal(port):
         await asyncio.sleep(0.5)
 
 
-@pytest.mark.xfail(strict=True, reason="camera (2000, 2500) and gimbal (1000, 1001) mission "
-                   "items are refused UNSUPPORTED (mission work)")
 def test_mission_with_camera_and_gimbal(serve):
     d = serve(48, speed=4.0)
     run(mission_camera_gimbal, 150, d.api_port)
@@ -475,7 +471,6 @@ async def geofence(port):
     assert len(back.polygons) == 1 and len(back.polygons[0].points) == 4
 
 
-@pytest.mark.xfail(strict=True, reason="the fence mission type is refused (mission work)")
 def test_geofence_upload(serve):
     d = serve(49, speed=4.0)
     run(geofence, 60, d.api_port)
@@ -494,8 +489,6 @@ async def params_int(port, sysid):
     assert any(p.name == "NAV_RCL_ACT" for p in all_params.int_params)
 
 
-@pytest.mark.xfail(strict=True, reason="PX4's integer parameters are served as REAL32, "
-                   "MAV_SYS_ID / NAV_RCL_ACT are missing (parameter work)")
 def test_params_int(serve):
     d = serve(50, speed=4.0)
     run(params_int, 60, d.api_port, d.sysid)

@@ -1,7 +1,7 @@
 //! Mission transfers and execution as the flight thread sees them: protocol
 //! events, conversion to autopilot items, MISSION_CURRENT and autopilot events.
 
-use crate::autopilot::geofence::Zone;
+use crate::autopilot::geofence::{Geofence, Zone};
 use crate::autopilot::{
     Command, Event, EventKind, MissionItem as ApItem, MissionMode as ApMissionMode,
     MissionState as ApMissionState, NavItem, Severity,
@@ -138,7 +138,12 @@ impl Vehicle {
                     yaw_deg,
                 } => NavItem::Waypoint {
                     position: local(&target),
-                    hold_s: hold_s.max(0.0) as f64,
+                    // NaN -> 0; +inf (NAV_LOITER_UNLIM) holds until moved on.
+                    hold_s: if hold_s.is_nan() {
+                        0.0
+                    } else {
+                        hold_s.max(0.0) as f64
+                    },
                     acceptance_radius: acceptance_radius_m.map(f64::from).unwrap_or(f64::NAN),
                     yaw: yaw_deg.map(|y| std::f64::consts::FRAC_PI_2 - (y as f64).to_radians()),
                 },
@@ -172,8 +177,10 @@ impl Vehicle {
                     Some(seq) => NavItem::SetCurrent { seq },
                     None => continue,
                 },
-                // Flown once the autopilot's mission knows jumps.
-                ItemAction::Jump { .. } => continue,
+                ItemAction::Jump { target, repeat } => NavItem::Jump {
+                    seq: target,
+                    repeat,
+                },
                 ItemAction::ControlRate(req) => NavItem::SetRateReference {
                     hz: req.rate_ref_hz.map(f64::from).unwrap_or(self.rate_ref.0),
                     fixed_rate: req
@@ -233,20 +240,30 @@ impl Vehicle {
         }
     }
 
-    /// A new geofence or rally plan (empty: cleared), said in a STATUSTEXT.
+    /// A new geofence or rally plan (empty: cleared): handed to the
+    /// autopilot, which enforces the fence with GF_ACTION and returns to the
+    /// closest rally point on RTL; said in a STATUSTEXT.
     pub(super) fn plan_replaced(&mut self, t: MavMissionType, items: &[mp::MissionItem]) {
         let what = mp::plan_name(t);
+        let detail = if t == MavMissionType::MAV_MISSION_TYPE_FENCE {
+            let zones = self.fence_zones(items);
+            let n = zones.len();
+            self.ap.set_geofence(Geofence::new(zones));
+            format!("{n} zones")
+        } else {
+            let points: Vec<Vec3> = items
+                .iter()
+                .filter(|it| it.command == mp::cmd::NAV_RALLY_POINT)
+                .map(|it| self.local_position(it))
+                .collect();
+            let n = points.len();
+            self.ap.set_rally_points(points);
+            format!("{n} points")
+        };
         let text = if items.is_empty() {
             format!("{what} cleared")
-        } else if t == MavMissionType::MAV_MISSION_TYPE_FENCE {
-            let zones = self.fence_zones(items);
-            format!(
-                "{what} stored: {} items, {} zones",
-                items.len(),
-                zones.len()
-            )
         } else {
-            format!("{what} stored: {} items", items.len())
+            format!("{what} stored: {} items, {detail}", items.len())
         };
         self.text(MavSeverity::MAV_SEVERITY_INFO, &text);
     }
