@@ -26,7 +26,8 @@ def test_autopilot_version_as_qgc_reads_it(serve):
     assert kind == 255, "FIRMWARE_VERSION_TYPE_OFFICIAL"
     caps = v.capabilities
     for bit in ("MISSION_INT", "COMMAND_INT", "PARAM_FLOAT", "MAVLINK2",
-                "SET_POSITION_TARGET_LOCAL_NED"):
+                "SET_POSITION_TARGET_LOCAL_NED", "PARAM_ENCODE_BYTEWISE",
+                "MISSION_FENCE", "MISSION_RALLY"):
         flag = getattr(ml, f"MAV_PROTOCOL_CAPABILITY_{bit}")
         assert caps & flag, f"capability {bit} missing"
     # MAVLink FTP only refuses (no files are kept): not claimed, so QGC
