@@ -284,6 +284,11 @@ def test_trajectory_mode_mission_records_its_lspb_trajectory(serve, tmp_path):
     pv = g.wait(["PARAM_VALUE"], lambda x: x.param_id == "CPS_MIS_MODE", timeout=5)
     echoed = struct.unpack("<i", struct.pack("<f", pv.param_value))[0]
     assert (pv.param_type, echoed) == (ml.MAV_PARAM_TYPE_INT32, 2), f"CPS_MIS_MODE 2 not taken: the daemon echoed {echoed}"
+    # The 2 m/s cruise this plan was drawn for (PX4's default is 5 m/s, at
+    # which the short legs have no linear part: blends meet blends).
+    g.m.mav.param_set_send(g.m.target_system, 0, b"MPC_XY_CRUISE", 2.0, ml.MAV_PARAM_TYPE_REAL32)
+    pv = g.wait(["PARAM_VALUE"], lambda x: x.param_id == "MPC_XY_CRUISE", timeout=5)
+    assert abs(pv.param_value - 2.0) < 1e-6, pv
     g.m.mav.param_request_read_send(g.m.target_system, 0, b"MIS_TAKEOFF_ALT", -1)
     takeoff_alt = g.wait(["PARAM_VALUE"], lambda x: x.param_id == "MIS_TAKEOFF_ALT",
                          timeout=5).param_value
