@@ -47,6 +47,28 @@ impl CommandArgs {
         }
     }
 
+    /// From a SET_MODE message (id 11), as PX4's receiver turns it into
+    /// DO_SET_MODE: param1 the base mode, param2 / param3 the PX4 main and
+    /// sub mode from bytes 2 and 3 of `custom_mode` (`px4_custom_mode.h`,
+    /// the union `{ u16 reserved; u8 main_mode; u8 sub_mode }`).
+    // SET_MODE is deprecated in the XML but is what QGroundControl sends.
+    #[allow(deprecated)]
+    pub fn from_set_mode(d: &SET_MODE_DATA) -> Self {
+        CommandArgs {
+            command: 176,
+            p: [
+                d.base_mode.bits() as f32,
+                ((d.custom_mode >> 16) & 0xff) as f32,
+                ((d.custom_mode >> 24) & 0xff) as f32,
+                0.0,
+            ],
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            frame: None,
+        }
+    }
+
     /// From a COMMAND_INT (x/y scaled 1e-7 for global frames, 1e-4 m for
     /// local frames, as MISSION_ITEM_INT).
     pub fn from_int(d: &COMMAND_INT_DATA) -> Self {
@@ -362,6 +384,33 @@ mod tests {
             Action::Denied(_)
         ));
         assert_eq!(decode(&long(12345, [0.0; 7]), &ctx()), Action::Unsupported);
+    }
+
+    #[test]
+    #[allow(deprecated)]
+    fn set_mode_message_is_do_set_mode_with_px4_main_and_sub_mode() {
+        // QGC "Mission": base mode CUSTOM_MODE_ENABLED, main AUTO (4), sub MISSION (4).
+        let d = SET_MODE_DATA {
+            custom_mode: (4 << 16) | (4 << 24),
+            target_system: 1,
+            base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+        };
+        let a = CommandArgs::from_set_mode(&d);
+        assert_eq!(a.command, 176);
+        assert_eq!(a.p[..3], [1.0, 4.0, 4.0]);
+        assert_eq!(
+            decode(&a, &ctx()),
+            Action::Autopilot(Command::SetMode(FlightMode::Mission))
+        );
+        // OFFBOARD is main mode 6 with no sub mode.
+        let d = SET_MODE_DATA {
+            custom_mode: 6 << 16,
+            ..d
+        };
+        assert_eq!(
+            decode(&CommandArgs::from_set_mode(&d), &ctx()),
+            Action::Autopilot(Command::SetMode(FlightMode::Offboard))
+        );
     }
 
     #[test]

@@ -1081,3 +1081,55 @@ fn the_raw_unsupported_ack_is_signed_on_a_signed_link() {
     assert_eq!((p[8], p[9]), (255, 190));
     drop(d);
 }
+
+/// PX4 custom_mode for (main, sub): bytes 2 and 3 (`px4_custom_mode.h`).
+fn px4_custom(main: u32, sub: u32) -> u32 {
+    (main << 16) | (sub << 24)
+}
+
+#[test]
+fn set_mode_message_switches_px4_modes_as_qgc_sends_it() {
+    let mut g = Gcs::start(5.0);
+    let set_mode = |custom_mode| {
+        MavMessage::SET_MODE(SET_MODE_DATA {
+            custom_mode,
+            target_system: 1,
+            base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+        })
+    };
+    let ack = |g: &mut Gcs| match g.wait(3.0, |m| {
+        matches!(m, MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_DO_SET_MODE)
+    }) {
+        Some(MavMessage::COMMAND_ACK(a)) => a.result,
+        other => panic!("no ACK for SET_MODE: {other:?}"),
+    };
+    // AUTO.RTL (4/5), then AUTO.LOITER (4/3): accepted, shown in HEARTBEAT.
+    for (main, sub) in [(4, 5), (4, 3)] {
+        g.send(&set_mode(px4_custom(main, sub)));
+        assert_eq!(ack(&mut g), MavResult::MAV_RESULT_ACCEPTED, "{main}/{sub}");
+        let want = px4_custom(main, sub);
+        assert!(
+            g.wait(
+                3.0,
+                |m| matches!(m, MavMessage::HEARTBEAT(h) if h.custom_mode == want)
+            )
+            .is_some(),
+            "heartbeat shows {main}/{sub}"
+        );
+    }
+    // MANUAL (1/0) is not offered: refused with a reason.
+    g.send(&set_mode(px4_custom(1, 0)));
+    assert_ne!(ack(&mut g), MavResult::MAV_RESULT_ACCEPTED);
+    assert!(g
+        .wait(2.0, |m| matches!(m, MavMessage::STATUSTEXT(_)))
+        .is_some());
+    // A SET_MODE for another system is not ours: no ACK.
+    g.send(&MavMessage::SET_MODE(SET_MODE_DATA {
+        custom_mode: px4_custom(4, 5),
+        target_system: 7,
+        base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+    }));
+    assert!(g
+        .wait(0.5, |m| matches!(m, MavMessage::COMMAND_ACK(_)))
+        .is_none());
+}

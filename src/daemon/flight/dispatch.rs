@@ -123,6 +123,16 @@ impl Vehicle {
             MavMessage::COMMAND_INT(d) if self.for_us(d.target_system, d.target_component) => {
                 self.command(link, from, d.command, CommandArgs::from_int(d));
             }
+            // QGroundControl changes PX4 modes with SET_MODE; answered as the
+            // DO_SET_MODE it stands for (ACK, STATUSTEXT on refusal).
+            MavMessage::SET_MODE(d) if d.target_system == self.sysid => {
+                self.command(
+                    link,
+                    from,
+                    MavCmd::MAV_CMD_DO_SET_MODE,
+                    CommandArgs::from_set_mode(d),
+                );
+            }
             MavMessage::PING(p) if p.target_system == 0 && p.target_component == 0 => {
                 self.send_link(
                     link,
