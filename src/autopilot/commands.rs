@@ -68,7 +68,10 @@ impl Autopilot {
                     return same;
                 }
                 if self.in_air() && !force {
-                    return self.refused(RefusalKind::Denied, "Disarming denied: vehicle in air");
+                    return self.refused(
+                        RefusalKind::TemporarilyRejected,
+                        "Disarming denied: vehicle in air",
+                    );
                 }
                 let why = if force { "forced" } else { "by command" };
                 self.disarm(why, Severity::Notice);
@@ -138,7 +141,7 @@ impl Autopilot {
             return Ok(Accepted { changed: false });
         }
         if self.in_air() {
-            return self.refused(Denied, "Arming denied: vehicle not landed");
+            return self.refused(TemporarilyRejected, "Arming denied: vehicle not landed");
         }
         if !x.iter().all(|v| v.is_finite()) {
             return self.refused(
@@ -159,6 +162,16 @@ impl Autopilot {
         self.detect.on_ground_since = t;
         self.motion.carrot = Carrot::at(position(x));
         self.emit(EventKind::Armed, Severity::Info, "Armed".into());
+        if self.mode == FlightMode::Takeoff {
+            // Armed in TAKEOFF (selected while disarmed): climb now.
+            let alt = self
+                .motion
+                .pending_takeoff
+                .take()
+                .unwrap_or(self.p.mis_takeoff_alt);
+            let target = self.takeoff_target(alt);
+            self.start_climb(target);
+        }
         Ok(Accepted { changed: true })
     }
 
@@ -175,7 +188,19 @@ impl Autopilot {
             );
         }
         if !self.armed {
-            return self.refused(Denied, "Takeoff denied: vehicle not armed");
+            // PX4 takes TAKEOFF disarmed and climbs once armed; QGC sends
+            // NAV_TAKEOFF first and arms only after its ACCEPTED.
+            if self.mode == FlightMode::Takeoff && self.motion.pending_takeoff == Some(alt) {
+                return Ok(Accepted { changed: false });
+            }
+            self.set_mode(FlightMode::Takeoff);
+            self.motion.pending_takeoff = Some(alt);
+            self.emit(
+                EventKind::Info,
+                Severity::Info,
+                format!("Takeoff to {alt} m: climbing when armed"),
+            );
+            return Ok(Accepted { changed: true });
         }
         if self.mode == FlightMode::Takeoff {
             return Ok(Accepted { changed: false });

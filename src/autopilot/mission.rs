@@ -230,7 +230,10 @@ impl Autopilot {
     pub(super) fn start_mission(&mut self, first: Option<u16>) -> Result<Accepted, Refusal> {
         use RefusalKind::*;
         if self.mission.items.is_empty() {
-            return self.refused(Denied, "Mission start denied: no mission uploaded");
+            return self.refused(
+                TemporarilyRejected,
+                "Mission start rejected: no mission uploaded",
+            );
         }
         if let Some(seq) = first {
             let Some(i) = self.mission.index_of(seq) else {

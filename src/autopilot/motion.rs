@@ -64,6 +64,9 @@ pub(super) struct Motion {
     pub offboard: Option<Setpoint>,
     /// Height the last take-off started from, m.
     pub liftoff_z: f64,
+    /// Take-off altitude above home chosen while disarmed, m: the climb
+    /// starts on arming.
+    pub pending_takeoff: Option<f64>,
 }
 
 impl Motion {
@@ -76,6 +79,7 @@ impl Motion {
             speed: None,
             offboard: None,
             liftoff_z: p.z,
+            pending_takeoff: None,
         }
     }
 }

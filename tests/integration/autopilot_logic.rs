@@ -83,19 +83,15 @@ fn boots_disarmed_in_hold_on_the_ground_with_motors_off() {
 fn every_refusal_says_why() {
     let g = at(0.0);
     let mut a = ap();
-    denied(
-        a.handle(0.0, &g, Command::Takeoff { altitude: None }),
-        RefusalKind::Denied,
-        "not armed",
-    );
+    // State-dependent refusals are TEMPORARILY_REJECTED, as PX4's commander.
     denied(
         a.handle(0.0, &g, Command::MissionStart { first_item: None }),
-        RefusalKind::Denied,
+        RefusalKind::TemporarilyRejected,
         "no mission",
     );
     denied(
         a.handle(0.0, &g, Command::SetMode(FlightMode::Mission)),
-        RefusalKind::Denied,
+        RefusalKind::TemporarilyRejected,
         "no mission",
     );
     for hz in [0.5, 2000.0, f64::NAN, f64::INFINITY, -30.0] {
@@ -200,7 +196,7 @@ fn every_refusal_says_why() {
         .iter()
         .filter(|e| e.kind == EventKind::Refused)
         .count();
-    assert_eq!(refused, 21);
+    assert_eq!(refused, 20);
     assert!(events.iter().all(|e| !e.text.is_empty()));
     // Nothing changed state.
     assert!(!a.armed());
@@ -209,12 +205,12 @@ fn every_refusal_says_why() {
 }
 
 #[test]
-fn in_the_air_arming_and_unforced_disarming_are_denied() {
+fn in_the_air_arming_and_unforced_disarming_are_temporarily_rejected() {
     let mut a = flying();
     let air = at(2.5);
     denied(
         a.handle(1.0, &air, Command::Disarm { force: false }),
-        RefusalKind::Denied,
+        RefusalKind::TemporarilyRejected,
         "in air",
     );
     assert!(a.armed());
@@ -226,7 +222,7 @@ fn in_the_air_arming_and_unforced_disarming_are_denied() {
     assert_eq!(a.update(1.0, &air).motors, MotorCommand::Off);
     denied(
         a.handle(1.02, &air, Command::Arm),
-        RefusalKind::Denied,
+        RefusalKind::TemporarilyRejected,
         "not landed",
     );
 }
@@ -831,4 +827,33 @@ fn timed_mode_switches_waypoints_on_the_leg_times() {
         );
         t = *at;
     }
+}
+
+#[test]
+fn takeoff_while_disarmed_selects_takeoff_and_climbs_on_arming() {
+    // QGroundControl's order: NAV_TAKEOFF first, ARM after its ACCEPTED.
+    let g = at(0.0);
+    let mut a = ap();
+    let takeoff = Command::Takeoff {
+        altitude: Some(4.0),
+    };
+    assert_eq!(a.handle(0.0, &g, takeoff), Ok(Accepted { changed: true }));
+    assert_eq!(a.mode(), FlightMode::Takeoff);
+    // A retransmission is the same command again.
+    assert_eq!(a.handle(0.05, &g, takeoff), Ok(Accepted { changed: false }));
+    // Disarmed: the motors stay off and nothing climbs yet.
+    assert_eq!(a.update(0.1, &g).motors, MotorCommand::Off);
+    assert_eq!(a.landed_state(), LandedState::OnGround);
+    a.handle(0.2, &g, Command::Arm).unwrap();
+    let out = a.update(0.2, &g);
+    assert_eq!(out.motors, MotorCommand::Flying);
+    assert_eq!(a.landed_state(), LandedState::Takeoff);
+    assert_eq!(a.mode(), FlightMode::Takeoff);
+    // A mode chosen after the take-off request wins: arming in HOLD idles.
+    let mut b = ap();
+    b.handle(0.0, &g, takeoff).unwrap();
+    b.handle(0.1, &g, Command::SetMode(FlightMode::Hold)).unwrap();
+    b.handle(0.2, &g, Command::Arm).unwrap();
+    b.update(0.2, &g);
+    assert_eq!(b.landed_state(), LandedState::OnGround);
 }

@@ -331,19 +331,15 @@ fn upload_download_fly_land_disarm() {
 fn refusals_get_one_ack_and_a_reason() {
     let mut g = Gcs::start(5.0);
     let z = [0.0f32; 7];
-    // Take-off while disarmed.
+    // Mission start without a mission: a state the vehicle is in, so
+    // TEMPORARILY_REJECTED (PX4's commander), with a STATUSTEXT.
     assert_eq!(
-        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, z),
-        MavResult::MAV_RESULT_DENIED
+        g.command(MavCmd::MAV_CMD_MISSION_START, z),
+        MavResult::MAV_RESULT_TEMPORARILY_REJECTED
     );
     assert!(g
         .wait(2.0, |m| matches!(m, MavMessage::STATUSTEXT(_)))
         .is_some());
-    // Mission start without a mission.
-    assert_eq!(
-        g.command(MavCmd::MAV_CMD_MISSION_START, z),
-        MavResult::MAV_RESULT_DENIED
-    );
     // A rate reference out of range.
     assert_eq!(
         g.command(
@@ -382,8 +378,8 @@ fn refusals_get_one_ack_and_a_reason() {
     // MAVLink 1 input is understood, replies are MAVLink 2.
     g.version = MavlinkVersion::V1;
     assert_eq!(
-        g.command(MavCmd::MAV_CMD_NAV_TAKEOFF, z),
-        MavResult::MAV_RESULT_DENIED
+        g.command(MavCmd::MAV_CMD_MISSION_START, z),
+        MavResult::MAV_RESULT_TEMPORARILY_REJECTED
     );
 }
 
@@ -1132,4 +1128,17 @@ fn set_mode_message_switches_px4_modes_as_qgc_sends_it() {
     assert!(g
         .wait(0.5, |m| matches!(m, MavMessage::COMMAND_ACK(_)))
         .is_none());
+}
+
+#[test]
+fn qgc_takeoff_order_takeoff_before_arm_climbs() {
+    let mut g = Gcs::start(5.0);
+    let n = f32::NAN;
+    // QGC: NAV_TAKEOFF disarmed (altitude AMSL as NaN: MIS_TAKEOFF_ALT), ARM after ACCEPTED.
+    g.accept(MavCmd::MAV_CMD_NAV_TAKEOFF, [n, n, n, n, n, n, n]);
+    g.arm();
+    let climbing = g.wait(10.0, |m| {
+        matches!(m, MavMessage::GLOBAL_POSITION_INT(p) if p.relative_alt > 1500)
+    });
+    assert!(climbing.is_some(), "climbs after arming in TAKEOFF");
 }
