@@ -145,9 +145,10 @@ def test_upload_both_loops_download_and_fly(serve):
 def test_refusals_and_rate_reference(serve):
     d = serve(13, speed=5.0)
     m = connect(d)
-    # Take-off while disarmed: DENIED plus a STATUSTEXT saying why.
-    m.mav.command_long_send(m.target_system, 0, mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 0, 0)
-    assert wait(m, ["COMMAND_ACK"], lambda a: a.command == 22).result == mavutil.mavlink.MAV_RESULT_DENIED
+    # Mission start without a mission: TEMPORARILY_REJECTED (PX4) plus a STATUSTEXT saying why.
+    m.mav.command_long_send(m.target_system, 0, mavutil.mavlink.MAV_CMD_MISSION_START, 0, 0, 0, 0, 0, 0, 0, 0)
+    assert wait(m, ["COMMAND_ACK"], lambda a: a.command == 300).result == \
+        mavutil.mavlink.MAV_RESULT_TEMPORARILY_REJECTED
     wait(m, ["STATUSTEXT"], timeout=5)
     # Unknown command: UNSUPPORTED.
     m.mav.command_long_send(m.target_system, 0, 42424, 0, 0, 0, 0, 0, 0, 0, 0)

@@ -89,8 +89,6 @@ def test_timesync_system_time_and_ftp_refusal(serve):
     assert dt < 1.0
 
 
-@pytest.mark.xfail(strict=True, reason="NAV_TAKEOFF while disarmed is DENIED ('vehicle not "
-                   "armed'); QGC arms only after ACCEPTED (autopilot work)")
 def test_qgc_takeoff_order(serve):
     d = serve(58, speed=4.0)
     g = Ground(d)
@@ -102,7 +100,6 @@ def test_qgc_takeoff_order(serve):
     g.wait(["GLOBAL_POSITION_INT"], lambda p: p.relative_alt > 2000, timeout=30)
 
 
-@pytest.mark.xfail(strict=True, reason="SET_MODE (msg 11) is ignored (autopilot work)")
 def test_qgc_set_mode_message(serve):
     d = serve(59, speed=4.0)
     g = Ground(d)

@@ -159,6 +159,8 @@ fn alters_flight(m: &MavMessage) -> bool {
         MavMessage::MISSION_CLEAR_ALL(d) => us(d.target_system, d.target_component),
         MavMessage::MISSION_SET_CURRENT(d) => us(d.target_system, d.target_component),
         MavMessage::PARAM_SET(d) => us(d.target_system, d.target_component),
+        // SET_MODE has no target component; a mode switch alters the flight.
+        MavMessage::SET_MODE(d) => d.target_system <= 1,
         MavMessage::HEARTBEAT(h) => {
             h.mavtype == MavType::MAV_TYPE_GCS || h.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID
         }
@@ -194,7 +196,13 @@ fn hostile_f32() -> impl Strategy<Value = f32> {
 
 /// A target that is not this vehicle (sysid 1, compid 0 or 1).
 fn other_target() -> impl Strategy<Value = (u8, u8)> {
-    prop_oneof![(2u8..=255, any::<u8>()), (Just(1u8), 2u8..=255),]
+    // Component 190 (MAV_COMP_ID_MISSIONPLANNER) is the vehicle's mission
+    // component, so 1/190 is this vehicle, not another one.
+    prop_oneof![
+        (2u8..=255, any::<u8>()),
+        (Just(1u8), 2u8..=189),
+        (Just(1u8), 191u8..=255),
+    ]
 }
 
 fn flight_command() -> impl Strategy<Value = MavCmd> {
