@@ -62,6 +62,8 @@ impl Autopilot {
                     format!("Crash detected: {what}"),
                 );
                 self.disarm("crash", Severity::Emergency);
+                // Disarm keeps OFFBOARD (setpoints may resume); a crash does not.
+                self.set_mode(FlightMode::Hold);
                 return;
             }
         }

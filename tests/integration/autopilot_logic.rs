@@ -852,8 +852,31 @@ fn takeoff_while_disarmed_selects_takeoff_and_climbs_on_arming() {
     // A mode chosen after the take-off request wins: arming in HOLD idles.
     let mut b = ap();
     b.handle(0.0, &g, takeoff).unwrap();
-    b.handle(0.1, &g, Command::SetMode(FlightMode::Hold)).unwrap();
+    b.handle(0.1, &g, Command::SetMode(FlightMode::Hold))
+        .unwrap();
     b.handle(0.2, &g, Command::Arm).unwrap();
     b.update(0.2, &g);
     assert_eq!(b.landed_state(), LandedState::OnGround);
+}
+
+#[test]
+fn a_crash_in_offboard_disarms_and_leaves_offboard() {
+    let mut a = flying();
+    let air = at(2.5);
+    let sp = Command::OffboardSetpoint {
+        position: Vec3::new(0.0, 0.0, 2.5),
+        velocity: None,
+    };
+    a.handle(0.3, &air, sp).unwrap();
+    a.handle(0.3, &air, Command::SetMode(FlightMode::Offboard))
+        .unwrap();
+    a.update(0.32, &air);
+    assert_eq!(a.mode(), FlightMode::Offboard);
+    // Tilted beyond FD_FAIL_R while setpoints still stream.
+    let mut tilted = air;
+    tilted[idx::PHI] = 1.5;
+    a.handle(0.34, &tilted, sp).unwrap();
+    a.update(0.34, &tilted);
+    assert!(!a.armed());
+    assert_eq!(a.mode(), FlightMode::Hold);
 }

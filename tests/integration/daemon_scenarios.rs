@@ -1093,9 +1093,10 @@ fn set_mode_message_switches_px4_modes_as_qgc_sends_it() {
             base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
         })
     };
-    let ack = |g: &mut Gcs| match g.wait(3.0, |m| {
-        matches!(m, MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_DO_SET_MODE)
-    }) {
+    let ack = |g: &mut Gcs| match g.wait(
+        3.0,
+        |m| matches!(m, MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_DO_SET_MODE),
+    ) {
         Some(MavMessage::COMMAND_ACK(a)) => a.result,
         other => panic!("no ACK for SET_MODE: {other:?}"),
     };
@@ -1137,8 +1138,9 @@ fn qgc_takeoff_order_takeoff_before_arm_climbs() {
     // QGC: NAV_TAKEOFF disarmed (altitude AMSL as NaN: MIS_TAKEOFF_ALT), ARM after ACCEPTED.
     g.accept(MavCmd::MAV_CMD_NAV_TAKEOFF, [n, n, n, n, n, n, n]);
     g.arm();
-    let climbing = g.wait(10.0, |m| {
-        matches!(m, MavMessage::GLOBAL_POSITION_INT(p) if p.relative_alt > 1500)
-    });
+    let climbing = g.wait(
+        10.0,
+        |m| matches!(m, MavMessage::GLOBAL_POSITION_INT(p) if p.relative_alt > 1500),
+    );
     assert!(climbing.is_some(), "climbs after arming in TAKEOFF");
 }

@@ -33,7 +33,7 @@ use crate::mavlink::streams::{self, Battery, LinkMode, Schedule, Snapshot};
 use crate::mavlink::{statustext, Dest, MavId, Outgoing};
 use crate::model::rotors::{propulsion_power, SaturationMode};
 use crate::model::{idx, Params, PhysState, Vec3};
-use crate::sim::{EngineConfig, Ground, Simulation};
+use crate::sim::{EngineConfig, Ground, Outcome, Simulation};
 use std::cell::RefCell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -367,7 +367,7 @@ impl Vehicle {
             None => {
                 // Lost control (ground impact, non-finite state): announce,
                 // disarm, and put the vehicle back on the ground where it is.
-                let reason = format!("{:?}", self.sim.outcome());
+                let reason = crash_text(self.sim.outcome());
                 let x = *self.sim.state();
                 let mut rest = PhysState::zeros();
                 rest[idx::X] = if x[idx::X].is_finite() {
@@ -381,6 +381,13 @@ impl Vehicle {
                     0.0
                 };
                 let _ = self.ap.handle(t, &rest, Command::Disarm { force: true });
+                // Disarmed on the ground, the vehicle leaves OFFBOARD (or any
+                // mode) for HOLD, as after a crash failsafe.
+                let _ = self.ap.handle(
+                    t,
+                    &rest,
+                    Command::SetMode(crate::autopilot::FlightMode::Hold),
+                );
                 self.sim.set_state(rest);
                 self.ctl.reset_integrators();
                 self.text(
@@ -453,5 +460,34 @@ impl Vehicle {
         self.stats.rebases = pacer.rebases;
         self.stats.cpu = cpu.elapsed();
         self.stats
+    }
+}
+
+/// A lost-control outcome in plain words for STATUSTEXT (sim time and the
+/// engine's reason), not Rust debug text.
+fn crash_text(outcome: Option<&Outcome>) -> String {
+    match outcome {
+        Some(Outcome::LostControl { time, reason }) => {
+            format!("lost control at t = {time:.2} s ({reason})")
+        }
+        Some(Outcome::Completed) | None => "lost control".to_string(),
+    }
+}
+
+#[cfg(test)]
+mod crash_text_tests {
+    use super::*;
+
+    #[test]
+    fn crash_text_is_plain_words() {
+        let o = Outcome::LostControl {
+            time: 12.345,
+            reason: "ground impact at 3.20 m/s".into(),
+        };
+        assert_eq!(
+            crash_text(Some(&o)),
+            "lost control at t = 12.35 s (ground impact at 3.20 m/s)"
+        );
+        assert_eq!(crash_text(None), "lost control");
     }
 }
