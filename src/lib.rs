@@ -2,7 +2,8 @@
 //! co-regulates its own sampling rate (Doebbeling 2017, see `ARCHITECTURE.md`).
 //!
 //! Core (no I/O, no clocks, deterministic): [`model`], [`control`], [`sim`],
-//! [`guidance`], [`metrics`], [`autopilot`].
+//! [`guidance`], [`metrics`], [`autopilot`], [`stochastic`], [`sensors`],
+//! [`estimation`].
 //! Shell: [`files`] (loading from disk), [`experiments`] (figures, tables,
 //! progress), [`mavlink`] (the MAVLink face), and the CLI in `main.rs`.
 
@@ -12,12 +13,15 @@
 pub mod autopilot;
 pub mod control;
 pub mod daemon;
+pub mod estimation;
 pub mod experiments;
 pub mod files;
 pub mod guidance;
 pub mod mavlink;
 pub mod metrics;
 pub mod model;
+pub mod sensors;
 pub mod sim;
+pub mod stochastic;
 #[cfg(feature = "telemetry")]
 pub mod telemetry;

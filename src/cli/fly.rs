@@ -5,10 +5,14 @@ use clap::Args;
 use coreg::control::gains::GainSourceKind;
 use coreg::experiments::flight::{fly_observed, ControllerSpec, FlightSettings, ReferenceMode};
 use coreg::experiments::output;
-use coreg::guidance::mission::Mission;
+use coreg::guidance::mission::{parse_turbulence, Mission, MissionEnvironment, SensorChoice};
 use coreg::guidance::trajectory::{plan_mission, TrajectoryTiming};
+use coreg::model::disturbance::Kick;
 use coreg::model::rotors::SaturationMode;
+use coreg::model::wind::{Gust, TurbulenceSpec, DEFAULT_TURBULENCE_ALTITUDE};
 use coreg::model::Params;
+use coreg::sensors::{NoiseKind, SensorSpec};
+use coreg::sim::environment::EnvironmentSpec;
 use coreg::sim::Ground;
 use std::path::PathBuf;
 
@@ -71,6 +75,47 @@ pub struct FlyArgs {
     /// Fly with a ground plane at z = 0 (default: free flight, as in the thesis).
     #[arg(long)]
     pub ground: bool,
+    /// Seed of every random stream of the flight (turbulence, sensor noise);
+    /// default: the mission's `[disturbance] seed`, else 0.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Steady wind, the velocity of the air in m/s: north, east[, up]
+    /// (e.g. `--wind 3,0`: air moving north at 3 m/s). Replaces the mission's.
+    #[arg(long, value_name = "N,E[,U]", allow_hyphen_values = true)]
+    pub wind: Option<String>,
+    /// Dryden turbulence (MIL-F-8785C low altitude): light, moderate, severe,
+    /// or the horizontal intensity sigma in m/s.
+    #[arg(long, value_name = "LEVEL|SIGMA")]
+    pub turbulence: Option<String>,
+    /// Height for the Dryden lengths, m (3.048 to 304.8, default 10).
+    #[arg(long)]
+    pub turbulence_altitude: Option<f64>,
+    /// A 1-cosine gust: start s, peak air velocity north, east, up m/s,
+    /// length s. Repeatable; added to the mission's.
+    #[arg(long, value_name = "T,N,E,U,DURATION", allow_hyphen_values = true)]
+    pub gust: Vec<String>,
+    /// An impulsive load held for a while: `force,T,DURATION,N,E,U` (N,
+    /// world frame) or `torque,T,DURATION,ROLL,PITCH,YAW` (N m, body axes).
+    /// Repeatable; added to the mission's.
+    #[arg(
+        long,
+        value_name = "force|torque,T,DURATION,X,Y,Z",
+        allow_hyphen_values = true
+    )]
+    pub kick: Vec<String>,
+    /// What the controller reads: the true state (`ideal`, thesis 3.2) or
+    /// motion capture (200 Hz) + IMU (1 kHz) through a Kalman filter
+    /// (`mocap`). Default: the mission's `[sensors]`, else ideal.
+    #[arg(long, value_enum)]
+    pub sensors: Option<SensorsKind>,
+    /// Motion-capture noise with `--sensors mocap`: white `gaussian` or the
+    /// ARMA(2,1) profile of thesis App. C (`arma`), of equal variance.
+    #[arg(long, value_enum)]
+    pub noise: Option<NoiseArg>,
+    /// Do not time the control task on the wall clock (its CPU times read 0),
+    /// so that two runs of the same flight write the same bytes.
+    #[arg(long)]
+    pub no_timing: bool,
     /// Write one JSON object with settings, vehicle, metrics, outcome, final_state.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -88,6 +133,22 @@ pub enum ReferenceKind {
     Timed,
     /// LSPB trajectory (position, velocity, acceleration feed-forward).
     Trajectory,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SensorsKind {
+    /// Full-state feedback.
+    Ideal,
+    /// Motion capture + IMU + Kalman filter.
+    Mocap,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum NoiseArg {
+    /// White Gaussian.
+    Gaussian,
+    /// ARMA(2,1), thesis App. C.
+    Arma,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -125,6 +186,111 @@ pub fn parse_init(overrides: &[String], x0: &mut [f64]) -> Result<()> {
         x0[i] = v;
     }
     Ok(())
+}
+
+/// Comma-separated finite numbers, `min..=max` of them.
+fn numbers(flag: &str, text: &str, min: usize, max: usize) -> Result<Vec<f64>> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("{flag} {text:?}: expected comma-separated numbers"))?;
+    if v.len() < min || v.len() > max || !v.iter().all(|x| x.is_finite()) {
+        bail!(
+            "{flag} {text:?}: expected {} finite numbers",
+            if min == max {
+                min.to_string()
+            } else {
+                format!("{min} to {max}")
+            }
+        );
+    }
+    Ok(v)
+}
+
+/// The flight's environment from the mission's tables and the flags; `None`
+/// when neither asks for anything (the JSON then reads as before).
+pub fn environment(args: &FlyArgs, params: &Params) -> Result<Option<EnvironmentSpec>> {
+    let text = std::fs::read_to_string(&args.mission)
+        .with_context(|| format!("reading {}", args.mission.display()))?;
+    let m = MissionEnvironment::from_toml_str(&text, &args.mission)?;
+    let mut d = m.disturbance;
+    if let Some(w) = &args.wind {
+        let v = numbers("--wind", w, 2, 3)?;
+        d.wind.steady = [v[1], v[0], v.get(2).copied().unwrap_or(0.0)];
+    }
+    if let Some(t) = &args.turbulence {
+        let level = parse_turbulence(t).map_err(|e| anyhow::anyhow!("--turbulence {e}"))?;
+        let altitude = d
+            .wind
+            .turbulence
+            .map(|t| t.altitude)
+            .unwrap_or(DEFAULT_TURBULENCE_ALTITUDE);
+        d.wind.turbulence = Some(TurbulenceSpec { level, altitude });
+    }
+    if let Some(h) = args.turbulence_altitude {
+        let Some(t) = d.wind.turbulence.as_mut() else {
+            bail!("--turbulence-altitude {h}: needs --turbulence (or one in the mission)");
+        };
+        t.altitude = h;
+    }
+    for g in &args.gust {
+        let v = numbers("--gust", g, 5, 5)?;
+        d.wind.gusts.push(Gust {
+            t: v[0],
+            amplitude: [v[2], v[1], v[3]],
+            duration: v[4],
+        });
+    }
+    for k in &args.kick {
+        let (kind, rest) = k.split_once(',').unwrap_or((k, ""));
+        let v = numbers("--kick", rest, 5, 5)?;
+        let mut kick = Kick {
+            t: v[0],
+            duration: v[1],
+            force: [0.0; 3],
+            torque: [0.0; 3],
+        };
+        match kind.trim() {
+            "force" => kick.force = [v[3], v[2], v[4]],
+            "torque" => kick.torque = [v[2], v[3], v[4]],
+            other => bail!("--kick {k:?}: {other:?} is not force or torque"),
+        }
+        d.kicks.push(kick);
+    }
+    d.validate()
+        .map_err(|e| anyhow::anyhow!("disturbance: {e}"))?;
+    let choice = match (args.sensors, m.sensors) {
+        (Some(SensorsKind::Ideal), _) => SensorChoice::Ideal,
+        (Some(SensorsKind::Mocap), Some(SensorChoice::Mocap(n))) => SensorChoice::Mocap(n),
+        (Some(SensorsKind::Mocap), _) => SensorChoice::Mocap(NoiseKind::Gaussian),
+        (None, c) => c.unwrap_or(SensorChoice::Ideal),
+    };
+    let sensors = match (choice, args.noise) {
+        (SensorChoice::Ideal, Some(_)) => bail!("--noise needs --sensors mocap"),
+        (SensorChoice::Ideal, None) => SensorSpec::Ideal,
+        (SensorChoice::Mocap(n), noise) => {
+            let Some(sp) = params.sensors else {
+                bail!(
+                    "{}: --sensors mocap needs a [sensors] section",
+                    args.params.display()
+                );
+            };
+            let noise = match noise {
+                Some(NoiseArg::Gaussian) => NoiseKind::Gaussian,
+                Some(NoiseArg::Arma) => NoiseKind::Arma,
+                None => n,
+            };
+            SensorSpec::Mocap { noise, params: sp }
+        }
+    };
+    let seed = args.seed.or(m.seed);
+    let spec = EnvironmentSpec {
+        seed: seed.unwrap_or(0),
+        disturbance: d,
+        sensors,
+    };
+    Ok((spec.is_active() || seed.is_some()).then_some(spec))
 }
 
 pub fn check_rate(rate: f64) -> Result<()> {
@@ -233,6 +399,7 @@ pub fn run(args: FlyArgs) -> Result<()> {
             crash_speed: 3.0,
         };
     }
+    settings.environment = environment(&args, &params)?;
     #[cfg(feature = "telemetry")]
     let mut logger =
         coreg::telemetry::start_for_fly(&args.telemetry, &params, &mission, &settings)?;
@@ -240,8 +407,14 @@ pub fn run(args: FlyArgs) -> Result<()> {
     let observer = logger.as_mut().map(|l| l as &mut dyn coreg::sim::Observer);
     #[cfg(not(feature = "telemetry"))]
     let observer = None;
-    let flight = fly_observed(&params, &mission, &settings, true, observer)?;
+    let flight = fly_observed(&params, &mission, &settings, !args.no_timing, observer)?;
     output::print_flight(&flight);
+    if let Some(e) = &flight.estimation {
+        println!(
+            "  estimate RMS error: position {:.4} m (motion capture {:.4}), attitude {:.5} rad ({:.5}), velocity {:.4} m/s",
+            e.rms_position, e.rms_mocap_position, e.rms_attitude, e.rms_mocap_attitude, e.rms_velocity
+        );
+    }
     if let Some(path) = &args.json {
         output::write_json(path, &output::flight_json(&flight, &params))
             .with_context(|| format!("writing {}", path.display()))?;

@@ -15,6 +15,7 @@ use crate::metrics::{self, MetricConfig, Metrics};
 use crate::model::rotors::SaturationMode;
 use crate::model::{Params, PhysState, Vec3};
 use crate::sim::engine::Stopwatch;
+use crate::sim::environment::{Environment, EnvironmentSpec, EstimationReport};
 use crate::sim::ode::Tolerances;
 use crate::sim::{Controller, Engine, EngineConfig, FlightRecord, Ground, Observer};
 use serde::Serialize;
@@ -107,6 +108,11 @@ pub struct FlightSettings {
     pub ground: Ground,
     /// Initial physical state (thesis order).
     pub initial_state: Vec<f64>,
+    /// Seed, disturbances and sensors; `None` is still air and ideal
+    /// full-state feedback (thesis 3.2), and is left out of the JSON so that
+    /// such flights read as they always have.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub environment: Option<EnvironmentSpec>,
 }
 
 impl FlightSettings {
@@ -126,6 +132,7 @@ impl FlightSettings {
             sample_dt: 1e-3,
             ground: Ground::None,
             initial_state: x0,
+            environment: None,
         }
     }
 }
@@ -178,6 +185,8 @@ pub struct Flight {
     pub record: FlightRecord,
     pub metrics: Metrics,
     pub label: String,
+    /// How well the estimator did (flights with sensors only).
+    pub estimation: Option<EstimationReport>,
 }
 
 /// A [`Stopwatch`] on the monotonic clock.
@@ -239,7 +248,13 @@ pub fn fly_observed(
     if let Some(obs) = observer {
         engine = engine.with_observer(obs);
     }
+    if let Some(spec) = &settings.environment {
+        let env = Environment::new(spec, &params.vehicle, &x0)
+            .map_err(|e| ControlError::Reference(format!("environment: {e}")))?;
+        engine = engine.with_environment(env);
+    }
     let record = engine.run(controller.as_mut(), reference.as_mut(), x0);
+    let estimation = engine.estimation;
     let metric_cfg = MetricConfig {
         rate_max: params.cyber.as_ref().map(|c| c.rate_max).unwrap_or(1000.0),
         ..MetricConfig::default()
@@ -250,5 +265,6 @@ pub fn fly_observed(
         record,
         metrics,
         label: controller.label(),
+        estimation,
     })
 }

@@ -29,7 +29,7 @@ pub fn metric_pairs(f: &Flight) -> [(&'static str, f64); 8] {
 pub fn flight_json(f: &Flight, params: &Params) -> serde_json::Value {
     let exec: Vec<f64> = f.record.holds.iter().map(|h| h.exec_time).collect();
     let exec_total: f64 = exec.iter().sum();
-    json!({
+    let mut v = json!({
         "label": f.label,
         "settings": f.settings,
         "vehicle": params.vehicle,
@@ -45,7 +45,19 @@ pub fn flight_json(f: &Flight, params: &Params) -> serde_json::Value {
             "cpu_time_mean_s": if exec.is_empty() { 0.0 } else { exec_total / exec.len() as f64 },
         },
         "ode": f.record.ode,
-    })
+    });
+    if let Some(spec) = &f.settings.environment {
+        // The models behind the numbers: the Dryden parameters the
+        // turbulence level resolved to, the random streams, and how well the
+        // estimator did.
+        v["environment"] = json!({
+            "seed": spec.seed,
+            "dryden": spec.disturbance.wind.dryden().ok().flatten(),
+            "random_streams": "ChaCha8 (rand_chacha), one stream per source of the seed",
+            "estimation": f.estimation,
+        });
+    }
+    v
 }
 
 /// Write [`flight_json`] to a file, creating parent directories.

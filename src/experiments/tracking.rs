@@ -402,6 +402,7 @@ fn relabel(f: &Flight, mode: &str) -> Flight {
         record: f.record.clone(),
         metrics: f.metrics,
         label: format!("{} {mode}", f.label),
+        estimation: f.estimation,
     }
 }
 

@@ -12,11 +12,43 @@
 //! `r = -sin(phi) thetadot + cos(phi) cos(theta) psidot`,
 //! and obtain the Euler-angle accelerations by differentiating that map.
 //! At hover this reduces exactly to the linear model of eq. 3.2.
+//!
+//! In moving air ([`derivative_with`]) the drag acts on the velocity relative
+//! to the air, `-D (v - v_wind)`, and external forces (world frame) and
+//! torques (body frame) are added: `m a = ... - D (v - v_wind) + F_ext`,
+//! `I w' = tau + tau_ext - w x I w`. In still air with no external load the
+//! plant takes [`derivative`], the path of the thesis experiments.
 
-use super::{Input, PhysState, VehicleParams};
+use super::{Input, PhysState, Vec3, VehicleParams};
+
+/// What the environment adds to the plant over an interval.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct External {
+    /// Velocity of the air mass, world frame (ENU), m/s.
+    pub wind: Vec3,
+    /// External force, world frame (ENU), N.
+    pub force: Vec3,
+    /// External torque, body frame (FLU: roll, pitch, yaw axes), N m.
+    pub torque: Vec3,
+}
 
 /// Time derivative of the physical state for a held input `u` (thesis eq. 3.1).
 pub fn derivative(p: &VehicleParams, x: &PhysState, u: &Input) -> PhysState {
+    derivative_inner(p, x, u, None)
+}
+
+/// [`derivative`] in moving air with external loads.
+pub fn derivative_with(p: &VehicleParams, x: &PhysState, u: &Input, ext: &External) -> PhysState {
+    derivative_inner(p, x, u, Some(ext))
+}
+
+#[inline(always)]
+fn derivative_inner(
+    p: &VehicleParams,
+    x: &PhysState,
+    u: &Input,
+    ext: Option<&External>,
+) -> PhysState {
     let (phi, theta, psi) = (x[3], x[4], x[5]);
     let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
     let (sf, cf) = phi.sin_cos();
@@ -26,9 +58,27 @@ pub fn derivative(p: &VehicleParams, x: &PhysState, u: &Input) -> PhysState {
     // Translational: thrust along body z, rotated to world.
     let thrust = p.mass * p.gravity + u[3];
     let inv_m = 1.0 / p.mass;
-    let ax = (cp * st * cf + sp * sf) * thrust * inv_m - p.drag[0] * inv_m * x[6];
-    let ay = (sp * st * cf - cp * sf) * thrust * inv_m - p.drag[1] * inv_m * x[7];
-    let az = (ct * cf) * thrust * inv_m - p.drag[2] * inv_m * x[8] - p.gravity;
+    let (mut ax, mut ay, mut az);
+    let mut tau = [u[0], u[1], u[2]];
+    match ext {
+        None => {
+            ax = (cp * st * cf + sp * sf) * thrust * inv_m - p.drag[0] * inv_m * x[6];
+            ay = (sp * st * cf - cp * sf) * thrust * inv_m - p.drag[1] * inv_m * x[7];
+            az = (ct * cf) * thrust * inv_m - p.drag[2] * inv_m * x[8] - p.gravity;
+        }
+        Some(e) => {
+            let (wx, wy, wz) = (x[6] - e.wind.x, x[7] - e.wind.y, x[8] - e.wind.z);
+            ax = (cp * st * cf + sp * sf) * thrust * inv_m - p.drag[0] * inv_m * wx;
+            ay = (sp * st * cf - cp * sf) * thrust * inv_m - p.drag[1] * inv_m * wy;
+            az = (ct * cf) * thrust * inv_m - p.drag[2] * inv_m * wz - p.gravity;
+            ax += e.force.x * inv_m;
+            ay += e.force.y * inv_m;
+            az += e.force.z * inv_m;
+            for i in 0..3 {
+                tau[i] += e.torque[i];
+            }
+        }
+    }
 
     // Body rates from Euler-angle rates (ZYX).
     let wp = dphi - st * dpsi;
@@ -37,9 +87,9 @@ pub fn derivative(p: &VehicleParams, x: &PhysState, u: &Input) -> PhysState {
 
     // Euler's equation in the body frame.
     let [ixx, iyy, izz] = p.inertia;
-    let dwp = (u[0] - (izz - iyy) * wq * wr) / ixx;
-    let dwq = (u[1] - (ixx - izz) * wp * wr) / iyy;
-    let dwr = (u[2] - (iyy - ixx) * wp * wq) / izz;
+    let dwp = (tau[0] - (izz - iyy) * wq * wr) / ixx;
+    let dwq = (tau[1] - (ixx - izz) * wp * wr) / iyy;
+    let dwr = (tau[2] - (iyy - ixx) * wp * wq) / izz;
 
     // Differentiate w = W(phi, theta) etadot and solve for etaddot:
     // dw = W etaddot + Wdot etadot.
@@ -72,6 +122,24 @@ mod tests {
         let p = Params::hummingbird().vehicle;
         let d = derivative(&p, &PhysState::zeros(), &Input::zeros());
         assert!(d.norm() < 1e-15, "{d}");
+    }
+
+    #[test]
+    fn drag_acts_on_the_air_relative_velocity() {
+        // Still vehicle in a 3 m/s north wind: pushed north by D_y w / m.
+        let p = Params::hummingbird().vehicle;
+        let ext = External {
+            wind: Vec3::new(0.0, 3.0, 0.0),
+            ..External::default()
+        };
+        let d = derivative_with(&p, &PhysState::zeros(), &Input::zeros(), &ext);
+        assert!((d[7] - p.drag[1] * 3.0 / p.mass).abs() < 1e-15, "{d}");
+        // Moving with the air: no drag; calm air equals the still-air path.
+        let mut x = PhysState::zeros();
+        x[7] = 3.0;
+        assert!(derivative_with(&p, &x, &Input::zeros(), &ext)[7].abs() < 1e-15);
+        let calm = derivative_with(&p, &x, &Input::zeros(), &External::default());
+        assert_eq!(calm, derivative(&p, &x, &Input::zeros()));
     }
 
     #[test]

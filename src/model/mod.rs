@@ -2,10 +2,12 @@
 //! the '+' rotor mixer with saturation, rotor power (eq. 4.5) and the linear
 //! model about hover (eq. 3.2).
 
+pub mod disturbance;
 pub mod dynamics;
 pub mod linear;
 pub mod params;
 pub mod rotors;
+pub mod wind;
 
 pub use params::{CyberParams, LqrWeights, Params, ParamsError, VehicleParams};
 

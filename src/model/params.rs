@@ -100,6 +100,9 @@ pub struct Params {
     /// Optional until the co-regulation tuning has written it.
     #[serde(default)]
     pub cyber: Option<CyberParams>,
+    /// Sensor constants for flights with sensors (`--sensors mocap`).
+    #[serde(default)]
+    pub sensors: Option<crate::sensors::SensorParams>,
 }
 
 /// A params file could not be read, parsed or validated.
@@ -195,6 +198,13 @@ impl Params {
         }
         for (i, r) in l.r.iter().enumerate() {
             c.positive(&format!("lqr.r[{i}]"), *r)?;
+        }
+        if let Some(sp) = &self.sensors {
+            sp.validate(super::wind::WIND_DT)
+                .map_err(|reason| ParamsError::Parse {
+                    file: file.to_path_buf(),
+                    message: reason,
+                })?;
         }
         if let Some(cy) = &self.cyber {
             for (i, k) in cy.k_cp.iter().enumerate() {

@@ -10,17 +10,24 @@
 //!     sample the dense output on the uniform grid inside the hold
 //!     t  += T_d[k]
 //! ```
-//! Deterministic: no clocks, no randomness, no hashing; the same inputs give
-//! bit-identical records. Execution time is measured only if the shell passes
-//! a [`Stopwatch`].
+//! Deterministic: no clocks, no hashing, randomness only from the seeded
+//! streams of an [`Environment`]; the same inputs give bit-identical records.
+//! Execution time is measured only if the shell passes a [`Stopwatch`].
+//!
+//! With an active [`Environment`] (wind, kicks, sensors) the hold is
+//! integrated piecewise, stopping at every environment tick and kick
+//! boundary inside it (the load is held between them), and the controller
+//! reads the environment's estimate. Without one, the hold is one
+//! integration in still air, as in the thesis.
 
-use super::ode::{Dopri5, OdeError, Tolerances};
+use super::environment::{Environment, EstimationReport};
+use super::ode::{DenseStep, Dopri5, OdeError, Tolerances};
 use super::record::{FlightRecord, Hold, Outcome, Sample};
 use super::Controller;
 use crate::guidance::ReferenceSource;
-use crate::model::dynamics::derivative;
-use crate::model::rotors::{Actuation, Actuators, SaturationMode};
-use crate::model::{tilt, PhysState, VehicleParams};
+use crate::model::dynamics::{derivative, derivative_with};
+use crate::model::rotors::{Actuation, Actuators, RotorThrusts, SaturationMode};
+use crate::model::{tilt, Input, PhysState, VehicleParams};
 use serde::{Deserialize, Serialize};
 
 /// A ground plane, or none (the thesis experiments fly without ground).
@@ -82,6 +89,10 @@ pub struct Engine<'a> {
     pub config: EngineConfig,
     pub stopwatch: Option<&'a mut dyn Stopwatch>,
     pub observer: Option<&'a mut dyn Observer>,
+    /// Disturbances and sensors of the next [`Engine::run`] (consumed by it).
+    pub environment: Option<Environment>,
+    /// The estimator's report of the last run with sensors.
+    pub estimation: Option<EstimationReport>,
 }
 
 impl<'a> Engine<'a> {
@@ -91,7 +102,15 @@ impl<'a> Engine<'a> {
             config,
             stopwatch: None,
             observer: None,
+            environment: None,
+            estimation: None,
         }
+    }
+
+    /// Fly the next run in `env` (wind, kicks, sensors).
+    pub fn with_environment(mut self, env: Environment) -> Self {
+        self.environment = Some(env);
+        self
     }
 
     /// Report every hold and sample to `obs` while flying.
@@ -114,6 +133,9 @@ impl<'a> Engine<'a> {
         x0: PhysState,
     ) -> FlightRecord {
         let mut sim = Simulation::new(&self.vehicle, self.config.clone(), x0, true);
+        if let Some(env) = self.environment.take() {
+            sim = sim.with_environment(env);
+        }
         while sim.outcome().is_none() {
             sim.step(
                 controller,
@@ -122,6 +144,7 @@ impl<'a> Engine<'a> {
                 self.observer.as_deref_mut(),
             );
         }
+        self.estimation = sim.environment().and_then(|e| e.report());
         sim.into_record(controller)
     }
 }
@@ -140,6 +163,7 @@ pub struct Simulation {
     samples: Vec<Sample>,
     holds: Vec<Hold>,
     outcome: Option<Outcome>,
+    env: Option<Environment>,
 }
 
 /// What one [`Simulation::step`] did.
@@ -185,7 +209,22 @@ impl Simulation {
             samples: Vec::with_capacity(cap),
             holds: Vec::new(),
             outcome,
+            env: None,
         }
+    }
+
+    /// Fly in `env`: wind and kicks on the plant, and, with sensors, the
+    /// controller reading the estimate. An inactive environment
+    /// ([`super::environment::EnvironmentSpec::is_active`]) is dropped, so
+    /// that the flight takes the undisturbed path bit for bit.
+    pub fn with_environment(mut self, env: Environment) -> Self {
+        self.env = env.spec().is_active().then_some(env);
+        self
+    }
+
+    /// The environment flown in, if any.
+    pub fn environment(&self) -> Option<&Environment> {
+        self.env.as_ref()
     }
 
     /// Current state.
@@ -235,14 +274,26 @@ impl Simulation {
             self.outcome = Some(Outcome::Completed);
             return None;
         }
-        let r = reference.at(t, &self.x);
+        // What the controller knows: the true state, or with sensors the
+        // estimate at this instant.
+        let observed = match self.env.as_mut() {
+            None => self.x,
+            Some(env) => {
+                env.catch_up(t, &self.x);
+                env.observe(t, &self.x)
+            }
+        };
+        let r = reference.at(t, &observed);
         let mut stopwatch = stopwatch;
         if let Some(sw) = stopwatch.as_mut() {
             sw.start();
         }
-        let cmd = controller.command(t, &self.x, &r);
+        let cmd = controller.command(t, &observed, &r);
         let act: Actuation = self.actuators.actuate(&cmd.input);
-        controller.applied(&act, &self.x, &r, cmd.period);
+        controller.applied(&act, &observed, &r, cmd.period);
+        if let Some(env) = self.env.as_mut() {
+            env.set_input(act.applied);
+        }
         let exec_time = match stopwatch {
             Some(sw) => sw.stop(),
             None => 0.0,
@@ -288,45 +339,58 @@ impl Simulation {
 
         let p = &self.vehicle;
         let u = act.applied;
-        let f = |y: &PhysState| derivative(p, y, &u);
-        let is_last_hold = t_end >= cfg.t_stop;
-        let dt = cfg.sample_dt;
-        let mut lost: Option<(f64, String)> = None;
-        let next_sample = &mut self.next_sample;
-        let samples = &mut self.samples;
-        let keep = self.keep;
-        let result = self.ode.integrate(f, t, t_end, self.x, |step| {
-            let step_end = step.t + step.h;
-            while lost.is_none() {
-                let ts = *next_sample as f64 * dt;
-                // Samples in [t, t_end) belong to this hold; the final
-                // sample at t_stop is taken by the last hold.
-                let in_hold = ts < t_end || (is_last_hold && ts <= t_end);
-                if !in_hold || ts > step_end {
-                    break;
-                }
-                let xs = step.eval(ts);
-                if let Some(reason) = lost_control(p, &xs) {
-                    lost = Some((ts, reason));
-                    break;
-                }
-                let sample = Sample {
-                    t: ts,
-                    state: xs,
-                    reference: reference.at(ts, &xs),
-                    input: act.applied,
-                    thrusts: act.thrusts,
-                    rate_hz,
-                };
-                if let Some(obs) = observer.as_deref_mut() {
-                    obs.on_sample(&sample);
-                }
-                if keep {
-                    samples.push(sample);
-                }
-                *next_sample += 1;
+        let mut sampler = GridSampler {
+            p,
+            dt: cfg.sample_dt,
+            t_end,
+            is_last_hold: t_end >= cfg.t_stop,
+            next_sample: &mut self.next_sample,
+            samples: &mut self.samples,
+            keep: self.keep,
+            lost: None,
+            reference,
+            observer: observer.as_deref_mut(),
+            input: act.applied,
+            thrusts: act.thrusts,
+            rate_hz,
+        };
+        let result = match self.env.as_mut() {
+            None => {
+                let f = |y: &PhysState| derivative(p, y, &u);
+                self.ode
+                    .integrate(f, t, t_end, self.x, |step| sampler.on_step(step))
             }
-        });
+            Some(env) => {
+                // Piecewise: the load is held between the environment's
+                // ticks and kick boundaries, which are processed as the
+                // integration reaches them.
+                let mut x = self.x;
+                let mut a = t;
+                let mut bounds = env.breakpoints(t, t_end);
+                bounds.push(t_end);
+                let mut result = Ok(x);
+                for b in bounds {
+                    let ext = env.external(0.5 * (a + b));
+                    let f = |y: &PhysState| derivative_with(p, y, &u, &ext);
+                    match self.ode.integrate(f, a, b, x, |step| sampler.on_step(step)) {
+                        Ok(xb) => x = xb,
+                        Err(e) => {
+                            result = Err(e);
+                            break;
+                        }
+                    }
+                    if sampler.lost.is_some() {
+                        break;
+                    }
+                    if b < t_end {
+                        env.catch_up(b, &x);
+                    }
+                    a = b;
+                }
+                result.map(|_| x)
+            }
+        };
+        let lost = sampler.lost;
         if let Some((time, reason)) = lost {
             self.outcome = Some(Outcome::LostControl { time, reason });
             return None;
@@ -344,6 +408,7 @@ impl Simulation {
                 return None;
             }
         }
+        let cfg = &self.config;
         if let Ground::Plane { z, crash_speed } = cfg.ground {
             if self.x[2] < z {
                 if -self.x[8] > crash_speed {
@@ -391,6 +456,58 @@ impl Simulation {
             t_end,
             counters: controller.counters(),
             ode: self.ode.stats,
+        }
+    }
+}
+
+/// Takes the uniform-grid samples inside one hold from the integrator's
+/// dense output (the samples in `[t, t_end)`, and the final one at `t_stop`
+/// in the last hold).
+struct GridSampler<'a, 'o> {
+    p: &'a VehicleParams,
+    dt: f64,
+    t_end: f64,
+    is_last_hold: bool,
+    next_sample: &'a mut u64,
+    samples: &'a mut Vec<Sample>,
+    keep: bool,
+    lost: Option<(f64, String)>,
+    reference: &'a mut dyn ReferenceSource,
+    observer: Option<&'a mut (dyn Observer + 'o)>,
+    input: Input,
+    thrusts: RotorThrusts,
+    rate_hz: f64,
+}
+
+impl GridSampler<'_, '_> {
+    fn on_step(&mut self, step: &DenseStep<12>) {
+        let step_end = step.t + step.h;
+        while self.lost.is_none() {
+            let ts = *self.next_sample as f64 * self.dt;
+            let in_hold = ts < self.t_end || (self.is_last_hold && ts <= self.t_end);
+            if !in_hold || ts > step_end {
+                break;
+            }
+            let xs = step.eval(ts);
+            if let Some(reason) = lost_control(self.p, &xs) {
+                self.lost = Some((ts, reason));
+                break;
+            }
+            let sample = Sample {
+                t: ts,
+                state: xs,
+                reference: self.reference.at(ts, &xs),
+                input: self.input,
+                thrusts: self.thrusts,
+                rate_hz: self.rate_hz,
+            };
+            if let Some(obs) = self.observer.as_deref_mut() {
+                obs.on_sample(&sample);
+            }
+            if self.keep {
+                self.samples.push(sample);
+            }
+            *self.next_sample += 1;
         }
     }
 }

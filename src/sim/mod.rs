@@ -4,6 +4,7 @@
 //! the flight is sampled on a uniform grid for the metrics.
 
 pub mod engine;
+pub mod environment;
 pub mod ode;
 pub mod record;
 

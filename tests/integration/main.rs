@@ -12,6 +12,7 @@ mod control_fixtures;
 mod coregulation;
 mod coregulation_claims;
 mod daemon_scenarios;
+mod disturbances;
 mod engine;
 #[cfg(feature = "telemetry")]
 mod experiment_rrd;
