@@ -110,8 +110,7 @@ mod tests {
     fn simulated_variance_and_lag_one_correlation() {
         // 400 000 samples = 1500 correlation times: the sample variance is
         // within 10 % (about 3.5 standard errors), and the lag-1
-        // autocorrelation is the model's rho_1 = phi_1 + phi_2 rho_1 +
-        // (MA term), checked against the Green's function value.
+        // autocorrelation is the model's, from the Green's function.
         let mut m = Arma21::roll_profile(1.0);
         let mut rng = Stream::new(3, 0);
         m.warm_up(&mut rng, 5000);
@@ -121,6 +120,17 @@ mod tests {
         let v = m.stationary_variance();
         assert!((var / v - 1.0).abs() < 0.1, "{var} vs {v}");
         let c1 = xs.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / (n - 1) as f64 / var;
-        assert!(c1 > 0.97 && c1 < 1.0, "lag-1 correlation {c1}");
+        // rho_1 = sum G_j G_{j+1} / sum G_j^2 = 0.916 for Table C.1: the MA
+        // term (theta_1 = 0.79) decorrelates neighbours well below the slow
+        // root 0.9962.
+        let mut g = vec![1.0, m.phi1 - m.theta1];
+        while g.len() < 20_000 {
+            let k = g.len();
+            g.push(m.phi1 * g[k - 1] + m.phi2 * g[k - 2]);
+        }
+        let rho1 =
+            g.windows(2).map(|w| w[0] * w[1]).sum::<f64>() / g.iter().map(|x| x * x).sum::<f64>();
+        assert!((rho1 - 0.9161).abs() < 1e-3, "model rho_1 {rho1}");
+        assert!((c1 - rho1).abs() < 0.01, "lag-1 correlation {c1} vs {rho1}");
     }
 }
