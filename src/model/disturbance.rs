@@ -49,11 +49,13 @@ impl DisturbanceSpec {
         self.wind.validate()?;
         for (i, k) in self.kicks.iter().enumerate() {
             let finite = |v: &[f64; 3], lim: f64| v.iter().all(|c| c.is_finite() && c.abs() <= lim);
-            if !(k.t.is_finite() && k.t >= 0.0)
-                || !(k.duration.is_finite() && k.duration > 0.0)
-                || !finite(&k.force, 1e3)
-                || !finite(&k.torque, 1e2)
-            {
+            let ok = k.t.is_finite()
+                && k.t >= 0.0
+                && k.duration.is_finite()
+                && k.duration > 0.0
+                && finite(&k.force, 1e3)
+                && finite(&k.torque, 1e2);
+            if !ok {
                 return Err(format!(
                     "kick {i}: start {} s must be >= 0, duration {} s > 0, force {:?} N (at most 1000) and torque {:?} N m (at most 100) finite",
                     k.t, k.duration, k.force, k.torque

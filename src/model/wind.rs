@@ -107,7 +107,7 @@ impl TurbulenceSpec {
         let ratio = base.powf(0.4); // sigma_w / sigma_u
         let (s_uv, s_w) = match self.level {
             TurbulenceLevel::Sigma(s) => {
-                if !(s.is_finite() && s >= 0.0 && s <= 50.0) {
+                if !(s.is_finite() && (0.0..=50.0).contains(&s)) {
                     return Err(format!("turbulence sigma {s} m/s: must lie in [0, 50]"));
                 }
                 (s, s * ratio)
@@ -186,13 +186,14 @@ impl WindSpec {
             ));
         }
         for (i, g) in self.gusts.iter().enumerate() {
-            if !(g.t.is_finite() && g.t >= 0.0)
-                || !(g.duration.is_finite() && g.duration > 0.0)
-                || !g
-                    .amplitude
+            let ok = g.t.is_finite()
+                && g.t >= 0.0
+                && g.duration.is_finite()
+                && g.duration > 0.0
+                && g.amplitude
                     .iter()
-                    .all(|v| v.is_finite() && v.abs() <= 100.0)
-            {
+                    .all(|v| v.is_finite() && v.abs() <= 100.0);
+            if !ok {
                 return Err(format!(
                     "gust {i}: start {} s must be >= 0, duration {} s > 0, amplitude {:?} m/s finite (at most 100)",
                     g.t, g.duration, g.amplitude

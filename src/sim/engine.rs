@@ -349,7 +349,7 @@ impl Simulation {
             keep: self.keep,
             lost: None,
             reference,
-            observer: observer.as_deref_mut(),
+            observer,
             input: act.applied,
             thrusts: act.thrusts,
             rate_hz,
