@@ -2,7 +2,8 @@
 //! co-regulates its own sampling rate (Doebbeling 2017, see `ARCHITECTURE.md`).
 //!
 //! Core (no I/O, no clocks, deterministic): [`model`], [`control`], [`sim`],
-//! [`guidance`], [`metrics`], [`autopilot`].
+//! [`guidance`], [`metrics`], [`autopilot`], [`stochastic`], [`sensors`],
+//! [`estimation`].
 //! Shell: [`files`] (loading from disk), [`plot`] (PNG figures),
 //! [`experiments`] (the reproductions: tables, progress), [`mavlink`] (the MAVLink face), and the CLI in `main.rs`.
 
@@ -12,6 +13,7 @@
 pub mod autopilot;
 pub mod control;
 pub mod daemon;
+pub mod estimation;
 pub mod experiments;
 pub mod files;
 pub mod guidance;
@@ -20,6 +22,8 @@ pub mod metrics;
 pub mod model;
 pub mod os;
 pub mod plot;
+pub mod sensors;
 pub mod sim;
+pub mod stochastic;
 #[cfg(feature = "telemetry")]
 pub mod telemetry;

@@ -18,13 +18,16 @@ use std::path::{Path, PathBuf};
 /// from the shell's loaders without doing any I/O.)
 const STD_IO: [&str; 6] = ["fs", "net", "thread", "time", "process", "env"];
 
-const CORE: [&str; 6] = [
+const CORE: [&str; 9] = [
     "model",
     "sim",
     "control",
     "guidance",
     "metrics",
     "autopilot",
+    "stochastic",
+    "sensors",
+    "estimation",
 ];
 
 /// What each top-level module may use: `crate::` modules (bare names),
@@ -43,17 +46,31 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
     ];
     let mut rules: BTreeMap<&'static str, Vec<&'static str>> = BTreeMap::new();
     // ---- core: pure, deterministic ----
-    rules.insert("model", [&ext_math[..], &["ext:toml"]].concat());
+    // The params file carries the sensor settings; the wind model draws its
+    // turbulence from `stochastic`.
+    rules.insert(
+        "model",
+        [&ext_math[..], &["ext:toml", "sensors", "stochastic"]].concat(),
+    );
     // The engine drives a `guidance::Reference` through the `Controller`.
-    rules.insert("sim", [&ext_math[..], &["model", "guidance"]].concat());
+    // With sensors on, the engine feeds the estimator between control instants.
+    rules.insert(
+        "sim",
+        [
+            &ext_math[..],
+            &["model", "guidance", "sensors", "estimation"],
+        ]
+        .concat(),
+    );
     // The control laws implement `sim::Controller` and read the reference.
     rules.insert(
         "control",
         [&ext_math[..], &["model", "sim", "guidance"]].concat(),
     );
+    // A mission file's `[sensors]` table.
     rules.insert(
         "guidance",
-        [&ext_math[..], &["model", "control", "ext:toml"]].concat(),
+        [&ext_math[..], &["model", "control", "sensors", "ext:toml"]].concat(),
     );
     rules.insert(
         "metrics",
@@ -62,6 +79,18 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
     rules.insert(
         "autopilot",
         [&ext_math[..], &["model", "sim", "control", "guidance"]].concat(),
+    );
+    // Seeded random streams (the only core module that may use an RNG).
+    rules.insert("stochastic", [&ext_math[..], &["ext:rand_chacha"]].concat());
+    // Sensor models read the plant and draw their noise from `stochastic`.
+    rules.insert(
+        "sensors",
+        [&ext_math[..], &["model", "stochastic"]].concat(),
+    );
+    // The estimator predicts with the plant and its hover model.
+    rules.insert(
+        "estimation",
+        [&ext_math[..], &["model", "control", "sensors"]].concat(),
     );
     // ---- shell ----
     let core = CORE;
