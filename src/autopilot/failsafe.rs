@@ -60,7 +60,7 @@ impl Autopilot {
     /// Use `points` (local ENU, from a rally-plan upload; empty clears them)
     /// as RTL destinations besides home. Non-finite points are dropped.
     pub fn set_rally_points(&mut self, points: Vec<Vec3>) {
-        self.failsafe.rally = points.into_iter().filter(|p| finite3(p)).collect();
+        self.failsafe.rally = points.into_iter().filter(finite3).collect();
     }
 
     /// Where RTL goes from `from`: the closest (horizontally) of home and the

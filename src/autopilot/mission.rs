@@ -117,7 +117,7 @@ impl Autopilot {
                         "{at}: waypoint position {position:?} is not finite"
                     ));
                 }
-                if !(hold_s >= 0.0) {
+                if hold_s.is_nan() || hold_s < 0.0 {
                     return Err(format!("{at}: hold time {hold_s} s must be >= 0"));
                 }
                 if acceptance_radius.is_infinite() {
