@@ -532,11 +532,13 @@ impl Autopilot {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::autopilot::AutopilotParams;
 
-    fn wp(seq: u16, x: f64, hold_s: f64) -> MissionItem {
+    /// A waypoint `x` m east at 2 m, with a hold (shared by the autopilot's
+    /// unit tests).
+    pub(in crate::autopilot) fn wp(seq: u16, x: f64, hold_s: f64) -> MissionItem {
         MissionItem {
             seq,
             item: NavItem::Waypoint {

@@ -304,17 +304,7 @@ mod tests {
     use super::*;
     use crate::autopilot::AutopilotParams;
 
-    fn wp(seq: u16, x: f64, hold_s: f64) -> MissionItem {
-        MissionItem {
-            seq,
-            item: NavItem::Waypoint {
-                position: Vec3::new(x, 0.0, 2.0),
-                hold_s,
-                acceptance_radius: 0.0,
-                yaw: None,
-            },
-        }
-    }
+    use super::super::mission::tests::wp;
 
     #[test]
     fn leg_time_is_a_trapezoid_or_a_triangle() {

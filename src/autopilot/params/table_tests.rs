@@ -101,7 +101,7 @@ fn rows_are_valid() {
 
 #[test]
 fn checks_name_the_reason() {
-    let (_, d) = find("NAV_DLL_ACT").unwrap();
+    let (_, d) = find("NAV_DLL_ACT").expect("NAV_DLL_ACT has a row");
     assert!(d.check(4.0).unwrap_err().contains("not one of"));
     assert!(d.check(1.5).unwrap_err().contains("whole"));
     assert!(d.check(7.0).unwrap_err().contains("outside"));
