@@ -632,6 +632,11 @@ async fn writer_task(
         match tokio::time::timeout(STOP_POLL, rx.recv()).await {
             Ok(Some(out)) => {
                 let frame = framer.frame(&out);
+                if frame.is_empty() {
+                    // Not encodable (said by `encode`): nothing to send.
+                    counters.tx_errors.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                }
                 counters.tx_messages.fetch_add(1, Ordering::Relaxed);
                 let targets = lock(&peers).targets();
                 for t in targets {

@@ -219,6 +219,11 @@ async fn writer_task(
         match tokio::time::timeout(STOP_POLL, rx.recv()).await {
             Ok(Some(out)) => {
                 let frame: Arc<[u8]> = framer.frame(&out).into();
+                if frame.is_empty() {
+                    // Not encodable (said by `encode`): nothing to send.
+                    counters.tx_errors.fetch_add(1, Ordering::Relaxed);
+                    continue;
+                }
                 counters.tx_messages.fetch_add(1, Ordering::Relaxed);
                 let mut c = lock(&clients);
                 c.retain(|t| !t.is_closed());
