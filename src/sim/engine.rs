@@ -8,7 +8,7 @@
 //!     act = actuators.actuate(cmd.input)       // mixer + saturation
 //!     x   = integrate f(x, act.applied) over [t, t + T_d[k]]   (DP5(4))
 //!     sample the dense output on the uniform grid inside the hold
-//!     t  += T_d[k]
+//!     t  += T_d[k]                             // exact: ControlClock
 //! ```
 //! Deterministic: no clocks, no hashing, randomness only from the seeded
 //! streams of an [`Environment`]; the same inputs give bit-identical records.
@@ -20,6 +20,7 @@
 //! reads the environment's estimate. Without one, the hold is one
 //! integration in still air, as in the thesis.
 
+use super::clock::ControlClock;
 use super::environment::{Environment, EstimationReport};
 use super::ode::{DenseStep, Dopri5, OdeError, Tolerances};
 use super::record::{FlightRecord, Hold, Outcome, Sample};
@@ -158,6 +159,8 @@ pub struct Simulation {
     ode: Dopri5,
     x: PhysState,
     t: f64,
+    /// The control instants, exact (`t` is its value, or the stop time).
+    clock: ControlClock,
     next_sample: u64,
     keep: bool,
     samples: Vec<Sample>,
@@ -204,6 +207,7 @@ impl Simulation {
             config,
             x: x0,
             t: 0.0,
+            clock: ControlClock::new(),
             next_sample: 0,
             keep: keep_record,
             samples: Vec::with_capacity(cap),
@@ -314,7 +318,7 @@ impl Simulation {
         }
         // Snap to the stop time when a hold would end within rounding of
         // it, so that no sliver interval of a few ulps is left over.
-        let mut t_end = (t + cmd.period).min(cfg.t_stop);
+        let mut t_end = self.clock.after(cmd.period).min(cfg.t_stop);
         if cfg.t_stop.is_finite() && cfg.t_stop - t_end <= 1e-9 * cfg.t_stop.max(1.0) {
             t_end = cfg.t_stop;
         }
@@ -423,6 +427,7 @@ impl Simulation {
             }
         }
         self.t = t_end;
+        self.clock.advance(cmd.period);
         if let Some(reason) = lost_control(p, &self.x) {
             self.outcome = Some(Outcome::LostControl {
                 time: t_end,

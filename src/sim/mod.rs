@@ -3,6 +3,7 @@
 //! integrated over that zero-order-hold interval on its own (adaptive DP5(4));
 //! the flight is sampled on a uniform grid for the metrics.
 
+pub mod clock;
 pub mod engine;
 pub mod environment;
 pub mod ode;
