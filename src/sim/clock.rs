@@ -76,7 +76,7 @@ impl ControlClock {
         self.period = period;
         let m = (1000.0 / period).round();
         let close = (1000.0 / m - period).abs() <= 2.0 * f64::EPSILON * period;
-        self.rate_mhz = if m >= 1.0 && m < 1e12 && close {
+        self.rate_mhz = if (1.0..1e12).contains(&m) && close {
             m
         } else {
             f64::NAN

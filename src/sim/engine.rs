@@ -156,6 +156,7 @@ pub struct Simulation {
     vehicle: VehicleParams,
     config: EngineConfig,
     actuators: Actuators,
+    envelope: Envelope,
     ode: Dopri5,
     x: PhysState,
     t: f64,
@@ -198,10 +199,12 @@ impl Simulation {
         } else {
             0
         };
-        let outcome =
-            lost_control(vehicle, &x0).map(|reason| Outcome::LostControl { time: 0.0, reason });
+        let outcome = Envelope::of(vehicle)
+            .check(&x0)
+            .map(|reason| Outcome::LostControl { time: 0.0, reason });
         Simulation {
             actuators: Actuators::new(vehicle, config.saturation),
+            envelope: Envelope::of(vehicle),
             ode: Dopri5::new(config.tolerances),
             vehicle: vehicle.clone(),
             config,
@@ -249,7 +252,7 @@ impl Simulation {
     /// Replace the state (the daemon uses it for a reset); clears the outcome.
     pub fn set_state(&mut self, x: PhysState) {
         self.x = x;
-        self.outcome = lost_control(&self.vehicle, &x).map(|reason| Outcome::LostControl {
+        self.outcome = self.envelope.check(&x).map(|reason| Outcome::LostControl {
             time: self.t,
             reason,
         });
@@ -344,7 +347,7 @@ impl Simulation {
         let p = &self.vehicle;
         let u = act.applied;
         let mut sampler = GridSampler {
-            p,
+            envelope: &self.envelope,
             dt: cfg.sample_dt,
             t_end,
             is_last_hold: t_end >= cfg.t_stop,
@@ -428,7 +431,7 @@ impl Simulation {
         }
         self.t = t_end;
         self.clock.advance(cmd.period);
-        if let Some(reason) = lost_control(p, &self.x) {
+        if let Some(reason) = self.envelope.check(&self.x) {
             self.outcome = Some(Outcome::LostControl {
                 time: t_end,
                 reason,
@@ -469,7 +472,7 @@ impl Simulation {
 /// dense output (the samples in `[t, t_end)`, and the final one at `t_stop`
 /// in the last hold).
 struct GridSampler<'a, 'o> {
-    p: &'a VehicleParams,
+    envelope: &'a Envelope,
     dt: f64,
     t_end: f64,
     is_last_hold: bool,
@@ -494,7 +497,7 @@ impl GridSampler<'_, '_> {
                 break;
             }
             let xs = step.eval(ts);
-            if let Some(reason) = lost_control(self.p, &xs) {
+            if let Some(reason) = self.envelope.check(&xs) {
                 self.lost = Some((ts, reason));
                 break;
             }
@@ -517,17 +520,52 @@ impl GridSampler<'_, '_> {
     }
 }
 
-/// Why a state is outside the controllable envelope, if it is.
-fn lost_control(p: &VehicleParams, x: &PhysState) -> Option<String> {
-    if !x.iter().all(|v| v.is_finite()) {
-        return Some("non-finite state".into());
+/// The controllable envelope: finite states tilted at most `max_tilt`.
+#[derive(Debug, Clone, Copy)]
+struct Envelope {
+    max_tilt: f64,
+    /// `cos(max_tilt)` plus a margin far above the rounding of `acos`:
+    /// `cos(phi) cos(theta)` above it is inside the envelope without
+    /// evaluating `acos` (checked at every grid sample, so it counts).
+    /// Infinite (always the full check) for limits near 0 or pi.
+    cos_inside: f64,
+}
+
+impl Envelope {
+    fn of(p: &VehicleParams) -> Self {
+        let m = p.max_tilt;
+        let cos_inside = if m > 1e-3 && m < std::f64::consts::PI - 1e-3 {
+            m.cos() + 1e-9
+        } else {
+            f64::INFINITY
+        };
+        Envelope {
+            max_tilt: m,
+            cos_inside,
+        }
     }
+
+    /// Why `x` is outside the envelope, if it is.
+    fn check(&self, x: &PhysState) -> Option<String> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return Some("non-finite state".into());
+        }
+        // tilt = acos(cos(phi) cos(theta)) (model::tilt), decreasing in it.
+        if x[3].cos() * x[4].cos() > self.cos_inside {
+            return None;
+        }
+        lost_control(self.max_tilt, x)
+    }
+}
+
+/// Why a finite state is tilted beyond `max_tilt`, if it is.
+fn lost_control(max_tilt: f64, x: &PhysState) -> Option<String> {
     let tilt = tilt(x);
-    if tilt > p.max_tilt {
+    if tilt > max_tilt {
         return Some(format!(
             "tilt {:.1} deg beyond the {:.1} deg limit",
             tilt.to_degrees(),
-            p.max_tilt.to_degrees()
+            max_tilt.to_degrees()
         ));
     }
     None

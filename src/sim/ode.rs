@@ -102,6 +102,56 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
+/// Stages 2-7 of one DP5(4) step from `y` (first stage `k1`), the 5th-order
+/// solution and the RMS error scaled by the tolerances (Hairer's dopri5).
+struct Stages<const N: usize> {
+    k3: SVector<f64, N>,
+    k4: SVector<f64, N>,
+    k5: SVector<f64, N>,
+    k6: SVector<f64, N>,
+    k7: SVector<f64, N>,
+    y_new: SVector<f64, N>,
+    err: f64,
+}
+
+#[inline(always)]
+fn stages<const N: usize, F>(
+    f: &F,
+    y: &SVector<f64, N>,
+    k1: &SVector<f64, N>,
+    h: f64,
+    tol: &Tolerances,
+) -> Stages<N>
+where
+    F: Fn(&SVector<f64, N>) -> SVector<f64, N>,
+{
+    let (y, k1) = (*y, *k1);
+    let k2 = f(&(y + k1 * (h * A21)));
+    let k3 = f(&(y + (k1 * A31 + k2 * A32) * h));
+    let k4 = f(&(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
+    let k5 = f(&(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h));
+    let k6 = f(&(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h));
+    let y_new = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
+    let k7 = f(&y_new);
+    let err_vec = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
+    let mut err = 0.0;
+    for i in 0..N {
+        let sc = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
+        let e = err_vec[i] / sc;
+        err += e * e;
+    }
+    let err = (err / N as f64).sqrt();
+    Stages {
+        k3,
+        k4,
+        k5,
+        k6,
+        k7,
+        y_new,
+        err,
+    }
+}
+
 /// An adaptive DP5(4) integrator that remembers its last step size, so that
 /// consecutive hold intervals start with a good guess.
 #[derive(Debug, Clone)]
@@ -161,22 +211,16 @@ impl Dopri5 {
             if h <= (t.abs().max(1.0)) * 1e-14 {
                 return Err(OdeError::StepUnderflow { t, h });
             }
-            let k2 = f(&(y + k1 * (h * A21)));
-            let k3 = f(&(y + (k1 * A31 + k2 * A32) * h));
-            let k4 = f(&(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
-            let k5 = f(&(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h));
-            let k6 = f(&(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h));
-            let y_new = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
-            let k7 = f(&y_new);
+            let Stages {
+                k3,
+                k4,
+                k5,
+                k6,
+                k7,
+                y_new,
+                err,
+            } = stages(&f, &y, &k1, h, &tol);
             self.stats.evaluations += 6;
-            let err_vec = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
-            let mut err = 0.0;
-            for i in 0..N {
-                let sc = tol.atol + tol.rtol * y[i].abs().max(y_new[i].abs());
-                let e = err_vec[i] / sc;
-                err += e * e;
-            }
-            let err = (err / N as f64).sqrt();
             if !err.is_finite() {
                 if h < 1e-12 {
                     return Err(OdeError::NonFinite { t });
@@ -229,6 +273,25 @@ impl Dopri5 {
                 last_rejected = true;
             }
         }
+    }
+
+    /// One bare DP5(4) step of size `h` from `y` (the first stage evaluated
+    /// here, as at the start of every hold): the new state and the scaled
+    /// error norm, without step control, dense output or counters. The cost
+    /// floor of one hold that the integrator can finish in one step (`coreg
+    /// bench`'s `plant_limit`).
+    pub fn single_step<const N: usize, F>(
+        &self,
+        f: F,
+        y: &SVector<f64, N>,
+        h: f64,
+    ) -> (SVector<f64, N>, f64)
+    where
+        F: Fn(&SVector<f64, N>) -> SVector<f64, N>,
+    {
+        let k1 = f(y);
+        let s = stages(&f, y, &k1, h, &self.tol);
+        (s.y_new, s.err)
     }
 
     /// Hairer's starting step heuristic (II.4).
