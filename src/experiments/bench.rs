@@ -65,6 +65,16 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
         budget,
     ) * 1e9;
 
+    // The plant limit: one bare DP5(4) step of the plant per 1 ms hold (7
+    // derivative evaluations, no step control, sampling or controller).
+    let plant_limit_ns = per_call(
+        || {
+            let f = |y: &PhysState| derivative(v, y, &u);
+            black_box(ode.single_step(f, black_box(&x), 1e-3));
+        },
+        budget,
+    ) * 1e9;
+
     let (a, b) = augmented_model(v);
     let cost = LqrCost::from_weights(&p.lqr);
     let mut gain_costs = serde_json::Map::new();
@@ -112,7 +122,9 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
     let fprb_step_us = step_cost(&mut fprb_src);
     let schedule_step_us = step_cost(&mut sched_src);
 
-    // Lockstep real-time factors: 20 s of the five-waypoint mission.
+    // Lockstep real-time factors: 20 s of the five-waypoint mission, best of
+    // `rounds` in this run.
+    let rounds = if quick { 1 } else { 5 };
     let m = ctx.mission("five_waypoint")?;
     let mut rtf = serde_json::Map::new();
     let specs = [
@@ -146,9 +158,16 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
         }
         let mut s = ctx.settings(&m, spec);
         s.duration = 20.0;
-        let t = Instant::now();
-        let f = fly(p, &m, &s, false)?;
-        let wall = t.elapsed().as_secs_f64();
+        let mut best = None;
+        for _ in 0..rounds {
+            let t = Instant::now();
+            let f = fly(p, &m, &s, false)?;
+            let wall = t.elapsed().as_secs_f64();
+            if best.as_ref().is_none_or(|(w, _)| wall < *w) {
+                best = Some((wall, f));
+            }
+        }
+        let Some((wall, f)) = best else { continue };
         rtf.insert(
             name.into(),
             json!({"sim_s": f.record.t_end, "wall_s": wall, "real_time_factor": f.record.t_end / wall,
@@ -160,6 +179,16 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
     let logging = logging_cost(ctx, &m, if quick { 1 } else { 5 })?;
     #[cfg(not(feature = "telemetry"))]
     let logging = Value::Null;
+
+    // The whole 1 kHz flight per simulated second against 1000 bare steps.
+    let lockstep_vs_limit = rtf
+        .get("dlqr_1000hz")
+        .and_then(|r| Some(r["wall_s"].as_f64()? / r["sim_s"].as_f64()?))
+        .map_or(f64::NAN, |wall_per_sim_s| {
+            wall_per_sim_s / (1000.0 * plant_limit_ns * 1e-9)
+        });
+
+    let batched = batched_flights(ctx, if quick { 1 } else { 3 })?;
 
     let mut quiet = ctx.clone();
     quiet.figures = false;
@@ -175,18 +204,71 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
         "machine": {"cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)},
         "plant_derivative_ns": derivative_ns,
         "hold_interval_1khz_ns": hold_ns,
+        "plant_limit": {"dp5_step_ns": plant_limit_ns, "real_time_factor_1khz": 1e6 / plant_limit_ns},
+        "lockstep_1khz_vs_limit": lockstep_vs_limit,
         "discretise_and_dare": gain_costs,
         "gain_source_per_step_us": {"dare": dare_step_us, "fprb": fprb_step_us, "schedule": schedule_step_us,
                                     "schedule_build_ms": sched_build_ms, "schedule_points": SCHEDULE_POINTS},
         "lockstep_20s_five_waypoint": rtf,
         "logging_cost_lockstep": logging,
         "experiment_table_3_3_wall_s": table_3_3_s,
+        "batched_flights": batched,
         "saturation": ctx.saturation,
     }))
 }
 
+/// Batched flights: the table-3.3 flights (3 missions x 6 rates) twice
+/// over, flown by the experiment runner on one worker and on every core,
+/// best of `rounds` each. `speedup` is flights/s on all cores over one;
+/// `core_utilisation` is the process CPU time over wall time x workers.
+fn batched_flights(ctx: &Context, rounds: usize) -> anyhow::Result<Value> {
+    use super::chapter3::{TABLE_3_3_MISSIONS, TABLE_3_3_RATES};
+    let mut jobs = Vec::new();
+    for _ in 0..2 {
+        for name in TABLE_3_3_MISSIONS {
+            let m = ctx.mission(name)?;
+            for &r in &TABLE_3_3_RATES {
+                let s = ctx.settings(&m, ControllerSpec::Dlqr { rate_hz: r });
+                jobs.push((m.clone(), s));
+            }
+        }
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut out = serde_json::Map::new();
+    let mut first: Option<Vec<u64>> = None;
+    let mut flights_per_s = Vec::new();
+    for workers in [1, cores] {
+        let (mut wall, mut cpu) = (f64::INFINITY, f64::NAN);
+        for _ in 0..rounds.max(1) {
+            let (t, c) = (Instant::now(), process_cpu_s());
+            let flights =
+                super::runner::fly_all_on(&ctx.params, &jobs, false, None, Some(workers))?;
+            let (w, c) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
+            // Same flights, same order, whatever the number of workers.
+            let bits: Vec<u64> = flights.iter().map(|f| f.metrics.cse.to_bits()).collect();
+            anyhow::ensure!(
+                first.get_or_insert_with(|| bits.clone()) == &bits,
+                "bench: batched flights differ between worker counts"
+            );
+            if w < wall {
+                (wall, cpu) = (w, c);
+            }
+        }
+        let fps = jobs.len() as f64 / wall;
+        flights_per_s.push(fps);
+        out.insert(
+            format!("workers_{workers}"),
+            json!({"workers": workers, "wall_s": wall, "flights_per_s": fps,
+                   "core_utilisation": cpu / (wall * workers as f64)}),
+        );
+    }
+    out.insert("flights".into(), json!(jobs.len()));
+    out.insert("rounds".into(), json!(rounds));
+    out.insert("speedup".into(), json!(flights_per_s[1] / flights_per_s[0]));
+    Ok(Value::Object(out))
+}
+
 /// CPU time of the whole process so far (every thread), s.
-#[cfg(feature = "telemetry")]
 fn process_cpu_s() -> f64 {
     crate::os::cpu::process_times().map_or(f64::NAN, |(u, s)| u + s)
 }

@@ -1,5 +1,6 @@
 //! Shared plumbing of the experiments: the context (params, folders,
-//! saturation mode), a deterministic parallel map over flights, and the report
+//! saturation mode), a deterministic parallel map over flights (rayon work
+//! stealing), and the report
 //! each experiment returns.
 
 use super::flight::{fly, fly_observed, ControllerSpec, Flight, FlightSettings};
@@ -8,8 +9,8 @@ use crate::guidance::mission::Mission;
 use crate::model::rotors::SaturationMode;
 use crate::model::Params;
 use crate::sim::Observer;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 pub use crate::sim::FlightObserver;
@@ -148,6 +149,18 @@ pub fn fly_all_observed(
     progress: bool,
     observers: Option<&dyn FlightObservers>,
 ) -> anyhow::Result<Vec<Flight>> {
+    fly_all_on(params, jobs, progress, observers, None)
+}
+
+/// [`fly_all_observed`] on `threads` worker threads (`None`: every core).
+/// The flights and their order do not depend on the number of threads.
+pub fn fly_all_on(
+    params: &Params,
+    jobs: &[(Mission, FlightSettings)],
+    progress: bool,
+    observers: Option<&dyn FlightObservers>,
+    threads: Option<usize>,
+) -> anyhow::Result<Vec<Flight>> {
     let bar = if progress {
         let b = indicatif::ProgressBar::new(jobs.len() as u64);
         b.set_style(
@@ -168,54 +181,44 @@ pub fn fly_all_observed(
             .collect(),
         None => Vec::new(),
     };
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<anyhow::Result<Flight>>>> =
-        Mutex::new((0..jobs.len()).map(|_| None).collect());
-    let workers = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        .min(jobs.len().max(1));
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                if i >= jobs.len() {
-                    break;
-                }
-                let (mission, settings) = &jobs[i];
-                let feed = feeds
-                    .get(i)
-                    .and_then(|m| m.lock().ok().and_then(|mut g| g.take()));
-                let r = match feed {
-                    None => fly(params, mission, settings, true),
-                    Some(mut obs) => {
-                        let o: &mut dyn Observer = &mut *obs;
-                        let r = fly_observed(params, mission, settings, true, Some(o));
-                        obs.finish();
-                        r
-                    }
-                }
-                .map_err(anyhow::Error::from);
-                if let Ok(mut guard) = results.lock() {
-                    guard[i] = Some(r);
-                }
-                if let Some(b) = &bar {
-                    b.inc(1);
-                }
-            });
+    let fly_one = |i: usize| -> anyhow::Result<Flight> {
+        let (mission, settings) = &jobs[i];
+        let feed = feeds
+            .get(i)
+            .and_then(|m| m.lock().ok().and_then(|mut g| g.take()));
+        let r = match feed {
+            None => fly(params, mission, settings, true),
+            Some(mut obs) => {
+                let o: &mut dyn Observer = &mut *obs;
+                let r = fly_observed(params, mission, settings, true, Some(o));
+                obs.finish();
+                r
+            }
         }
-    });
+        .map_err(anyhow::Error::from);
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+        r
+    };
+    // Work stealing: an idle core takes a waiting flight from a busy one, so
+    // a batch of unequal flights (1 kHz beside 2 Hz) keeps every core busy
+    // until the last flight. An indexed `collect` keeps input order.
+    let fly_every = || -> Vec<anyhow::Result<Flight>> {
+        (0..jobs.len()).into_par_iter().map(fly_one).collect()
+    };
+    let results = match threads {
+        None => fly_every(),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| anyhow::anyhow!("cannot start {n} flight workers: {e}"))?
+            .install(fly_every),
+    };
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let results = results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a flight worker panicked"))?;
-    results
-        .into_iter()
-        .enumerate()
-        .map(|(i, r)| r.unwrap_or_else(|| Err(anyhow::anyhow!("flight {i} did not run"))))
-        .collect()
+    results.into_iter().collect()
 }
 
 /// Relative difference `(ours - thesis) / |thesis|` in percent.

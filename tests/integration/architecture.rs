@@ -132,6 +132,7 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
             "ext:anyhow",
             "ext:plotters",
             "ext:indicatif",
+            "ext:rayon",
         ]),
     );
     rules.insert(
