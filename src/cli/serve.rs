@@ -16,6 +16,15 @@ pub struct ServeArgs {
     /// flight thread can step (tests, benchmarks).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+    /// How sim time keeps to the wall clock. sleep: sleep until the next
+    /// control step is due, then step until sim time has caught up (costs
+    /// what the steps cost: a few % of a core at 1 kHz; steps start late by
+    /// the OS wake-up latency, reported as the lag). spin: a deadline per
+    /// control step, busy-waiting the last 1.2 ms before each (steps start
+    /// within microseconds, but a 1 kHz controller keeps about one core
+    /// busy).
+    #[arg(long, value_enum, default_value_t = PacingArg::Sleep)]
+    pub pacing: PacingArg,
     /// PX4 SITL instance: sysid 1+N, ports 18570+N / 14550+N (GCS) and
     /// 14580+N / 14540+N (API).
     #[arg(long, default_value_t = 0)]
@@ -78,6 +87,13 @@ pub struct ServeArgs {
     pub telemetry: Box<coreg::telemetry::ServeTelemetryArgs>,
 }
 
+/// `--pacing` (mapped to [`daemon::pacing::Pacing`]).
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum PacingArg {
+    Sleep,
+    Spin,
+}
+
 pub fn run(args: ServeArgs) -> Result<()> {
     let params = match &args.params {
         Some(p) => Params::load(p)?,
@@ -85,6 +101,10 @@ pub fn run(args: ServeArgs) -> Result<()> {
     };
     let mut cfg = ServeConfig::px4_sitl(params, args.instance, args.bind, args.remote);
     cfg.speed = args.speed;
+    cfg.pacing = match args.pacing {
+        PacingArg::Sleep => daemon::pacing::Pacing::Sleep,
+        PacingArg::Spin => daemon::pacing::Pacing::Spin,
+    };
     cfg.verbose = args.verbose;
     if let Some(h) = &args.home {
         cfg.origin = GeoOrigin::parse(h).map_err(anyhow::Error::msg)?;
@@ -147,15 +167,16 @@ pub fn run(args: ServeArgs) -> Result<()> {
     }
     let stats = d.stop();
     eprintln!(
-        "coreg serve: {} control steps, sim time {:.1} s; period error p50 {:.1} us p99 {:.1} us max {:.1} us; exec p50 {:.1} us p99 {:.1} us; {} rebases",
+        "coreg serve: {} control steps, sim time {:.1} s; lag p50 {:.1} us p99 {:.1} us max {:.1} us; exec p50 {:.1} us p99 {:.1} us; {} rebases; CPU {:.1} % of a core",
         stats.steps,
         stats.sim_time,
-        stats.period_error.p50 * 1e6,
-        stats.period_error.p99 * 1e6,
-        stats.period_error.max * 1e6,
+        stats.lag.p50 * 1e6,
+        stats.lag.p99 * 1e6,
+        stats.lag.max * 1e6,
         stats.exec_time.p50 * 1e6,
         stats.exec_time.p99 * 1e6,
-        stats.rebases
+        stats.rebases,
+        stats.cpu.fraction_of_one_core * 100.0
     );
     if let Some(p) = &args.stats_json {
         std::fs::write(p, serde_json::to_string_pretty(&stats)?)

@@ -39,6 +39,8 @@ pub struct ServeConfig {
     /// Sim time runs at `speed` times wall time (> 0); 0 is lockstep: as
     /// fast as the flight thread can step (tests, benchmarks).
     pub speed: f64,
+    /// How sim time keeps to the wall clock when `speed` > 0.
+    pub pacing: pacing::Pacing,
     /// MAVLink system id (PX4: 1 + instance).
     pub sysid: u8,
     /// The UDP links: where they bind, where they send, which stream set.
@@ -70,6 +72,7 @@ impl ServeConfig {
         ServeConfig {
             params,
             speed: 1.0,
+            pacing: pacing::Pacing::Sleep,
             sysid: (1 + i).min(254) as u8,
             links: vec![
                 (

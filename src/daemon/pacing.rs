@@ -1,10 +1,21 @@
 //! Real-time pacing of the flight thread: sim time runs at `speed` times
-//! wall time. Each control instant has a wall deadline; the thread sleeps
-//! (while serving messages) until shortly before it and spins the rest, so
-//! a 1 kHz control task keeps time (OS sleeps and tokio timers have a
-//! millisecond granularity; a spin of a few hundred microseconds does not).
-//! The period error (wake-up minus deadline) and the control-step execution
-//! time are recorded.
+//! wall time. Two ways to keep that schedule ([`Pacing`]):
+//!
+//! - [`Pacing::Sleep`] (the default) paces by sim-time debt: the thread
+//!   sleeps until the wall instant at which the next control step is due
+//!   (an absolute deadline, waking early only to serve a message), then
+//!   steps the simulation until sim time has caught up with wall time x
+//!   speed. A 1 kHz controller then costs what its steps cost; the price is
+//!   the OS's wake-up latency (Linux: tens of microseconds of timer slack,
+//!   more on a loaded machine), recorded as the lag of sim time behind the
+//!   wall clock.
+//! - [`Pacing::Spin`] gives every control step its own deadline: the thread
+//!   sleeps until shortly before it and busy-waits the rest ([`SPIN`]), so
+//!   steps start within microseconds of their deadlines, at the cost of
+//!   about one core at 1 kHz (the spin is longer than the period).
+//!
+//! Recorded: the lag (both), the period error (wake-up minus deadline,
+//! spin only) and the control-step execution time.
 
 use std::time::{Duration, Instant};
 
@@ -15,6 +26,19 @@ pub const SPIN: Duration = Duration::from_micros(1200);
 pub const MAX_LAG_S: f64 = 0.25;
 /// Samples kept for the percentiles (a ring).
 pub const KEEP: usize = 20_000;
+
+/// How the flight thread keeps to the wall clock.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Pacing {
+    /// Sleep until the next step is due, then step until sim time has
+    /// caught up with the wall clock (idle-cheap).
+    #[default]
+    Sleep,
+    /// A deadline per control step, met by busy-waiting the last [`SPIN`]
+    /// before it (about one core at 1 kHz).
+    Spin,
+}
 
 /// Percentiles of a set of samples, seconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -132,8 +156,13 @@ pub struct Pacer {
     speed: f64,
     wall0: Instant,
     sim0: f64,
-    /// Wake-up minus deadline, s, per control instant.
+    /// Wake-up minus deadline, s, per control instant (spin pacing).
     pub period_error: Ring,
+    /// Sim time behind wall time x speed when the thread set out to step,
+    /// sim s, per wake-up.
+    pub lag: Ring,
+    /// Times the thread woke up and stepped.
+    pub wakes: u64,
     /// Times the schedule was rebased because the thread fell behind.
     pub rebases: u64,
 }
@@ -146,6 +175,8 @@ impl Pacer {
             wall0: Instant::now(),
             sim0,
             period_error: Ring::default(),
+            lag: Ring::default(),
+            wakes: 0,
             rebases: 0,
         }
     }
@@ -166,8 +197,33 @@ impl Pacer {
         self.sim0 + self.wall0.elapsed().as_secs_f64() * self.speed
     }
 
-    /// Record the wake-up for the instant due at sim time `t`; rebase when
-    /// too far behind.
+    /// Sleep pacing: the simulation stands at sim time `t`; if the wall
+    /// clock says `t` is due, record the lag (rebase when further behind
+    /// than [`MAX_LAG_S`] of wall time) and return true: step until
+    /// [`Pacer::caught_up`].
+    pub fn due(&mut self, t: f64) -> bool {
+        let lag = self.sim_now() - t;
+        if lag < 0.0 {
+            return false;
+        }
+        self.wakes += 1;
+        self.lag.push(lag);
+        if lag > MAX_LAG_S * self.speed {
+            self.wall0 = Instant::now();
+            self.sim0 = t;
+            self.rebases += 1;
+        }
+        true
+    }
+
+    /// Sleep pacing: sim time `t` is ahead of the wall clock (the next step
+    /// is not due yet).
+    pub fn caught_up(&self, t: f64) -> bool {
+        t > self.sim_now()
+    }
+
+    /// Spin pacing: record the wake-up for the instant due at sim time `t`;
+    /// rebase when too far behind.
     pub fn woke(&mut self, t: f64) {
         let now = Instant::now();
         let d = self.deadline(t);
@@ -177,6 +233,8 @@ impl Pacer {
             -(d - now).as_secs_f64()
         };
         self.period_error.push(err);
+        self.lag.push(err * self.speed);
+        self.wakes += 1;
         if err > MAX_LAG_S {
             self.wall0 = now;
             self.sim0 = t;
@@ -231,6 +289,33 @@ mod tests {
         let p = Pacer::new(10.0, 5.0);
         let d = p.deadline(6.0) - p.deadline(5.0);
         assert!((d.as_secs_f64() - 0.1).abs() < 1e-9);
+    }
+
+    #[test]
+    fn sleep_pacing_is_due_once_the_wall_clock_reaches_sim_time() {
+        let mut p = Pacer::new(1.0, 0.0);
+        // Sim time a second ahead of the wall clock: not due, nothing recorded.
+        assert!(!p.due(1.0));
+        assert!(p.caught_up(1.0));
+        assert_eq!((p.wakes, p.lag.samples().len()), (0, 0));
+        // Sim time behind the wall clock: due, lag recorded (non-negative).
+        std::thread::sleep(Duration::from_millis(2));
+        assert!(p.due(0.0));
+        assert!(!p.caught_up(0.0));
+        assert_eq!(p.wakes, 1);
+        assert!(p.lag.samples()[0] >= 0.002, "{:?}", p.lag.samples());
+        assert_eq!(p.rebases, 0);
+    }
+
+    #[test]
+    fn sleep_pacing_rebases_after_a_stall() {
+        let mut p = Pacer::new(2.0, 0.0);
+        std::thread::sleep(Duration::from_millis(300));
+        // 0.6 s of sim time behind at speed 2 is 0.3 s of wall: rebase.
+        assert!(p.due(0.0));
+        assert_eq!(p.rebases, 1);
+        // The schedule now starts at sim 0 from now: not behind any more.
+        assert!(p.sim_now() < 0.1);
     }
 
     #[test]

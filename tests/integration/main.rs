@@ -20,5 +20,6 @@ mod lspb_properties;
 mod mavlink_mission_proptest;
 mod mavlink_params_proptest;
 mod runs_anywhere;
+mod serve_pacing;
 mod thesis_claims;
 mod tracking;

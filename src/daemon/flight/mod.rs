@@ -19,7 +19,7 @@ mod observe;
 mod params;
 
 use super::observer::{DaemonObserver, EngineTap};
-use super::pacing::{spin_until, CpuClock, CpuUse, Pacer, Percentiles, Ring, SPIN};
+use super::pacing::{spin_until, CpuClock, CpuUse, Pacer, Pacing, Percentiles, Ring, SPIN};
 use super::ServeConfig;
 use crate::autopilot::gate::MotorGate;
 use crate::autopilot::{Autopilot, AutopilotParams, Command, MotorCommand, Reference};
@@ -41,21 +41,30 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Pacing and work figures of one daemon run (returned by `Daemon::stop`).
 use controller::{gated_controller, Clock, Held};
 use params::{bind_params, param_table};
 
+/// Pacing and work figures of one daemon run (returned by `Daemon::stop`).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct FlightStats {
     /// Control instants flown.
     pub steps: u64,
     /// Sim time reached, s.
     pub sim_time: f64,
-    /// Wake-up minus deadline per control instant, s.
+    /// How the thread kept to the wall clock (absent in lockstep).
+    pub pacing: Option<Pacing>,
+    /// Sim time behind wall time x speed each time the thread set out to
+    /// step, sim s (at 1x the same in wall seconds); empty in lockstep.
+    pub lag: Percentiles,
+    /// Times the thread woke and stepped (sleep pacing: once per catch-up,
+    /// which may fly several control steps).
+    pub wakes: u64,
+    /// Wake-up minus deadline per control instant, s (spin pacing only:
+    /// sleep pacing has no per-step deadlines).
     pub period_error: Percentiles,
     /// Control-step execution time (controller command + actuation), s.
     pub exec_time: Percentiles,
-    /// Times the schedule fell more than 0.25 s behind and was rebased.
+    /// Times the schedule fell more than 0.25 wall s behind and was rebased.
     pub rebases: u64,
     /// Commands answered.
     pub commands: u64,
@@ -82,6 +91,7 @@ pub(super) struct Vehicle {
     sysid: u8,
     origin: GeoOrigin,
     speed: f64,
+    pacing: Pacing,
     sim: Simulation,
     ctl: MotorGate,
     ap: Autopilot,
@@ -171,6 +181,7 @@ impl Vehicle {
             sysid: cfg.sysid,
             origin: cfg.origin,
             speed: cfg.speed,
+            pacing: cfg.pacing,
             sim,
             ctl,
             ap,
@@ -419,21 +430,99 @@ impl Vehicle {
         self.sim.time()
     }
 
-    /// The flight thread's main loop. At speed 0 (lockstep) it steps as
-    /// fast as it can, serving messages and streams between steps.
+    /// The flight thread's main loop: lockstep, sleep or spin pacing.
     pub(super) fn run(mut self, inbound: Receiver<Inbound>, stop: Arc<AtomicBool>) -> FlightStats {
-        let lockstep = self.speed == 0.0;
         let mut pacer = Pacer::new(self.speed.max(f64::MIN_POSITIVE), self.sim.time());
         let cpu = CpuClock::start();
         // The vehicle speaks first.
         self.service();
+        if self.speed == 0.0 {
+            self.run_lockstep(&inbound, &stop);
+        } else {
+            self.stats.pacing = Some(self.pacing);
+            match self.pacing {
+                Pacing::Sleep => self.run_sleep(&inbound, &stop, &mut pacer),
+                Pacing::Spin => self.run_spin(&inbound, &stop, &mut pacer),
+            }
+        }
+        if let Some(o) = self.observer.take() {
+            let mut o = o.into_inner();
+            o.finish(self.sim.time());
+        }
+        self.stats.sim_time = self.sim.time();
+        self.stats.lag = Percentiles::of(pacer.lag.samples());
+        self.stats.wakes = pacer.wakes;
+        self.stats.period_error = Percentiles::of(pacer.period_error.samples());
+        self.stats.exec_time = Percentiles::of(self.exec.samples());
+        self.stats.rebases = pacer.rebases;
+        self.stats.cpu = cpu.elapsed();
+        self.stats
+    }
+
+    /// Everything that arrived, then the streams and retries due.
+    fn drain_and_service(&mut self, inbound: &Receiver<Inbound>) {
+        while let Ok(m) = inbound.try_recv() {
+            self.dispatch(m);
+        }
+        self.service();
+    }
+
+    /// Speed 0: step as fast as the thread can, serving messages and
+    /// streams between steps.
+    fn run_lockstep(&mut self, inbound: &Receiver<Inbound>, stop: &AtomicBool) {
+        while !stop.load(Ordering::Relaxed) {
+            self.step();
+            self.drain_and_service(inbound);
+        }
+    }
+
+    /// Sleep pacing: wait (serving messages as they arrive) until the wall
+    /// instant at which the current sim time is due, then step until sim
+    /// time is ahead of the wall clock again. Messages and streams are
+    /// served after every step, so their sim times are those of the holds
+    /// as in spin pacing.
+    fn run_sleep(&mut self, inbound: &Receiver<Inbound>, stop: &AtomicBool, pacer: &mut Pacer) {
+        while !stop.load(Ordering::Relaxed) {
+            if pacer.due(self.sim.time()) {
+                loop {
+                    let t = self.step();
+                    self.drain_and_service(inbound);
+                    if pacer.caught_up(t) || stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                }
+            }
+            let deadline = pacer.deadline(self.sim.time());
+            // Absolute deadline: a message wakes the thread early, it is
+            // served, and the wait resumes towards the same instant.
+            // Waits are capped so that a stop request is seen promptly.
+            loop {
+                let now = Instant::now();
+                if now >= deadline || stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                let wait = (deadline - now).min(MAX_WAIT);
+                match inbound.recv_timeout(wait) {
+                    Ok(m) => {
+                        self.dispatch(m);
+                        self.drain_and_service(inbound);
+                    }
+                    // A capped wait: the wall-time timers may be due.
+                    Err(RecvTimeoutError::Timeout) if wait == MAX_WAIT => self.service(),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => std::thread::sleep(wait),
+                }
+            }
+        }
+    }
+
+    /// Spin pacing: every control step has a wall deadline, met by
+    /// sleeping (while serving messages) until [`SPIN`] before it and
+    /// busy-waiting the rest.
+    fn run_spin(&mut self, inbound: &Receiver<Inbound>, stop: &AtomicBool, pacer: &mut Pacer) {
         while !stop.load(Ordering::Relaxed) {
             let t_next = self.step();
-            let deadline = if lockstep {
-                Instant::now()
-            } else {
-                pacer.deadline(t_next)
-            };
+            let deadline = pacer.deadline(t_next);
             // Serve messages and streams until just before the deadline.
             loop {
                 let now = Instant::now();
@@ -451,27 +540,17 @@ impl Vehicle {
                 self.service();
             }
             // Behind schedule (or a short hold): still drain what arrived.
-            while let Ok(m) = inbound.try_recv() {
-                self.dispatch(m);
-            }
-            self.service();
-            if !lockstep {
-                spin_until(deadline);
-                pacer.woke(t_next);
-            }
+            self.drain_and_service(inbound);
+            spin_until(deadline);
+            pacer.woke(t_next);
         }
-        if let Some(o) = self.observer.take() {
-            let mut o = o.into_inner();
-            o.finish(self.sim.time());
-        }
-        self.stats.sim_time = self.sim.time();
-        self.stats.period_error = Percentiles::of(pacer.period_error.samples());
-        self.stats.exec_time = Percentiles::of(self.exec.samples());
-        self.stats.rebases = pacer.rebases;
-        self.stats.cpu = cpu.elapsed();
-        self.stats
     }
 }
+
+/// Longest single wait of sleep pacing: the stop flag and the wall-time
+/// protocol timers (mission retries, link liveness) are looked at least
+/// this often even when sim time is far ahead (slow `--speed`).
+const MAX_WAIT: Duration = Duration::from_millis(50);
 
 /// A lost-control outcome in plain words for STATUSTEXT (sim time and the
 /// engine's reason), not Rust debug text.
