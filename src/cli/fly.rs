@@ -318,7 +318,7 @@ pub fn run(args: FlyArgs) -> Result<()> {
                 );
             };
             if let (_, Some(note)) = cyber.effective_rate_min() {
-                eprintln!("note: {note}");
+                tracing::info!("note: {note}");
             }
             let rate_ref = args.rate_ref.unwrap_or(cyber.rate_ref);
             if !(rate_ref.is_finite() && rate_ref >= cyber.rate_min && rate_ref <= cyber.rate_max) {

@@ -68,9 +68,6 @@ pub struct ServeArgs {
     /// Do not read or write the parameter state file.
     #[arg(long)]
     pub no_state: bool,
-    /// Print autopilot events to stderr.
-    #[arg(long, short)]
-    pub verbose: bool,
     /// Write the pacing figures as JSON here on exit.
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -94,7 +91,8 @@ pub enum PacingArg {
     Spin,
 }
 
-pub fn run(args: ServeArgs) -> Result<()> {
+/// `verbose` (`-v`): print autopilot events (mode changes, refusals) too.
+pub fn run(args: ServeArgs, verbose: bool) -> Result<()> {
     let params = match &args.params {
         Some(p) => Params::load(p)?,
         None => Params::hummingbird(),
@@ -105,7 +103,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
         PacingArg::Sleep => daemon::pacing::Pacing::Sleep,
         PacingArg::Spin => daemon::pacing::Pacing::Spin,
     };
-    cfg.verbose = args.verbose;
+    cfg.verbose = verbose;
     if let Some(h) = &args.home {
         cfg.origin = GeoOrigin::parse(h).map_err(anyhow::Error::msg)?;
     }
@@ -138,7 +136,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
     coreg::os::signals::stop_on_terminate(Arc::clone(&stop)).context("Ctrl-C/SIGTERM handler")?;
     let observer = start_telemetry(&args, &cfg)?;
     let d = daemon::spawn_observed(cfg.clone(), observer).context("starting the daemon")?;
-    eprintln!(
+    tracing::info!(
         "coreg serve: sysid {}, speed {}x; GCS link {} -> {}, API link {} -> {}{}{}",
         cfg.sysid,
         cfg.speed,
@@ -166,7 +164,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     let stats = d.stop();
-    eprintln!(
+    tracing::info!(
         "coreg serve: {} control steps, sim time {:.1} s; lag p50 {:.1} us p99 {:.1} us max {:.1} us; exec p50 {:.1} us p99 {:.1} us; {} rebases; CPU {:.1} % of a core",
         stats.steps,
         stats.sim_time,

@@ -409,8 +409,8 @@ mod tests {
 
     /// Thesis 3.6.3.1 / Fig. 3.4: the gain norm falls as the period grows.
     /// Measured on our model: strictly decreasing over 1 ms .. 1 s, from
-    /// about 39.8 at 1 ms to 1.32 at 1 s (values printed; SciPy agrees, see
-    /// the fixture's `gain_norm`).
+    /// about 39.8 at 1 ms to 1.32 at 1 s (SciPy agrees, see the fixture's
+    /// `gain_norm`).
     #[test]
     fn gain_norm_falls_with_period() {
         let (a, b, cost) = setup();
@@ -418,7 +418,6 @@ mod tests {
         for t in log_periods(16) {
             let s = solve_dare(&zoh(&a, &b, t).unwrap(), &cost).unwrap();
             let n = gain_norm(&s.k);
-            eprintln!("T {t:.5} s  ||K||_2 {n:.6e}");
             assert!(n < prev, "T {t}: ||K|| {n} not below {prev}");
             prev = n;
         }

@@ -336,7 +336,6 @@ mod tests {
         }
         let total = start.elapsed().as_secs_f64();
         let e = Percentiles::of(p.period_error.samples());
-        eprintln!("1 kHz pacing: {e:?}");
         assert!(
             p.period_error.samples().iter().all(|&x| x >= 0.0),
             "woke early"

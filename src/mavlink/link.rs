@@ -109,10 +109,7 @@ pub fn encode_signed(sysid: u8, sequence: u8, msg: &MavMessage, signing: &Signin
     if let Err(e) = ::mavlink::write_v2_msg_signed(&mut buf, header, msg, Some(signing)) {
         // Writing into a Vec does not fail; should the library's encoder
         // ever refuse a message, say which rather than send a torn frame.
-        eprintln!(
-            "warning: MAVLink: cannot encode message {}: {e}",
-            msg.message_id()
-        );
+        tracing::warn!("MAVLink: cannot encode message {}: {e}", msg.message_id());
         buf.clear();
     }
     buf
@@ -571,10 +568,7 @@ pub fn encode(sysid: u8, sequence: u8, msg: &MavMessage) -> Vec<u8> {
     if let Err(e) = ::mavlink::write_versioned_msg(&mut buf, MavlinkVersion::V2, header, msg) {
         // Writing into a Vec does not fail; should the library's encoder
         // ever refuse a message, say which rather than send a torn frame.
-        eprintln!(
-            "warning: MAVLink: cannot encode message {}: {e}",
-            msg.message_id()
-        );
+        tracing::warn!("MAVLink: cannot encode message {}: {e}", msg.message_id());
         buf.clear();
     }
     buf

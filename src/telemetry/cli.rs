@@ -201,13 +201,13 @@ fn linger_and_finish(
 ) -> Result<Stats, TelemetryError> {
     match linger {
         Some(None) => {
-            eprintln!("telemetry: {what} done; still serving, press Ctrl-C to stop");
+            tracing::info!("telemetry: {what} done; still serving, press Ctrl-C to stop");
             loop {
                 std::thread::sleep(Duration::from_secs(3600));
             }
         }
         Some(Some(d)) if !d.is_zero() => {
-            eprintln!(
+            tracing::info!(
                 "telemetry: {what} done; serving {:.1} s more",
                 d.as_secs_f64()
             );
@@ -219,15 +219,15 @@ fn linger_and_finish(
     let stats = recorder.finish_lenient()?;
     for f in files {
         let mb = std::fs::metadata(&f).map_or(0.0, |m| m.len() as f64 / 1e6);
-        eprintln!(
+        tracing::info!(
             "telemetry: {} complete ({mb:.1} MB); view it with: rerun {}",
             f.display(),
             f.display()
         );
     }
     if stats.dropped > 0 {
-        eprintln!(
-            "warning: telemetry: {} of {} messages dropped (logging fell behind; lower --rerun-*-hz or raise --rerun-queue)",
+        tracing::warn!(
+            "telemetry: {} of {} messages dropped (logging fell behind; lower --rerun-*-hz or raise --rerun-queue)",
             stats.dropped,
             stats.sent + stats.dropped
         );
@@ -268,7 +268,7 @@ pub fn start_for_flight(
     cfg.queue = args.decimation.rerun_queue;
     let recorder = Recorder::start(&cfg)?;
     for e in recorder.endpoints() {
-        eprintln!("telemetry: {e}");
+        tracing::info!("telemetry: {e}");
     }
     let feed = recorder.flight("", info, &rates);
     Ok(Some(FlightLogger {
@@ -459,7 +459,7 @@ pub fn start_for_experiment(
     };
     let recorder = Recorder::start(&cfg)?;
     for e in recorder.endpoints() {
-        eprintln!("telemetry: {e}");
+        tracing::info!("telemetry: {e}");
     }
     Ok(Some(ExperimentLogger {
         recorder,

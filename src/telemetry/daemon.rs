@@ -31,12 +31,13 @@
 //! | `battery/{remaining_pct,voltage_v,current_a}` | the simulated pack |
 //! | `events` | every STATUSTEXT (mode changes, arming, items reached, failsafes, refusals with reason), refused COMMAND_ACKs, rate-reference changes |
 
-use super::cli::DecimationArgs;
 use super::daemon_scene::DaemonScene;
 use super::scene;
+pub use super::serve_args::{ServeTelemetryArgs, DEFAULT_WEB_PORT};
+use super::web_viewer::serve_web_viewer;
 use super::{
-    DaemonMsg, Decimator, FlightFeed, FlightInfo, Level, Msg, Rates, Recorder, RecorderConfig,
-    Sink, StartOptions, TelemetryError, FINISH_TIMEOUT,
+    DaemonMsg, Decimator, FlightFeed, FlightInfo, Level, Msg, Recorder, RecorderConfig,
+    StartOptions, TelemetryError, FINISH_TIMEOUT,
 };
 use crate::autopilot::{FlightMode, LandedState};
 use crate::daemon::observer::{DaemonObserver, EventLevel, Plan, VehicleStatus};
@@ -44,7 +45,6 @@ use crate::sim::{Hold, Observer, Sample};
 use rerun::blueprint::{
     Blueprint, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView, TextLogView, Vertical,
 };
-use std::path::PathBuf;
 use std::time::Duration;
 
 /// In-flight budget of a live-only stream (`--connect`, `--spawn`): beyond
@@ -54,135 +54,6 @@ pub const LIVE_BUFFER_BYTES: u64 = 16 << 20;
 /// How long finishing waits for a live-only stream (a viewer that vanished
 /// never lets go; the file and the server do not wait for it).
 pub const LIVE_FINISH_TIMEOUT: Duration = Duration::from_secs(3);
-
-/// Telemetry flags of `coreg serve`. Default: serve gRPC on 127.0.0.1:9876
-/// for `rerun --connect`; the others add sinks.
-#[derive(Debug, Clone, clap::Args)]
-pub struct ServeTelemetryArgs {
-    /// No Rerun telemetry at all.
-    #[arg(long)]
-    pub no_telemetry: bool,
-    /// Port of the in-process gRPC server viewers connect to
-    /// (`rerun --connect rerun+http://127.0.0.1:PORT/proxy`); default
-    /// 9876 + the PX4 instance.
-    #[arg(long, value_name = "PORT")]
-    pub rerun_port: Option<u16>,
-    /// Address the gRPC server (and the web viewer) bind to.
-    #[arg(long, value_name = "IP", default_value = "127.0.0.1")]
-    pub rerun_bind: String,
-    /// History the gRPC server keeps for late viewers, MiB (oldest dropped first).
-    #[arg(long, value_name = "MIB", default_value_t = 512)]
-    pub rerun_server_memory: u64,
-    /// Do not serve gRPC (record with --rrd or stream with --connect only).
-    #[arg(long)]
-    pub no_rerun_serve: bool,
-    /// Also record to this `.rrd` file; it is finalised when the daemon
-    /// ends, on Ctrl-C and SIGTERM too.
-    #[arg(long, value_name = "PATH")]
-    pub rrd: Option<PathBuf>,
-    /// Also stream to a running viewer at URL (default
-    /// rerun+http://127.0.0.1:9876/proxy). It may start later; if it goes
-    /// away only its own stream falls behind.
-    #[arg(long, visible_alias = "rerun-connect", value_name = "URL", num_args = 0..=1,
-          default_missing_value = rerun::DEFAULT_CONNECT_URL)]
-    pub connect: Option<String>,
-    /// Also start the `rerun` viewer on PATH (pip install rerun-sdk==0.36.3) and stream to it.
-    #[arg(long, visible_alias = "rerun-spawn")]
-    pub spawn: bool,
-    /// Also serve the Rerun web viewer on this port (default 9090 + the PX4
-    /// instance): open the printed URL in a browser. Needs the gRPC server
-    /// and the cargo feature `web_viewer` (on by default).
-    #[arg(long, value_name = "PORT", num_args = 0..=1)]
-    pub web: Option<Option<u16>>,
-    #[command(flatten)]
-    pub decimation: DecimationArgs,
-}
-
-impl Default for ServeTelemetryArgs {
-    fn default() -> Self {
-        ServeTelemetryArgs {
-            no_telemetry: false,
-            rerun_port: None,
-            rerun_bind: "127.0.0.1".into(),
-            rerun_server_memory: 512,
-            no_rerun_serve: false,
-            rrd: None,
-            connect: None,
-            spawn: false,
-            web: None,
-            decimation: DecimationArgs::default(),
-        }
-    }
-}
-
-/// Default port of the web viewer (Rerun's), before the instance offset.
-pub const DEFAULT_WEB_PORT: u16 = 9090;
-
-impl ServeTelemetryArgs {
-    /// Fill in the default ports of PX4 SITL instance `instance` (gRPC
-    /// 9876 + i, web 9090 + i) so that instances side by side do not clash.
-    pub fn resolve_ports(&mut self, instance: u16) {
-        if self.rerun_port.is_none() {
-            self.rerun_port = Some(rerun::DEFAULT_SERVER_PORT.saturating_add(instance));
-        }
-        if let Some(None) = self.web {
-            self.web = Some(Some(DEFAULT_WEB_PORT.saturating_add(instance)));
-        }
-    }
-
-    fn grpc_port(&self) -> u16 {
-        self.rerun_port.unwrap_or(rerun::DEFAULT_SERVER_PORT)
-    }
-
-    fn web_port(&self) -> Option<u16> {
-        self.web.map(|p| p.unwrap_or(DEFAULT_WEB_PORT))
-    }
-
-    fn rates(&self) -> Result<Rates, TelemetryError> {
-        self.decimation.rates()
-    }
-
-    /// The sink groups, one logging thread each: `(sinks, live_only)`.
-    fn groups(&self) -> Vec<(Vec<Sink>, bool)> {
-        let mut main = Vec::new();
-        if let Some(p) = &self.rrd {
-            main.push(Sink::File(p.clone()));
-        }
-        if !self.no_rerun_serve {
-            main.push(Sink::Serve {
-                bind_ip: self.rerun_bind.clone(),
-                port: self.grpc_port(),
-                memory_limit_bytes: self.rerun_server_memory.saturating_mul(1 << 20),
-            });
-        }
-        let mut groups = Vec::new();
-        if !main.is_empty() {
-            groups.push((main, false));
-        }
-        if let Some(url) = &self.connect {
-            groups.push((vec![Sink::Connect(url.clone())], true));
-        }
-        if self.spawn {
-            groups.push((
-                vec![Sink::Spawn {
-                    port: rerun::DEFAULT_SERVER_PORT,
-                }],
-                true,
-            ));
-        }
-        groups
-    }
-
-    /// The `rerun+http://HOST:PORT/proxy` URL of our gRPC server.
-    pub fn proxy_url(&self) -> String {
-        let host = if self.rerun_bind == "0.0.0.0" {
-            "127.0.0.1"
-        } else {
-            self.rerun_bind.as_str()
-        };
-        format!("rerun+http://{host}:{}/proxy", self.grpc_port())
-    }
-}
 
 /// One logging thread and the flight feed into it.
 struct Group {
@@ -300,7 +171,7 @@ pub fn start_for_serve(
         let recorder = Recorder::start_with(&cfg, opts)?;
         let label = recorder.endpoints().join("; ");
         for e in recorder.endpoints() {
-            eprintln!("telemetry: {e}");
+            tracing::info!("telemetry: {e}");
         }
         let feed = recorder.flight("", &info, &rates);
         groups.push(Group {
@@ -316,7 +187,7 @@ pub fn start_for_serve(
     let (web, web_url) = match args.web_port() {
         Some(port) => {
             let (guard, url) = serve_web_viewer(&args.rerun_bind, port, &args.proxy_url())?;
-            eprintln!("telemetry: web viewer: open {url}");
+            tracing::info!("telemetry: web viewer: open {url}");
             (Some(guard), Some(url))
         }
         None => (None, None),
@@ -329,67 +200,6 @@ pub fn start_for_serve(
         web_url,
         finished: false,
     }))
-}
-
-#[cfg(feature = "web_viewer")]
-fn serve_web_viewer(
-    bind_ip: &str,
-    port: u16,
-    proxy_url: &str,
-) -> Result<(Box<dyn std::any::Any + Send>, String), TelemetryError> {
-    let addr = format!("{bind_ip}:{port}");
-    // The server reports a busy port only in its log; probe it here.
-    drop(
-        std::net::TcpListener::bind(addr.as_str()).map_err(|e| TelemetryError::Serve {
-            addr: addr.clone(),
-            reason: format!("web viewer: {e}"),
-        })?,
-    );
-    let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
-        bind_ip: bind_ip.to_string(),
-        web_port: port.into(),
-        connect_to: vec![proxy_url.to_string()],
-        open_browser: false,
-        ..Default::default()
-    })
-    .map_err(|e| TelemetryError::Serve {
-        addr,
-        reason: format!("web viewer: {e}"),
-    })?;
-    let host = if bind_ip == "0.0.0.0" {
-        "127.0.0.1"
-    } else {
-        bind_ip
-    };
-    let url = format!("http://{host}:{port}/?url={}", percent_encode(proxy_url));
-    Ok((Box::new(server), url))
-}
-
-#[cfg(not(feature = "web_viewer"))]
-fn serve_web_viewer(
-    _bind_ip: &str,
-    _port: u16,
-    _proxy_url: &str,
-) -> Result<(Box<dyn std::any::Any + Send>, String), TelemetryError> {
-    Err(TelemetryError::Other(
-        "--web: this build has no web viewer (cargo feature `web_viewer`); \
-         use `rerun --connect` or `rerun --serve-web` from pip install rerun-sdk==0.36.3"
-            .into(),
-    ))
-}
-
-/// Percent-encode everything but ASCII letters and digits (as Rerun does
-/// for the `url=` parameter of the web viewer).
-fn percent_encode(s: &str) -> String {
-    s.bytes()
-        .map(|b| {
-            if b.is_ascii_alphanumeric() {
-                (b as char).to_string()
-            } else {
-                format!("%{b:02X}")
-            }
-        })
-        .collect()
 }
 
 impl DaemonTelemetry {
@@ -476,13 +286,17 @@ impl DaemonObserver for DaemonTelemetry {
             };
             let before = r.stats();
             match r.finish_within(timeout) {
-                Ok(s) => eprintln!(
+                Ok(s) => tracing::info!(
                     "telemetry: {}: {} messages logged, {} dropped; finished",
-                    g.label, s.logged, s.dropped
+                    g.label,
+                    s.logged,
+                    s.dropped
                 ),
-                Err(e) => eprintln!(
-                    "warning: telemetry: {}: {} messages logged, {} dropped: {e}",
-                    g.label, before.logged, before.dropped
+                Err(e) => tracing::warn!(
+                    "telemetry: {}: {} messages logged, {} dropped: {e}",
+                    g.label,
+                    before.logged,
+                    before.dropped
                 ),
             }
         }
@@ -661,36 +475,6 @@ mod tests {
             _ => false,
         });
         assert!(cleared, "no Clear on /world/mission");
-    }
-
-    #[test]
-    fn web_url_parameter_is_percent_encoded() {
-        assert_eq!(
-            percent_encode("rerun+http://127.0.0.1:9876/proxy"),
-            "rerun%2Bhttp%3A%2F%2F127%2E0%2E0%2E1%3A9876%2Fproxy"
-        );
-    }
-
-    #[test]
-    fn sinks_split_by_how_they_fail() {
-        let mut a = ServeTelemetryArgs {
-            rrd: Some("x.rrd".into()),
-            connect: Some("rerun+http://127.0.0.1:1/proxy".into()),
-            ..Default::default()
-        };
-        let g = a.groups();
-        assert_eq!(g.len(), 2);
-        assert_eq!(
-            g[0].0.len(),
-            2,
-            "file and server share the non-blocking thread"
-        );
-        assert!(!g[0].1 && g[1].1);
-        a.no_rerun_serve = true;
-        a.rrd = None;
-        assert_eq!(a.groups().len(), 1);
-        a.connect = None;
-        assert!(a.groups().is_empty());
     }
 
     #[test]

@@ -58,7 +58,11 @@ pub mod feed;
 pub mod protocol;
 pub mod recorder;
 pub mod scene;
+mod series;
+pub mod serve_args;
 mod signals;
+mod stream;
+mod web_viewer;
 mod writer;
 
 #[cfg(test)]
@@ -72,10 +76,11 @@ pub use cli::{
     ExperimentLogger, FlightLogger, TelemetryArgs,
 };
 pub use config::{Rates, RecorderConfig, Sink};
-pub use daemon::{start_for_serve, DaemonTelemetry, ServeTelemetryArgs};
+pub use daemon::{start_for_serve, DaemonTelemetry};
 pub use error::TelemetryError;
 pub(crate) use feed::Decimator;
 pub use feed::{FeedStats, FlightFeed};
 pub(crate) use protocol::{DaemonMsg, Msg, Snapshot, PATH, PLOTS, POSE};
 pub use protocol::{FlightInfo, Level, APP_ID};
 pub use recorder::{Recorder, StartOptions, FINISH_TIMEOUT, RELEASE_TIMEOUT};
+pub use serve_args::ServeTelemetryArgs;

@@ -67,7 +67,7 @@ impl Recorder {
         let handles_signals = !opts.caller_handles_signals;
         let mut opts = opts;
         let scene = opts.scene.take();
-        let (rec, endpoints) = writer::open(cfg, opts)?;
+        let (rec, endpoints) = stream::open(cfg, opts)?;
         let mut r = Recorder::with_stream(rec, cfg.queue, cfg.layout.clone(), scene);
         r.endpoints = endpoints;
         r.files = cfg
@@ -255,7 +255,7 @@ impl Recorder {
     pub fn finish_lenient(mut self) -> Result<Stats, TelemetryError> {
         match self.finish_inner(FINISH_TIMEOUT) {
             Err(TelemetryError::Sink(e)) => {
-                eprintln!("warning: telemetry: {e}");
+                tracing::warn!("telemetry: {e}");
                 Ok(self.shared.stats())
             }
             other => other,
@@ -270,7 +270,7 @@ impl Drop for Recorder {
     fn drop(&mut self) {
         if self.thread.is_some() {
             if let Err(e) = self.finish_inner(FINISH_TIMEOUT) {
-                eprintln!("warning: {e}");
+                tracing::warn!("{e}");
             }
         }
     }

@@ -47,14 +47,14 @@ fn install() {
             .map(|(_, s)| s)
             .collect();
         if !open.is_empty() {
-            eprintln!(
+            tracing::warn!(
                 "coreg: signal {sig}: finalising {} recording(s)",
                 open.len()
             );
         }
         for s in open {
             if !s.shutdown_and_wait(FINALISE_TIMEOUT) {
-                eprintln!(
+                tracing::warn!(
                     "coreg: a recording did not finalise within {} s",
                     FINALISE_TIMEOUT.as_secs()
                 );
@@ -63,6 +63,6 @@ fn install() {
         std::process::exit(128 + sig);
     });
     if let Err(e) = spawned {
-        eprintln!("warning: telemetry: cannot install the Ctrl-C/SIGTERM handler ({e}); an interrupted recording will lack its footer");
+        tracing::warn!("telemetry: cannot install the Ctrl-C/SIGTERM handler ({e}); an interrupted recording will lack its footer");
     }
 }

@@ -102,8 +102,10 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
         "std::process",
         "std::env",
     ];
+    // The shell reports through `tracing` (levels, RUST_LOG); the core
+    // prints nothing, so it may not.
     let shell = |own: &[&'static str]| -> Vec<&'static str> {
-        [&core[..], &ext_math[..], &std_io[..], own].concat()
+        [&core[..], &ext_math[..], &std_io[..], &["ext:tracing"], own].concat()
     };
     rules.insert("files", shell(&["ext:toml", "ext:anyhow"]));
     // The operating-system calls (signals, getrusage), written once; the
@@ -149,6 +151,7 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
             "ext:toml",
             "ext:indicatif",
             "ext:mavlink",
+            "ext:tracing_subscriber",
         ]),
     );
     rules

@@ -134,16 +134,16 @@ impl Vehicle {
                 Ok(Some(text)) => match table.apply_state_str(&text) {
                     Ok(warnings) => {
                         for w in warnings {
-                            eprintln!("coreg serve: parameter state: {w}");
+                            tracing::warn!("coreg serve: parameter state: {w}");
                         }
                     }
-                    Err(e) => eprintln!(
+                    Err(e) => tracing::warn!(
                         "coreg serve: ignoring parameter state {}: {e}",
                         crate::daemon::state::params_path(dir).display()
                     ),
                 },
                 Ok(None) => {}
-                Err(e) => eprintln!("coreg serve: {e}"),
+                Err(e) => tracing::warn!("coreg serve: {e}"),
             }
         }
         let mut ap_params = bind_params(&table, &base);
@@ -254,7 +254,7 @@ impl Vehicle {
 
     fn text(&mut self, sev: MavSeverity, text: &str) {
         if self.verbose {
-            eprintln!("[{:9.3}] {text}", self.sim.time());
+            tracing::info!("[{:9.3}] {text}", self.sim.time());
         }
         self.observe_text(sev, text);
         self.statustext_id = self.statustext_id.wrapping_add(1).max(1);
@@ -529,7 +529,7 @@ impl Vehicle {
                 if now + SPIN >= deadline {
                     break;
                 }
-                let wait = (deadline - now - SPIN).min(Duration::from_millis(5));
+                let wait = (deadline - now - SPIN).min(MAX_WAIT);
                 match inbound.recv_timeout(wait) {
                     Ok(m) => self.dispatch(m),
                     Err(RecvTimeoutError::Timeout) => {}
@@ -547,10 +547,13 @@ impl Vehicle {
     }
 }
 
-/// Longest single wait of sleep pacing: the stop flag and the wall-time
-/// protocol timers (mission retries, link liveness) are looked at least
-/// this often even when sim time is far ahead (slow `--speed`).
-const MAX_WAIT: Duration = Duration::from_millis(50);
+/// Longest single wait of sleep pacing: the streams, the stop flag and the
+/// wall-time protocol timers (mission retries, link liveness) are served at
+/// least this often between control steps. A stream faster than the holds
+/// (ATTITUDE asked at 100 Hz over 20 ms idle holds) is sent again once a
+/// wait of this length has passed (it is capped at its rate in wall time), as
+/// under spin pacing, which serves at the same interval while it waits.
+const MAX_WAIT: Duration = Duration::from_millis(5);
 
 /// A lost-control outcome in plain words for STATUSTEXT (sim time and the
 /// engine's reason), not Rust debug text.

@@ -158,7 +158,7 @@ impl Vehicle {
     pub(super) fn save_params(&self) {
         if let Some(dir) = &self.state_dir {
             if let Err(e) = crate::daemon::state::write(dir, &self.table.to_state_string()) {
-                eprintln!("coreg serve: cannot save parameters: {e}");
+                tracing::warn!("coreg serve: cannot save parameters: {e}");
             }
         }
     }
