@@ -374,7 +374,7 @@ mod tests {
             metric_rate_max: 1000.0,
             trajectory: Vec::new(),
         };
-        let feed = recorder.flight("", &info, &Rates::default());
+        let feed = recorder.flight("", &info, &crate::telemetry::Rates::default());
         let mut tel = DaemonTelemetry {
             groups: vec![Group {
                 label: "memory".into(),
