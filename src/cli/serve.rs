@@ -16,6 +16,15 @@ pub struct ServeArgs {
     /// flight thread can step (tests, benchmarks).
     #[arg(long, default_value_t = 1.0)]
     pub speed: f64,
+    /// How sim time keeps to the wall clock. sleep: sleep until the next
+    /// control step is due, then step until sim time has caught up (costs
+    /// what the steps cost: a few % of a core at 1 kHz; steps start late by
+    /// the OS wake-up latency, reported as the lag). spin: a deadline per
+    /// control step, busy-waiting the last 1.2 ms before each (steps start
+    /// within microseconds, but a 1 kHz controller keeps about one core
+    /// busy).
+    #[arg(long, value_enum, default_value_t = PacingArg::Sleep)]
+    pub pacing: PacingArg,
     /// PX4 SITL instance: sysid 1+N, ports 18570+N / 14550+N (GCS) and
     /// 14580+N / 14540+N (API).
     #[arg(long, default_value_t = 0)]
@@ -59,9 +68,6 @@ pub struct ServeArgs {
     /// Do not read or write the parameter state file.
     #[arg(long)]
     pub no_state: bool,
-    /// Print autopilot events to stderr.
-    #[arg(long, short)]
-    pub verbose: bool,
     /// Write the pacing figures as JSON here on exit.
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -78,14 +84,26 @@ pub struct ServeArgs {
     pub telemetry: Box<coreg::telemetry::ServeTelemetryArgs>,
 }
 
-pub fn run(args: ServeArgs) -> Result<()> {
+/// `--pacing` (mapped to [`daemon::pacing::Pacing`]).
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum PacingArg {
+    Sleep,
+    Spin,
+}
+
+/// `verbose` (`-v`): print autopilot events (mode changes, refusals) too.
+pub fn run(args: ServeArgs, verbose: bool) -> Result<()> {
     let params = match &args.params {
         Some(p) => Params::load(p)?,
         None => Params::hummingbird(),
     };
     let mut cfg = ServeConfig::px4_sitl(params, args.instance, args.bind, args.remote);
     cfg.speed = args.speed;
-    cfg.verbose = args.verbose;
+    cfg.pacing = match args.pacing {
+        PacingArg::Sleep => daemon::pacing::Pacing::Sleep,
+        PacingArg::Spin => daemon::pacing::Pacing::Spin,
+    };
+    cfg.verbose = verbose;
     if let Some(h) = &args.home {
         cfg.origin = GeoOrigin::parse(h).map_err(anyhow::Error::msg)?;
     }
@@ -118,7 +136,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
     coreg::os::signals::stop_on_terminate(Arc::clone(&stop)).context("Ctrl-C/SIGTERM handler")?;
     let observer = start_telemetry(&args, &cfg)?;
     let d = daemon::spawn_observed(cfg.clone(), observer).context("starting the daemon")?;
-    eprintln!(
+    tracing::info!(
         "coreg serve: sysid {}, speed {}x; GCS link {} -> {}, API link {} -> {}{}{}",
         cfg.sysid,
         cfg.speed,
@@ -146,16 +164,17 @@ pub fn run(args: ServeArgs) -> Result<()> {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     let stats = d.stop();
-    eprintln!(
-        "coreg serve: {} control steps, sim time {:.1} s; period error p50 {:.1} us p99 {:.1} us max {:.1} us; exec p50 {:.1} us p99 {:.1} us; {} rebases",
+    tracing::info!(
+        "coreg serve: {} control steps, sim time {:.1} s; lag p50 {:.1} us p99 {:.1} us max {:.1} us; exec p50 {:.1} us p99 {:.1} us; {} rebases; CPU {:.1} % of a core",
         stats.steps,
         stats.sim_time,
-        stats.period_error.p50 * 1e6,
-        stats.period_error.p99 * 1e6,
-        stats.period_error.max * 1e6,
+        stats.lag.p50 * 1e6,
+        stats.lag.p99 * 1e6,
+        stats.lag.max * 1e6,
         stats.exec_time.p50 * 1e6,
         stats.exec_time.p99 * 1e6,
-        stats.rebases
+        stats.rebases,
+        stats.cpu.fraction_of_one_core * 100.0
     );
     if let Some(p) = &args.stats_json {
         std::fs::write(p, serde_json::to_string_pretty(&stats)?)
