@@ -22,6 +22,8 @@ pub mod metrics;
 pub mod model;
 pub mod os;
 pub mod plot;
+#[cfg(feature = "python")]
+pub mod python;
 pub mod sensors;
 pub mod sim;
 pub mod stochastic;

@@ -1,19 +1,15 @@
 //! `coreg fly MISSION`: one headless flight.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
 use coreg::control::gains::GainSourceKind;
-use coreg::experiments::flight::{fly_observed, ControllerSpec, FlightSettings, ReferenceMode};
+use coreg::experiments::flight::fly_observed;
+use coreg::experiments::fly_options::{
+    ControllerChoice, FlyOptions, PreparedFlight, ReferenceChoice, SensorsChoice,
+};
 use coreg::experiments::output;
-use coreg::guidance::mission::{parse_turbulence, Mission, MissionEnvironment, SensorChoice};
-use coreg::guidance::trajectory::{plan_mission, TrajectoryTiming};
-use coreg::model::disturbance::Kick;
 use coreg::model::rotors::SaturationMode;
-use coreg::model::wind::{Gust, TurbulenceSpec, DEFAULT_TURBULENCE_ALTITUDE};
-use coreg::model::Params;
-use coreg::sensors::{NoiseKind, SensorSpec};
-use coreg::sim::environment::EnvironmentSpec;
-use coreg::sim::Ground;
+use coreg::sensors::NoiseKind;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -159,251 +155,62 @@ pub enum ControllerKind {
     Coreg,
 }
 
-/// State names accepted by `--init`, in thesis order.
-pub const STATE_NAMES: [&str; 12] = [
-    "x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r",
-];
-
-pub fn parse_init(overrides: &[String], x0: &mut [f64]) -> Result<()> {
-    for o in overrides {
-        let Some((name, value)) = o.split_once('=') else {
-            bail!("--init {o:?}: expected NAME=VALUE, e.g. phi=0.2");
-        };
-        let name = name.trim();
-        let Some(i) = STATE_NAMES.iter().position(|n| *n == name) else {
-            bail!(
-                "--init {o:?}: unknown state {name:?}; known: {}",
-                STATE_NAMES.join(" ")
-            );
-        };
-        let v: f64 = value
-            .trim()
-            .parse()
-            .with_context(|| format!("--init {o:?}: {value:?} is not a number"))?;
-        if !v.is_finite() {
-            bail!("--init {o:?}: value must be finite");
+impl FlyArgs {
+    /// The flight's options, for [`FlyOptions::prepare`].
+    pub fn options(&self) -> FlyOptions {
+        FlyOptions {
+            params: self.params.clone(),
+            mission: self.mission.clone(),
+            controller: match self.controller {
+                ControllerKind::Dlqr => ControllerChoice::Dlqr,
+                ControllerKind::Coreg => ControllerChoice::Coreg,
+            },
+            rate: self.rate,
+            rate_ref: self.rate_ref,
+            gain_source: self.gain_source,
+            reference: match self.reference {
+                ReferenceKind::Timed => ReferenceChoice::Timed,
+                ReferenceKind::Trajectory => ReferenceChoice::Trajectory,
+            },
+            traj_time: self.traj_time,
+            traj_min_time: self.traj_min_time,
+            pseudo: self.pseudo,
+            rate_plan: self.rate_plan,
+            leg_time: self.leg_time,
+            duration: self.duration,
+            saturation: self.saturation,
+            rtol: self.rtol,
+            atol: self.atol,
+            init: self.init.clone(),
+            ground: self.ground,
+            seed: self.seed,
+            wind: self.wind.clone(),
+            turbulence: self.turbulence.clone(),
+            turbulence_altitude: self.turbulence_altitude,
+            gust: self.gust.clone(),
+            kick: self.kick.clone(),
+            sensors: self.sensors.map(|s| match s {
+                SensorsKind::Ideal => SensorsChoice::Ideal,
+                SensorsKind::Mocap => SensorsChoice::Mocap,
+            }),
+            noise: self.noise.map(|n| match n {
+                NoiseArg::Gaussian => NoiseKind::Gaussian,
+                NoiseArg::Arma => NoiseKind::Arma,
+            }),
         }
-        x0[i] = v;
     }
-    Ok(())
-}
-
-/// Comma-separated finite numbers, `min..=max` of them.
-fn numbers(flag: &str, text: &str, min: usize, max: usize) -> Result<Vec<f64>> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|s| s.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| anyhow::anyhow!("{flag} {text:?}: expected comma-separated numbers"))?;
-    if v.len() < min || v.len() > max || !v.iter().all(|x| x.is_finite()) {
-        bail!(
-            "{flag} {text:?}: expected {} finite numbers",
-            if min == max {
-                min.to_string()
-            } else {
-                format!("{min} to {max}")
-            }
-        );
-    }
-    Ok(v)
-}
-
-/// The flight's environment from the mission's tables and the flags; `None`
-/// when neither asks for anything (the JSON then reads as before).
-pub fn environment(args: &FlyArgs, params: &Params) -> Result<Option<EnvironmentSpec>> {
-    // The same file `Mission::load` read: the bundled copy when the path is not here.
-    let text = match coreg::files::bundled_mission(&args.mission) {
-        Some(t) => t.to_string(),
-        None => std::fs::read_to_string(&args.mission)
-            .with_context(|| format!("reading {}", args.mission.display()))?,
-    };
-    let m = MissionEnvironment::from_toml_str(&text, &args.mission)?;
-    let mut d = m.disturbance;
-    if let Some(w) = &args.wind {
-        let v = numbers("--wind", w, 2, 3)?;
-        d.wind.steady = [v[1], v[0], v.get(2).copied().unwrap_or(0.0)];
-    }
-    if let Some(t) = &args.turbulence {
-        let level = parse_turbulence(t).map_err(|e| anyhow::anyhow!("--turbulence {e}"))?;
-        let altitude = d
-            .wind
-            .turbulence
-            .map(|t| t.altitude)
-            .unwrap_or(DEFAULT_TURBULENCE_ALTITUDE);
-        d.wind.turbulence = Some(TurbulenceSpec { level, altitude });
-    }
-    if let Some(h) = args.turbulence_altitude {
-        let Some(t) = d.wind.turbulence.as_mut() else {
-            bail!("--turbulence-altitude {h}: needs --turbulence (or one in the mission)");
-        };
-        t.altitude = h;
-    }
-    for g in &args.gust {
-        let v = numbers("--gust", g, 5, 5)?;
-        d.wind.gusts.push(Gust {
-            t: v[0],
-            amplitude: [v[2], v[1], v[3]],
-            duration: v[4],
-        });
-    }
-    for k in &args.kick {
-        let (kind, rest) = k.split_once(',').unwrap_or((k, ""));
-        let v = numbers("--kick", rest, 5, 5)?;
-        let mut kick = Kick {
-            t: v[0],
-            duration: v[1],
-            force: [0.0; 3],
-            torque: [0.0; 3],
-        };
-        match kind.trim() {
-            "force" => kick.force = [v[3], v[2], v[4]],
-            "torque" => kick.torque = [v[2], v[3], v[4]],
-            other => bail!("--kick {k:?}: {other:?} is not force or torque"),
-        }
-        d.kicks.push(kick);
-    }
-    d.validate()
-        .map_err(|e| anyhow::anyhow!("disturbance: {e}"))?;
-    let choice = match (args.sensors, m.sensors) {
-        (Some(SensorsKind::Ideal), _) => SensorChoice::Ideal,
-        (Some(SensorsKind::Mocap), Some(SensorChoice::Mocap(n))) => SensorChoice::Mocap(n),
-        (Some(SensorsKind::Mocap), _) => SensorChoice::Mocap(NoiseKind::Gaussian),
-        (None, c) => c.unwrap_or(SensorChoice::Ideal),
-    };
-    let sensors = match (choice, args.noise) {
-        (SensorChoice::Ideal, Some(_)) => bail!("--noise needs --sensors mocap"),
-        (SensorChoice::Ideal, None) => SensorSpec::Ideal,
-        (SensorChoice::Mocap(n), noise) => {
-            let Some(sp) = params.sensors else {
-                bail!(
-                    "{}: --sensors mocap needs a [sensors] section",
-                    args.params.display()
-                );
-            };
-            let noise = match noise {
-                Some(NoiseArg::Gaussian) => NoiseKind::Gaussian,
-                Some(NoiseArg::Arma) => NoiseKind::Arma,
-                None => n,
-            };
-            SensorSpec::Mocap { noise, params: sp }
-        }
-    };
-    let seed = args.seed.or(m.seed);
-    let spec = EnvironmentSpec {
-        seed: seed.unwrap_or(0),
-        disturbance: d,
-        sensors,
-    };
-    Ok((spec.is_active() || seed.is_some()).then_some(spec))
-}
-
-pub fn check_rate(rate: f64) -> Result<()> {
-    if !(rate.is_finite() && (1.0..=1000.0).contains(&rate)) {
-        bail!("--rate {rate}: the sampling rate must lie in [1, 1000] Hz");
-    }
-    Ok(())
 }
 
 pub fn run(args: FlyArgs) -> Result<()> {
-    let params = Params::load(&args.params)?;
-    let mission = Mission::load(&args.mission)?;
-    check_rate(args.rate)?;
-    let controller = match args.controller {
-        ControllerKind::Dlqr => ControllerSpec::Dlqr { rate_hz: args.rate },
-        ControllerKind::Coreg => {
-            let Some(cyber) = &params.cyber else {
-                bail!(
-                    "{}: --controller coreg needs a [cyber] section",
-                    args.params.display()
-                );
-            };
-            if let (_, Some(note)) = cyber.effective_rate_min() {
-                eprintln!("note: {note}");
-            }
-            let rate_ref = args.rate_ref.unwrap_or(cyber.rate_ref);
-            if !(rate_ref.is_finite() && rate_ref >= cyber.rate_min && rate_ref <= cyber.rate_max) {
-                bail!(
-                    "--rate-ref {rate_ref}: must lie in [{}, {}] Hz (cyber.rate_min, cyber.rate_max)",
-                    cyber.rate_min,
-                    cyber.rate_max
-                );
-            }
-            ControllerSpec::Coreg {
-                rate_ref_hz: rate_ref,
-                gains: args.gain_source,
-            }
-        }
-    };
-    let mut settings = FlightSettings::for_mission(&mission, controller);
-    let trajectory_only = [
-        ("--traj-time", args.traj_time.is_some()),
-        ("--traj-min-time", args.traj_min_time),
-        ("--pseudo", args.pseudo),
-        ("--rate-plan", args.rate_plan.is_some()),
-    ];
-    if args.reference == ReferenceKind::Timed {
-        if let Some((flag, _)) = trajectory_only.iter().find(|(_, set)| *set) {
-            bail!("{flag} needs --reference trajectory");
-        }
+    let PreparedFlight {
+        params,
+        mission,
+        settings,
+        notes,
+    } = args.options().prepare()?;
+    for note in notes {
+        eprintln!("note: {note}");
     }
-    if args.reference == ReferenceKind::Trajectory {
-        if args.leg_time.is_some() {
-            bail!("--leg-time applies to --reference timed; use --traj-time for a trajectory");
-        }
-        let timing = if args.traj_min_time {
-            TrajectoryTiming::Minimum
-        } else {
-            let t = args.traj_time.unwrap_or_else(|| mission.duration());
-            if !(t.is_finite() && t > 0.0 && t <= 1e5) {
-                bail!("--traj-time {t}: must be a positive number of seconds (at most 1e5)");
-            }
-            TrajectoryTiming::Total(t)
-        };
-        let traj = plan_mission(&mission, &params.vehicle, timing, args.pseudo)?;
-        // Default stop time: the trajectory, then the last waypoint held for
-        // its leg time (as the timed mode holds it).
-        settings.duration =
-            traj.duration() + mission.waypoints.last().map(|w| w.leg_time).unwrap_or(0.0);
-        settings.reference = ReferenceMode::Trajectory {
-            timing,
-            pseudo: args.pseudo,
-        };
-        if let Some(b) = args.rate_plan {
-            if args.controller != ControllerKind::Coreg {
-                bail!("--rate-plan {b}: only co-regulation follows a rate reference (use --controller coreg)");
-            }
-            settings.rate_plan = Some(b);
-        }
-    }
-    if let Some(t) = args.leg_time {
-        if !(t.is_finite() && t > 0.0) {
-            bail!("--leg-time {t}: must be a positive number of seconds");
-        }
-        settings.leg_time = Some(t);
-        settings.duration = t * mission.waypoints.len() as f64;
-    }
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0 && d <= 1e5) {
-            bail!("--duration {d}: must be a positive number of seconds (at most 1e5)");
-        }
-        settings.duration = d;
-    }
-    settings.saturation = args.saturation;
-    for (flag, v) in [("--rtol", args.rtol), ("--atol", args.atol)] {
-        if !(v.is_finite() && v > 0.0 && v < 1.0) {
-            bail!("{flag} {v}: must lie in (0, 1)");
-        }
-    }
-    settings.tolerances.rtol = args.rtol;
-    settings.tolerances.atol = args.atol;
-    parse_init(&args.init, &mut settings.initial_state)?;
-    if args.ground {
-        settings.ground = Ground::Plane {
-            z: 0.0,
-            crash_speed: 3.0,
-        };
-    }
-    settings.environment = environment(&args, &params)?;
     #[cfg(feature = "telemetry")]
     let mut logger =
         coreg::telemetry::start_for_fly(&args.telemetry, &params, &mission, &settings)?;

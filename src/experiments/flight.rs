@@ -179,6 +179,20 @@ pub fn trajectory_reference(
     }
 }
 
+/// The reference a flight follows: timed waypoints or the trajectory.
+pub fn reference_source(
+    params: &Params,
+    mission: &Mission,
+    settings: &FlightSettings,
+) -> Result<Box<dyn ReferenceSource>, ControlError> {
+    Ok(match settings.reference {
+        ReferenceMode::Timed => Box::new(TimedWaypoints::new(mission, settings.leg_time)),
+        ReferenceMode::Trajectory { timing, pseudo } => Box::new(trajectory_reference(
+            params, mission, settings, timing, pseudo,
+        )?),
+    })
+}
+
 /// The result of one flight.
 pub struct Flight {
     pub settings: FlightSettings,
@@ -226,12 +240,7 @@ pub fn fly_observed(
     observer: Option<&mut dyn Observer>,
 ) -> Result<Flight, ControlError> {
     let mut controller = settings.controller.build(params)?;
-    let mut reference: Box<dyn ReferenceSource> = match settings.reference {
-        ReferenceMode::Timed => Box::new(TimedWaypoints::new(mission, settings.leg_time)),
-        ReferenceMode::Trajectory { timing, pseudo } => Box::new(trajectory_reference(
-            params, mission, settings, timing, pseudo,
-        )?),
-    };
+    let mut reference = reference_source(params, mission, settings)?;
     let config = EngineConfig {
         t_stop: settings.duration,
         sample_dt: settings.sample_dt,

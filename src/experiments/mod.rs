@@ -9,6 +9,7 @@ pub mod chapter5;
 pub mod chapter5_runs;
 pub mod figures;
 pub mod flight;
+pub mod fly_options;
 pub mod output;
 pub use crate::plot;
 pub mod runner;
