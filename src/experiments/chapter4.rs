@@ -99,21 +99,37 @@ pub fn normalise_by_column_min(rows: &[[f64; 7]]) -> Vec<[f64; 7]> {
 }
 
 /// PSE (eq. 4.3) with `X_p,j,max` read as the largest `|X_p,j|` of the flight
-/// itself, instead of the fixed physical envelope of [`crate::metrics::MetricConfig`].
-/// The thesis does not define `X_p,j,max`; this second reading is reported
-/// beside Table 4.2 to show how much the normalisation alone moves PSE.
-pub fn pse_own_maxima(f: &Flight, params: &crate::model::Params) -> f64 {
-    let mut cfg = crate::metrics::MetricConfig::default();
-    for j in 0..12 {
-        let m = f
-            .record
-            .samples
-            .iter()
-            .map(|s| s.state[j].abs())
-            .fold(0.0, f64::max);
-        cfg.state_max[j] = if m > 1e-9 { m } else { 1.0 };
-    }
-    crate::metrics::compute(&f.record, &params.vehicle, &cfg).pse
+/// itself ([`crate::metrics::pse`]: the second reading, reported beside the
+/// primary envelope one).
+pub fn pse_flight_maxima(f: &Flight, params: &crate::model::Params) -> f64 {
+    crate::metrics::pse::pse_flight_maxima(
+        &f.record,
+        &params.vehicle,
+        &crate::metrics::MetricConfig::default(),
+    )
+}
+
+/// The MXP claim against both baselines of one mission's Table 4.2 flights
+/// (`flights` in the order of [`table_4_2_flights`]): the saving of
+/// co-regulation at 30 Hz, `1 - MXP(co-reg) / MXP(DLQR)`, against DLQR at
+/// 1 kHz (the thesis's comparison) and against DLQR at co-regulation's own
+/// measured average rate (the last row). A saving against the first that
+/// vanishes against the second is an effect of the lower rate, not of
+/// co-regulation.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct MxpClaim {
+    pub saving_vs_1khz: f64,
+    pub saving_vs_equal_rate: f64,
+    pub equal_rate_hz: f64,
+}
+
+pub fn mxp_claim(flights: &[Flight]) -> Option<MxpClaim> {
+    let (dlqr_1k, coreg, equal) = (flights.first()?, flights.get(2)?, flights.get(5)?);
+    Some(MxpClaim {
+        saving_vs_1khz: 1.0 - coreg.metrics.mxp / dlqr_1k.metrics.mxp,
+        saving_vs_equal_rate: 1.0 - coreg.metrics.mxp / equal.metrics.mxp,
+        equal_rate_hz: savings_of(equal).mean_rate_hz,
+    })
 }
 
 /// Measured work of one flight (issue: "count what is saved").
@@ -185,6 +201,7 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
     )?;
     writeln!(text, "columns normalised by their minimum over the five thesis rows (CR absolute); 'th' = thesis, 'd%' = (ours - th) / th")?;
     let mut json_rows = Vec::new();
+    let mut mxp_claims = Vec::new();
     for (mi, name) in TABLE_4_2_MISSIONS.iter().enumerate() {
         let flights = &grid[mi];
         let raw: Vec<[f64; 7]> = flights.iter().map(table_columns).collect();
@@ -204,6 +221,17 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
                 extra[j] /= mins[j];
             }
         }
+        // The second reading of X_p,j,max (eq. 4.3): each flight's own state
+        // maxima, normalised by its minimum over the five thesis rows.
+        let own: Vec<f64> = flights[..5]
+            .iter()
+            .map(|f| pse_flight_maxima(f, &ctx.params))
+            .collect();
+        let own_min = own
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min);
         writeln!(
             text,
             "\n{} ({})",
@@ -248,30 +276,36 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
             if !f.record.outcome.completed() {
                 writeln!(text, "    {}", super::output::outcome_text(f))?;
             }
+            let pse_fm = pse_flight_maxima(f, &ctx.params);
             json_rows.push(json!({
                 "mission": name, "controller": label, "metrics": f.metrics, "normalised": ours, "raw": raw[ri],
+                "PSE_flight_maxima": pse_fm, "PSE_flight_maxima_normalised": pse_fm / own_min,
                 "thesis": thesis, "outcome": f.record.outcome, "savings": savings_of(f),
             }));
         }
-        // The PSE normalisation question: the same flights, X_p,j,max read as
-        // each flight's own state maxima.
-        let own: Vec<f64> = flights[..5]
-            .iter()
-            .map(|f| pse_own_maxima(f, &ctx.params))
-            .collect();
-        let own_min = own
-            .iter()
-            .copied()
-            .filter(|v| v.is_finite())
-            .fold(f64::INFINITY, f64::min);
         write!(
             text,
-            "\n  PSE with X_p,j,max = each flight's own max |X_p,j| (normalised by the minimum):"
+            "\n  PSE with X_p,j,max = each flight's own max |X_p,j| (second reading of eq. 4.3, normalised by the minimum):"
         )?;
         for (f, v) in flights[..5].iter().zip(&own) {
             write!(text, "  {} {:.4}", f.label, v / own_min)?;
         }
         writeln!(text)?;
+        if let Some(c) = mxp_claim(flights) {
+            writeln!(
+                text,
+                "  MXP claim (thesis: co-reg @ 30 Hz about 12 % below DLQR @ 1 kHz): {:+.1} % vs DLQR @ 1 kHz, {:+.1} % vs DLQR @ {:.2} Hz (co-regulation's own average rate){}",
+                100.0 * c.saving_vs_1khz,
+                100.0 * c.saving_vs_equal_rate,
+                c.equal_rate_hz,
+                if c.saving_vs_1khz > 0.0 && c.saving_vs_equal_rate <= 0.0 {
+                    ": the saving is an effect of the lower rate, not of co-regulation"
+                } else {
+                    ""
+                }
+            )?;
+            mxp_claims.push(json!({"mission": name, "claim": c}));
+        }
         // Measured savings: DLQR @ 1 kHz against co-regulation @ 30 Hz.
         writeln!(
             text,
@@ -313,7 +347,7 @@ pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report>
         )?;
     }
     let mut report = Report::new(text);
-    report.write_json(ctx, "table-4.2.json", &json!({"experiment": "table-4.2", "gain_source": gains, "saturation": ctx.saturation, "columns": TABLE_4_2_COLUMNS, "rows": json_rows}))?;
+    report.write_json(ctx, "table-4.2.json", &json!({"experiment": "table-4.2", "gain_source": gains, "saturation": ctx.saturation, "columns": TABLE_4_2_COLUMNS, "pse_normalisations": ["envelope (PSE, primary)", "flight_maxima (PSE_flight_maxima)"], "rows": json_rows, "mxp_claim": mxp_claims}))?;
     Ok(report)
 }
 

@@ -578,3 +578,25 @@ fn running_metrics_at_the_last_sample_equal_the_offline_metrics() {
     let cut = running::RunningMetrics::new(cfg.rate_max).values(0.0);
     assert_eq!(cut, [0.0; 3]);
 }
+
+#[test]
+fn pse_flight_maxima_divides_each_state_by_its_own_peak() {
+    // x error 0.5 m constant, reference at the origin: the flight maximum of
+    // x is 0.5, so the normalised average is (1/T) ∫ t (0.5/0.5)^2 dt = T/2,
+    // while the 1 m envelope gives 0.25 T / 2. Every other state is zero and
+    // (its excursion below 1e-9) counts as zero error.
+    let t_end = 2.0;
+    let rec = record(1e-3, t_end, 0.02, |t| {
+        let mut x = PhysState::zeros();
+        x[0] = 0.5;
+        sample(t, x, Vec3::zeros())
+    });
+    let cfg = MetricConfig::default();
+    let maxima = pse::flight_state_maxima(&rec);
+    assert_eq!(maxima[0], 0.5);
+    assert_eq!(maxima[3], 1.0);
+    let own = pse::pse_flight_maxima(&rec, &vehicle(), &cfg);
+    assert!(close(own, t_end / 2.0, 1e-12), "flight-maxima PSE {own}");
+    let env = pse::pse(&rec, &vehicle(), &cfg, pse::PseNormalisation::Envelope);
+    assert!(close(env, 0.25 * t_end / 2.0, 1e-12), "envelope PSE {env}");
+}

@@ -3,12 +3,15 @@
 //! against DLQR at 1 kHz.
 
 use coreg::control::gains::GainSourceKind;
-use coreg::experiments::chapter4::{table_4_2_flights, table_columns};
+use coreg::experiments::chapter4::{
+    mxp_claim, pse_flight_maxima, table_4_2_flights, table_columns,
+};
+use coreg::experiments::flight::Flight;
 use coreg::experiments::runner::Context;
 use coreg::model::Params;
 use std::path::Path;
 
-fn step_rows() -> (Vec<[f64; 7]>, Vec<bool>) {
+fn step_flights() -> Vec<Flight> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut c = Context::new(
         Params::hummingbird(),
@@ -16,8 +19,13 @@ fn step_rows() -> (Vec<[f64; 7]>, Vec<bool>) {
         &std::env::temp_dir(),
     );
     c.figures = false;
-    let grid = table_4_2_flights(&c, GainSourceKind::Schedule).unwrap();
-    let step = &grid[0];
+    table_4_2_flights(&c, GainSourceKind::Schedule)
+        .unwrap()
+        .swap_remove(0)
+}
+
+fn step_rows() -> (Vec<[f64; 7]>, Vec<bool>) {
+    let step = step_flights();
     (
         step.iter().map(table_columns).collect(),
         step.iter().map(|f| f.record.outcome.completed()).collect(),
@@ -29,7 +37,9 @@ const CR: usize = 4;
 const MXP: usize = 6;
 
 /// Thesis: about 12 % less peak propulsion power (MXP) than DLQR @ 1 kHz.
-/// Measured here (rotor saturation, tuned gains): 12 % less. The claim holds.
+/// Measured here (rotor saturation, tuned gains): 12 % less. The claim holds
+/// as stated, against 1 kHz; against DLQR at the same rate it does not
+/// ([`peak_power_saving_is_a_rate_effect`]).
 #[test]
 fn coregulation_lowers_peak_power_on_a_step() {
     let (rows, ok) = step_rows();
@@ -60,4 +70,53 @@ fn coregulation_state_error_matches_dlqr_on_a_step() {
     let ratio = rows[2][PSE] / rows[0][PSE];
     eprintln!("PSE co-reg @ 30 Hz / DLQR @ 1 kHz = {ratio:.3} (thesis: 1.0000 / 4.1315 = 0.242)");
     assert!((ratio - 1.0).abs() < 0.10, "PSE ratio {ratio}");
+}
+
+/// The same claim under the second reading of `X_p,j,max` (each flight's own
+/// state maxima, eq. 4.3): co-regulation is 5 % below DLQR @ 1 kHz, not the
+/// thesis's 76 %; and DLQR @ 5 Hz is six times co-regulation, where the
+/// thesis has DLQR flat across rates (4.13, 4.05, 4.06). Neither reading
+/// reproduces Table 4.2's PSE column.
+#[test]
+fn coregulation_state_error_under_flight_maxima_normalisation() {
+    let step = step_flights();
+    assert!(step[0].record.outcome.completed() && step[2].record.outcome.completed());
+    let p = coreg::model::Params::hummingbird();
+    let pse: Vec<f64> = step.iter().map(|f| pse_flight_maxima(f, &p)).collect();
+    let ratio = pse[2] / pse[0];
+    let slow = pse[4] / pse[2];
+    eprintln!("flight-maxima PSE: co-reg 30 / DLQR 1 kHz = {ratio:.3} (thesis 0.242); DLQR 5 Hz / co-reg 30 = {slow:.2} (thesis 4.06)");
+    assert!((0.85..1.0).contains(&ratio), "ratio {ratio}");
+    assert!(slow > 4.0, "DLQR @ 5 Hz / co-reg = {slow}");
+    // The two readings are different numbers (the second is not the envelope).
+    assert!((pse[0] - step[0].metrics.pse).abs() > 1e-3 * pse[0]);
+}
+
+/// The MXP claim against DLQR at co-regulation's own average rate (the
+/// last row of the step flights, 30.2 Hz): co-regulation's peak power is
+/// about 34 % ABOVE it. The 12 % saving against 1 kHz is an effect of the
+/// lower rate (a slower DARE gain asks for smaller inputs, Fig. 3.4), not of
+/// co-regulation.
+#[test]
+fn peak_power_saving_is_a_rate_effect() {
+    let step = step_flights();
+    assert!(step.iter().all(|f| f.record.outcome.completed()));
+    let c = mxp_claim(&step).unwrap();
+    eprintln!(
+        "MXP saving: {:.1} % vs 1 kHz, {:.1} % vs DLQR @ {:.2} Hz",
+        100.0 * c.saving_vs_1khz,
+        100.0 * c.saving_vs_equal_rate,
+        c.equal_rate_hz
+    );
+    assert!(
+        (29.0..32.0).contains(&c.equal_rate_hz),
+        "equal rate {}",
+        c.equal_rate_hz
+    );
+    assert!(c.saving_vs_1khz > 0.05);
+    assert!(
+        c.saving_vs_equal_rate < -0.2,
+        "saving vs equal rate {}",
+        c.saving_vs_equal_rate
+    );
 }
