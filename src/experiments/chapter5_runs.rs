@@ -2,8 +2,8 @@
 //! Chapter 5 reproductions as reports with files (see [`super::chapter5`]).
 
 use super::chapter5::{
-    figure_pieces, format_table, table_5_1, table_5_2, trajgen, TrajTime, TrajgenOptions,
-    CH5_MISSIONS, THESIS_DT,
+    build_table, figure_pieces, format_table, power_log_error, trajgen, Ch5Constants, TrajTime,
+    TrajgenOptions, CH5_MISSIONS, THESIS_DT,
 };
 use super::output::write_json;
 use super::plot::{save_paths_3d, Path3, RGBColor};
@@ -12,17 +12,39 @@ use crate::guidance::lspb::SegmentKind;
 use crate::guidance::mission::Mission;
 use serde_json::json;
 
+/// Table 5.1 or 5.2 under our constants and under those the thesis's powers
+/// imply ([`Ch5Constants`]), and which of the two matches the thesis's
+/// powers better ([`power_log_error`]).
 pub fn table(ctx: &Context, pseudo: bool) -> anyhow::Result<Report> {
-    let table = if pseudo {
-        table_5_2(&ctx.params.vehicle, &ctx.missions_dir)?
-    } else {
-        table_5_1(&ctx.params.vehicle, &ctx.missions_dir)?
-    };
+    let v = &ctx.params.vehicle;
+    let ours = build_table(&Ch5Constants::ours(v)?, &ctx.missions_dir, pseudo)?;
+    let implied = build_table(&Ch5Constants::thesis_implied(v)?, &ctx.missions_dir, pseudo)?;
+    let (e_ours, e_implied) = (power_log_error(&ours), power_log_error(&implied));
     let name = if pseudo { "table-5.2" } else { "table-5.1" };
+    let verdict = format!(
+        "{name}: mean |ln(ours / thesis)| of the powers: {e_ours:.3} with our constants (hover {:.1} W, a_max {:.2} g), {e_implied:.3} with the thesis-implied ones (hover {:.1} W, a_max {:.2} g): the thesis's powers {}",
+        ours.hover_power,
+        ours.limits.a_max.x / v.gravity,
+        implied.hover_power,
+        implied.limits.a_max.x / v.gravity,
+        if e_implied < e_ours {
+            "match the thesis-implied constants better: it must have used a hover power near 80 W and blends near 1.2 g, not ours"
+        } else {
+            "match our constants at least as well"
+        }
+    );
     let path = ctx.out_path(&format!("{name}.json"));
-    write_json(&path, &json!({"experiment": name, "table": table}))?;
+    write_json(
+        &path,
+        &json!({"experiment": name, "table": ours, "table_thesis_implied": implied,
+                "power_log_error": {"ours": e_ours, "thesis_implied": e_implied}, "verdict": verdict}),
+    )?;
     Ok(Report {
-        text: format_table(&table),
+        text: format!(
+            "{}\n{}\n{verdict}\n",
+            format_table(&ours),
+            format_table(&implied)
+        ),
         files: vec![path],
     })
 }

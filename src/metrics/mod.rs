@@ -57,7 +57,9 @@ pub struct MetricConfig {
     /// `x_c,max` of the CR metric, Hz (1000 in the thesis, section 4.2.1).
     pub rate_max: f64,
     /// `X_p,j,max` of the PSE metric (eq. 4.3), one per physical state, in the
-    /// state's units. The thesis does not give these values. They only set
+    /// state's units: a design limit, as [`pse`] argues from the thesis's
+    /// notation (the other reading, each flight's own state maxima, is
+    /// [`pse::pse_flight_maxima`]). The thesis does not give these values. They only set
     /// the relative weight of the twelve state errors inside PSE (and its
     /// absolute scale); thesis Table 4.2 normalises PSE by its column
     /// minimum, so the published comparison does not depend on the scale,
@@ -397,7 +399,9 @@ fn over(
     }
 }
 
+pub mod pse;
 pub mod running;
+pub mod trajectory;
 
 #[cfg(test)]
 mod tests;
