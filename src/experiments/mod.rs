@@ -10,6 +10,7 @@ pub mod chapter5_runs;
 pub mod figures;
 pub mod flight;
 pub mod output;
+pub mod pareto;
 pub use crate::plot;
 pub mod runner;
 #[cfg(feature = "telemetry")]
@@ -20,7 +21,7 @@ pub mod tune;
 use runner::{Context, Report};
 
 /// Names accepted by `coreg experiment`.
-pub const EXPERIMENTS: [&str; 17] = [
+pub const EXPERIMENTS: [&str; 18] = [
     "roll",
     "fig-3.3",
     "sweep",
@@ -38,6 +39,7 @@ pub const EXPERIMENTS: [&str; 17] = [
     "fig-5.5",
     "tracking",
     "rate-plan",
+    "pareto",
 ];
 
 /// Run one experiment by name.
@@ -57,6 +59,7 @@ pub fn run(name: &str, ctx: &Context) -> anyhow::Result<Report> {
         "fig-5.2" | "fig-5.3" | "fig-5.4" | "fig-5.5" => chapter5_runs::figure(ctx, name),
         "tracking" => tracking::tracking(ctx),
         "rate-plan" => tracking::rate_plan(ctx),
+        "pareto" => pareto::pareto(ctx),
         other => anyhow::bail!(
             "unknown experiment {other:?}; known: {}",
             EXPERIMENTS.join(", ")
