@@ -211,15 +211,8 @@ impl Dopri5 {
             if h <= (t.abs().max(1.0)) * 1e-14 {
                 return Err(OdeError::StepUnderflow { t, h });
             }
-            let Stages {
-                k3,
-                k4,
-                k5,
-                k6,
-                k7,
-                y_new,
-                err,
-            } = stages(&f, &y, &k1, h, &tol);
+            let st = stages(&f, &y, &k1, h, &tol);
+            let (y_new, err, k7) = (st.y_new, st.err, st.k7);
             self.stats.evaluations += 6;
             if !err.is_finite() {
                 if h < 1e-12 {
@@ -242,7 +235,7 @@ impl Dopri5 {
                         ydiff,
                         bspl,
                         ydiff - k7 * h - bspl,
-                        (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h,
+                        (k1 * D1 + st.k3 * D3 + st.k4 * D4 + st.k5 * D5 + st.k6 * D6 + k7 * D7) * h,
                     ],
                 };
                 on_step(&dense);
