@@ -20,7 +20,9 @@ use std::hint::black_box;
 use std::time::Instant;
 
 /// Time `f` over enough repetitions to take about `budget` seconds; returns
-/// seconds per call (median of 5 batches).
+/// seconds per call (best of 5 batches: on a shared machine the other loads
+/// only ever add time, so the fastest batch is the closest to the code's own
+/// cost, and comparable with the best-of-N flight times beside it).
 fn per_call<F: FnMut()>(mut f: F, budget: f64) -> f64 {
     let t0 = Instant::now();
     f();
@@ -34,8 +36,7 @@ fn per_call<F: FnMut()>(mut f: F, budget: f64) -> f64 {
         }
         batches.push(t.elapsed().as_secs_f64() / reps as f64);
     }
-    batches.sort_by(f64::total_cmp);
-    batches[2]
+    batches.into_iter().fold(f64::INFINITY, f64::min)
 }
 
 /// Run every benchmark; `quick` shortens the timing budgets.
