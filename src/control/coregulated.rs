@@ -94,14 +94,7 @@ impl Controller for CoRegulated {
     }
 
     fn counters(&self) -> ControlCounters {
-        let w = self.gains.work();
-        ControlCounters {
-            evaluations: self.evaluations,
-            dare_solves: w.dare_solves,
-            riccati_steps: w.riccati_steps,
-            schedule_lookups: w.schedule_lookups,
-            discretisations: w.discretisations,
-        }
+        self.gains.work().counters(self.evaluations)
     }
 
     fn label(&self) -> String {

@@ -34,6 +34,20 @@ pub struct GainWork {
     pub discretisations: u64,
 }
 
+impl GainWork {
+    /// A controller's work counters: `evaluations` control-law runs and this
+    /// gain work.
+    pub fn counters(&self, evaluations: u64) -> crate::sim::ControlCounters {
+        crate::sim::ControlCounters {
+            evaluations,
+            dare_solves: self.dare_solves,
+            riccati_steps: self.riccati_steps,
+            schedule_lookups: self.schedule_lookups,
+            discretisations: self.discretisations,
+        }
+    }
+}
+
 /// A gain for any sampling period in the supported range.
 pub trait GainSource {
     /// The state-feedback gain to use for a hold of `period` seconds.

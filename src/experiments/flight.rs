@@ -137,6 +137,19 @@ impl FlightSettings {
     }
 }
 
+impl FlightSettings {
+    /// What the engine needs of these settings.
+    pub fn engine_config(&self) -> EngineConfig {
+        EngineConfig {
+            t_stop: self.duration,
+            sample_dt: self.sample_dt,
+            tolerances: self.tolerances,
+            saturation: self.saturation,
+            ground: self.ground,
+        }
+    }
+}
+
 /// Build the trajectory reference of a flight: the vehicle must start at the
 /// mission's start, and a rate budget plans the rate reference over the
 /// flight's duration with the params' co-regulation limits.
@@ -241,13 +254,7 @@ pub fn fly_observed(
 ) -> Result<Flight, ControlError> {
     let mut controller = settings.controller.build(params)?;
     let mut reference = reference_source(params, mission, settings)?;
-    let config = EngineConfig {
-        t_stop: settings.duration,
-        sample_dt: settings.sample_dt,
-        tolerances: settings.tolerances,
-        saturation: settings.saturation,
-        ground: settings.ground,
-    };
+    let config = settings.engine_config();
     let x0 = PhysState::from_column_slice(&settings.initial_state);
     let mut sw = MonotonicStopwatch::default();
     let mut engine = Engine::new(&params.vehicle, config);

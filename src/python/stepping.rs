@@ -17,7 +17,7 @@ use crate::model::linear::augmented_model;
 use crate::model::rotors::Actuation;
 use crate::model::{Input, PhysState};
 use crate::sim::environment::Environment;
-use crate::sim::{Command, ControlCounters, Controller, EngineConfig, Simulation};
+use crate::sim::{Command, ControlCounters, Controller, Simulation};
 use pyo3::prelude::*;
 
 /// The DLQR at a sampling rate chosen from outside at every instant (the
@@ -53,13 +53,7 @@ impl Controller for CommandedRate {
     }
 
     fn counters(&self) -> ControlCounters {
-        let w = self.gains.work();
-        ControlCounters {
-            evaluations: self.evaluations,
-            schedule_lookups: w.schedule_lookups,
-            dare_solves: w.dare_solves,
-            ..ControlCounters::default()
-        }
+        self.gains.work().counters(self.evaluations)
     }
 
     fn label(&self) -> String {
@@ -163,15 +157,8 @@ impl Stepper {
             }
         };
         let reference = reference_source(&p.inner, &m.inner, &settings).map_err(refused)?;
-        let config = EngineConfig {
-            t_stop: settings.duration,
-            sample_dt: settings.sample_dt,
-            tolerances: settings.tolerances,
-            saturation: settings.saturation,
-            ground: settings.ground,
-        };
         let x0 = PhysState::from_column_slice(&settings.initial_state);
-        let mut sim = Simulation::new(&p.inner.vehicle, config, x0, false);
+        let mut sim = Simulation::new(&p.inner.vehicle, settings.engine_config(), x0, false);
         if let Some(spec) = settings.environment.take() {
             let env = Environment::new(&spec, &p.inner.vehicle, &x0)
                 .map_err(|e| refused(anyhow::anyhow!("environment: {e}")))?;

@@ -134,6 +134,12 @@ fn allowlist() -> BTreeMap<&'static str, Vec<&'static str>> {
             "ext:indicatif",
         ]),
     );
+    // The Python package's native module (feature `python`): a face on the
+    // shell's flights, as the CLI is.
+    rules.insert(
+        "python",
+        shell(&["files", "experiments", "ext:pyo3", "ext:anyhow", "ext:toml"]),
+    );
     rules.insert(
         "cli",
         shell(&[

@@ -137,7 +137,8 @@ def test_a_killed_sweep_resumes_with_nothing_lost_or_twice(tmp_path, sig):
     os.killpg(p.pid, sig) if sig == signal.SIGKILL else p.send_signal(sig)
     p.wait(timeout=120)
     done = sweep.store.done_ids(out)
-    assert 0 < len(done) < 240
+    killed_log = p.stdout.read().decode()
+    assert 0 < len(done) < 240, (p.returncode, len(done), killed_log[-3000:])
     leftovers = [f for f in os.listdir(os.path.join(out, "parts")) if f.endswith(".tmp")]
     # A temporary file of a batch cut short may stay; it is never read.
     assert all(f.startswith(".part-") for f in leftovers)
