@@ -11,6 +11,7 @@ pub mod figures;
 pub mod flight;
 pub mod output;
 pub mod pareto;
+pub mod pse_claim;
 pub use crate::plot;
 pub mod runner;
 #[cfg(feature = "telemetry")]
@@ -21,7 +22,7 @@ pub mod tune;
 use runner::{Context, Report};
 
 /// Names accepted by `coreg experiment`.
-pub const EXPERIMENTS: [&str; 18] = [
+pub const EXPERIMENTS: [&str; 19] = [
     "roll",
     "fig-3.3",
     "sweep",
@@ -40,6 +41,7 @@ pub const EXPERIMENTS: [&str; 18] = [
     "tracking",
     "rate-plan",
     "pareto",
+    "pse-claim",
 ];
 
 /// Run one experiment by name.
@@ -60,6 +62,7 @@ pub fn run(name: &str, ctx: &Context) -> anyhow::Result<Report> {
         "tracking" => tracking::tracking(ctx),
         "rate-plan" => tracking::rate_plan(ctx),
         "pareto" => pareto::pareto(ctx),
+        "pse-claim" => pse_claim::pse_claim(ctx),
         other => anyhow::bail!(
             "unknown experiment {other:?}; known: {}",
             EXPERIMENTS.join(", ")

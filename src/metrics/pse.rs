@@ -47,7 +47,7 @@ pub fn flight_state_maxima(record: &FlightRecord) -> [f64; 12] {
         }
     }
     for m in &mut out {
-        if !(*m > ZERO_EXCURSION) {
+        if m.is_nan() || *m <= ZERO_EXCURSION {
             *m = 1.0;
         }
     }

@@ -120,3 +120,33 @@ fn peak_power_saving_is_a_rate_effect() {
         c.saving_vs_equal_rate
     );
 }
+
+/// `pse-claim`: no combination of gain source (dare, fprb, schedule),
+/// saturation (none, channel, rotor) and PSE normalisation (envelope, flight
+/// maxima) reproduces the thesis's step pattern (every ratio within 25 %).
+/// Measured: the closest is schedule/channel/flight maxima, mean |ln ratio|
+/// 0.60; co-regulation's PSE stays within 6 % of DLQR @ 1 kHz's in every
+/// setting (thesis: 0.24), because its rate stays near 30 Hz where the DARE
+/// gain is close to the 1 kHz one.
+#[test]
+fn no_setting_reproduces_the_thesis_step_pattern() {
+    let c = crate::common::ctx();
+    let pats = coreg::experiments::pse_claim::patterns(&c).unwrap();
+    assert_eq!(pats.len(), 18);
+    assert!(pats.iter().all(|p| !p.reproduces));
+    for p in &pats {
+        assert!(
+            (0.9..1.25).contains(&p.values[2]),
+            "{:?}/{:?}/{}: PSE ratio {}",
+            p.gains,
+            p.saturation,
+            p.pse_normalisation,
+            p.values[2]
+        );
+    }
+    let best = pats
+        .iter()
+        .map(|p| p.log_error)
+        .fold(f64::INFINITY, f64::min);
+    assert!(best > 0.4, "closest setting log error {best}");
+}
