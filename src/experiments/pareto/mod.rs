@@ -656,24 +656,19 @@ pub fn format_study(s: &Study) -> String {
                 cmp_text(&sv.te)
             );
         }
-        let _ = writeln!(
-            t,
-            "  VERDICT {} / {}: at equal CR co-regulation's PSE is {} over all settings; tuned gains: {}, mean {:+.1} %",
-            v.mission,
-            v.disturbance,
-            tally_text(&v.pse_all),
-            tally_text(&v.pse_tuned),
-            v.pse_tuned_mean_percent
-        );
-        let _ = writeln!(
-            t,
-            "  VERDICT {} / {}: at equal CR co-regulation's TE is {} over all settings; tuned gains: {}, mean {:+.1} %",
-            v.mission,
-            v.disturbance,
-            tally_text(&v.te_all),
-            tally_text(&v.te_tuned),
-            v.te_tuned_mean_percent
-        );
+        for (metric, all, tuned, mean) in [
+            ("PSE", &v.pse_all, &v.pse_tuned, v.pse_tuned_mean_percent),
+            ("TE", &v.te_all, &v.te_tuned, v.te_tuned_mean_percent),
+        ] {
+            let _ = writeln!(
+                t,
+                "  VERDICT {} / {}: at equal CR co-regulation's {metric} is {} over all settings; tuned gains: {}, mean {mean:+.1} %",
+                v.mission,
+                v.disturbance,
+                tally_text(all),
+                tally_text(tuned),
+            );
+        }
         let _ = writeln!(
             t,
             "  (co-regulation's average rate stayed within {:.1} % of its reference in every setting)",
