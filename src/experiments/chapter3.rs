@@ -22,11 +22,12 @@ pub const ROLL_RATES: [f64; 5] = [1000.0, 100.0, 10.0, 2.0, 1.0];
 /// Initial roll disturbance, rad (thesis 3.6.1).
 pub const ROLL_PHI0: f64 = 0.2;
 
-/// Horizon of the roll experiment, s. The thesis's Fig. 3.2 shows 10 s, but a
-/// 1 Hz controller has made only ten decisions by then: 40 s (forty periods
-/// at 1 Hz) is long enough to tell a slow recovery from none, and the
-/// settling time is reported on it.
-pub const ROLL_HORIZON: f64 = 40.0;
+/// Horizon of the roll experiment as a multiple of the mission's duration.
+/// The thesis's Fig. 3.2 shows 10 s (our `hover.toml`), but a 1 Hz
+/// controller has made only ten decisions by then: four times that, 40 s
+/// (forty periods at 1 Hz), is long enough to tell a slow recovery from
+/// none, and the settling time is reported on it.
+pub const ROLL_HORIZON_FACTOR: f64 = 4.0;
 /// Rates of Table 3.3, Hz.
 pub const TABLE_3_3_RATES: [f64; 6] = [1000.0, 500.0, 100.0, 50.0, 10.0, 2.0];
 /// Missions of Table 3.3.
@@ -96,7 +97,7 @@ pub fn roll_flights(ctx: &Context) -> anyhow::Result<(Vec<Flight>, Vec<RollRow>)
         .map(|&r| {
             let mut s = ctx.settings(&mission, ControllerSpec::Dlqr { rate_hz: r });
             s.initial_state[3] = ROLL_PHI0;
-            s.duration = ROLL_HORIZON;
+            s.duration = ROLL_HORIZON_FACTOR * mission.duration();
             (mission.clone(), s)
         })
         .collect();
@@ -157,7 +158,7 @@ pub fn roll(ctx: &Context) -> anyhow::Result<Report> {
     let mut text = String::new();
     writeln!(
         text,
-        "roll: rejecting phi0 = {ROLL_PHI0} rad at the origin (thesis 3.6.1, Fig. 3.2) over {ROLL_HORIZON} s, saturation {:?}",
+        "roll: rejecting phi0 = {ROLL_PHI0} rad at the origin (thesis 3.6.1, Fig. 3.2) over {ROLL_HORIZON_FACTOR} x the mission's duration, saturation {:?}",
         ctx.saturation
     )?;
     writeln!(

@@ -20,7 +20,8 @@ leg_time = 0.6
 [[waypoint]]
 position = [0.0, 0.0, 0.0]
 "#;
-const DURATION: f64 = 0.6;
+/// The roll experiment flies its mission's duration times ROLL_HORIZON_FACTOR.
+const DURATION: f64 = 0.6 * coreg::experiments::chapter3::ROLL_HORIZON_FACTOR;
 
 /// Same rule as the telemetry feed (src/telemetry/mod.rs `Decimator`): the
 /// first sample of each `1/rate` bucket of a 1 ms grid up to `t_end`, plus

@@ -4,8 +4,8 @@
 use crate::common::ctx;
 
 use coreg::experiments::chapter3::{
-    roll_flights, sweep_rows, table_3_3_flights, ROLL_HORIZON, ROLL_RATES, TABLE_3_3_MISSIONS,
-    TABLE_3_3_RATES,
+    roll_flights, sweep_rows, table_3_3_flights, ROLL_HORIZON_FACTOR, ROLL_RATES,
+    TABLE_3_3_MISSIONS, TABLE_3_3_RATES,
 };
 
 /// Thesis 3.6.3.1 / Fig. 3.4: the gain falls as the period grows.
@@ -107,7 +107,7 @@ fn roll_disturbance_is_rejected_at_every_rate_on_a_40_s_horizon() {
     let t = slowest.settling_time.unwrap();
     eprintln!("1 Hz roll settling time {t:.3} s (thesis window 10 s)");
     assert!(
-        (10.0..ROLL_HORIZON).contains(&t),
+        (10.0..ROLL_HORIZON_FACTOR * 10.0).contains(&t),
         "1 Hz settles at {t} s: the thesis's 10 s window would not show it"
     );
     assert_eq!(rows.len(), ROLL_RATES.len());
