@@ -3,7 +3,7 @@ command line's numbers), one Ray runtime per test module that asks for it."""
 
 import pytest
 
-from coreg_cli import REPO
+from .coreg_cli import REPO
 
 
 @pytest.fixture(autouse=True)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import coreg
-from coreg_cli import cli_fly
+from .coreg_cli import cli_fly
 
 
 def test_params_and_mission_load():

@@ -14,7 +14,7 @@ pytest.importorskip("ray")
 pytest.importorskip("pyarrow")
 
 import coreg.sweep as sweep  # noqa: E402
-from coreg_cli import REPO, cli_fly, flags  # noqa: E402
+from .coreg_cli import REPO, cli_fly, flags  # noqa: E402
 
 SPEC_200 = """
 [sweep]
