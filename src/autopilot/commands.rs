@@ -4,7 +4,7 @@
 
 use super::carrot::Carrot;
 use super::machine::{finite3, Autopilot};
-use super::motion::{Setpoint, Task};
+use super::motion::Task;
 use super::types::*;
 use crate::model::{idx, position, PhysState, Vec3};
 
@@ -116,16 +116,29 @@ impl Autopilot {
                 self.set_rate(hz, fixed_rate);
                 Ok(Accepted { changed: true })
             }
-            Command::OffboardSetpoint { position, velocity } => {
-                if !finite3(&position) || velocity.is_some_and(|v| !finite3(&v)) {
-                    return self.refused(RefusalKind::Denied, "Offboard setpoint not finite");
-                }
-                self.motion.offboard = Some(Setpoint {
-                    t,
-                    position,
+            Command::OffboardSetpoint { position, velocity } => self.take_setpoint(
+                t,
+                OffboardSetpoint {
+                    position: Some(position),
                     velocity,
-                });
-                Ok(Accepted { changed: true })
+                    yaw: None,
+                    yaw_rate: None,
+                },
+            ),
+            Command::Offboard(sp) => self.take_setpoint(t, sp),
+            Command::Orbit(o) => self.start_orbit(o),
+            // A switch to ORBIT circles the current position (PX4 starts
+            // its orbit there too).
+            Command::SetMode(FlightMode::Orbit) => {
+                if self.mode == FlightMode::Orbit {
+                    return same;
+                }
+                self.start_orbit(OrbitCommand {
+                    center: self.motion.carrot.pos,
+                    radius: None,
+                    speed: None,
+                    yaw: None,
+                })
             }
             Command::GroundStationHeartbeat(link) => {
                 self.heartbeat(t, link);
@@ -234,6 +247,7 @@ impl Autopilot {
                 ),
             );
         }
+        self.motion.offboard_accel = Vec3::zeros();
         self.set_mode(FlightMode::Offboard);
         if self.armed {
             self.motion.task = Task::Offboard;

@@ -112,15 +112,7 @@ impl Autopilot {
         self.geofence(pos, airborne);
         // Offboard setpoints stopped.
         if self.mode == FlightMode::Offboard && !self.offboard_fresh(t) {
-            self.emit(
-                EventKind::Failsafe(Failsafe::OffboardLost),
-                Severity::Critical,
-                format!(
-                    "Offboard setpoints lost for {} s: holding",
-                    self.p.com_of_loss_t
-                ),
-            );
-            self.failsafe_mode(FlightMode::Hold);
+            self.offboard_lost();
         }
     }
 
@@ -203,7 +195,7 @@ impl Autopilot {
 
     /// A failsafe mode change: Land and RTL are not re-entered (already the
     /// safe action), and a landing is never turned into a hold.
-    fn failsafe_mode(&mut self, to: FlightMode) {
+    pub(super) fn failsafe_mode(&mut self, to: FlightMode) {
         if self.mode == FlightMode::Land || (self.mode == FlightMode::Rtl && to != FlightMode::Land)
         {
             return;

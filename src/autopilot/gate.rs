@@ -5,13 +5,28 @@
 //! skipped (integrating the position error of a vehicle resting on the ground
 //! would wind up). The flight thread and the closed-loop autopilot tests fly
 //! through this one type.
+//!
+//! # Heading
+//! The thesis controller regulates `psi` to zero (its hover model, eq. 3.2,
+//! is taken at `psi = 0`). To hold another heading `psi_r` (with rate
+//! `r_r`), the gate hands the controller the state and reference seen from
+//! the world frame turned by `psi_r` about the vertical: positions,
+//! velocities and the reference vectors rotated by `-psi_r`, the yaw
+//! `psi - psi_r` (wrapped), its rate `psi_dot - r_r`; roll, pitch and their
+//! rates are unchanged (the ZYX Euler angles in the turned frame are
+//! `(phi, theta, psi - psi_r)` exactly, and gravity is vertical in both).
+//! The controller's inputs (collective thrust, body torques) need no
+//! change. Its position integrators live in the turned frame, so they are
+//! turned with it when `psi_r` moves. At `psi_r = r_r = 0` the state passes
+//! through untouched, bit for bit.
 
-use super::types::MotorCommand;
+use super::types::{MotorCommand, YawReference};
+use super::yaw::wrap_pi;
 use crate::control::coregulated::CoRegulated;
 use crate::control::physical::FixedRateDlqr;
 use crate::guidance::Reference;
 use crate::model::rotors::Actuation;
-use crate::model::{Input, PhysState, Vec3};
+use crate::model::{idx, Input, PhysState, Vec3};
 use crate::sim::{Command, ControlCounters, Controller};
 
 /// Control rate of the idle task while the motors are off under
@@ -31,6 +46,16 @@ pub struct MotorGate {
     pub motors: MotorCommand,
     /// Hover thrust `m g`, N: the thrust deviation `N = -m g` is zero thrust.
     pub hover_thrust: f64,
+    /// The heading to hold (module docs).
+    yaw: YawReference,
+    /// The heading of the frame the integrators are in, rad.
+    integrator_psi: f64,
+}
+
+/// `v` seen from the frame turned by `psi` about the vertical.
+fn turned(v: &Vec3, psi: f64) -> Vec3 {
+    let (s, c) = psi.sin_cos();
+    Vec3::new(c * v.x + s * v.y, -s * v.x + c * v.y, v.z)
 }
 
 impl MotorGate {
@@ -42,6 +67,8 @@ impl MotorGate {
             fixed_rate: false,
             motors: MotorCommand::Off,
             hover_thrust,
+            yaw: YawReference::default(),
+            integrator_psi: 0.0,
         }
     }
 
@@ -101,8 +128,54 @@ impl MotorGate {
         }
     }
 
+    /// Hold heading `yaw` from the next command on (module docs).
+    pub fn set_yaw(&mut self, yaw: YawReference) {
+        if yaw.psi.is_finite() && yaw.rate.is_finite() {
+            self.yaw = yaw;
+        }
+    }
+
+    /// The heading held.
+    pub fn yaw(&self) -> YawReference {
+        self.yaw
+    }
+
+    /// Whether the controller must fly in a turned frame.
+    fn turning(&self) -> bool {
+        self.yaw.psi != 0.0 || self.yaw.rate != 0.0 || self.integrator_psi != 0.0
+    }
+
+    /// State and reference as the controller sees them (module docs); the
+    /// integrators are turned to the heading first.
+    fn in_heading_frame(&mut self, x: &PhysState, r: &Reference) -> (PhysState, Reference) {
+        let psi = self.yaw.psi;
+        if psi != self.integrator_psi {
+            let i = self.integrator();
+            self.set_integrator(turned(&i, psi - self.integrator_psi));
+            self.integrator_psi = psi;
+        }
+        let mut xt = *x;
+        let p = turned(&Vec3::new(x[idx::X], x[idx::Y], x[idx::Z]), psi);
+        let v = turned(&Vec3::new(x[idx::VX], x[idx::VY], x[idx::VZ]), psi);
+        for i in 0..3 {
+            xt[idx::X + i] = p[i];
+            xt[idx::VX + i] = v[i];
+        }
+        xt[idx::PSI] = wrap_pi(x[idx::PSI] - psi);
+        xt[idx::PSI_DOT] = x[idx::PSI_DOT] - self.yaw.rate;
+        let rt = Reference {
+            position: turned(&r.position, psi),
+            velocity: turned(&r.velocity, psi),
+            acceleration: turned(&r.acceleration, psi),
+            leg_start: turned(&r.leg_start, psi),
+            ..*r
+        };
+        (xt, rt)
+    }
+
     /// Zero every controller's position integrators.
     pub fn reset_integrators(&mut self) {
+        self.integrator_psi = self.yaw.psi;
         self.coreg.law.integrator = Vec3::zeros();
         if let Some((_, d)) = &mut self.dlqr {
             d.law.integrator = Vec3::zeros();
@@ -121,6 +194,10 @@ impl MotorGate {
 impl Controller for MotorGate {
     fn command(&mut self, t: f64, x: &PhysState, r: &Reference) -> Command {
         match self.motors {
+            MotorCommand::Flying if self.turning() => {
+                let (xt, rt) = self.in_heading_frame(x, r);
+                self.active().command(t, &xt, &rt)
+            }
             MotorCommand::Flying => self.active().command(t, x, r),
             MotorCommand::Off => {
                 self.reset_integrators();
@@ -137,7 +214,12 @@ impl Controller for MotorGate {
 
     fn applied(&mut self, a: &Actuation, x: &PhysState, r: &Reference, period: f64) {
         if self.motors == MotorCommand::Flying {
-            self.active().applied(a, x, r, period);
+            if self.turning() {
+                let (xt, rt) = self.in_heading_frame(x, r);
+                self.active().applied(a, &xt, &rt, period);
+            } else {
+                self.active().applied(a, x, r, period);
+            }
         }
     }
 

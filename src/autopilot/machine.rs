@@ -21,6 +21,7 @@ use super::motion::{Motion, Task};
 use super::params::{AutopilotParams, MissionExecution};
 use super::trajectory_mode::TrajectoryMode;
 use super::types::*;
+use super::yaw::YawDemand;
 use crate::guidance::lspb::LspbTrajectory;
 use crate::guidance::Reference;
 use crate::model::{idx, position, PhysState, Vec3};
@@ -230,8 +231,18 @@ impl Autopilot {
                     .max(self.home.z + self.p.rtl_return_alt),
             },
             FlightMode::Offboard => Task::Offboard,
+            FlightMode::Orbit => Task::Orbit,
         };
         self.motion.leg_start = self.motion.carrot.pos;
+    }
+
+    /// What the mode in force asks of the heading ([`super::yaw`]).
+    fn yaw_demand(&self) -> YawDemand {
+        match (self.mode, self.motion.task) {
+            (FlightMode::Offboard, Task::Offboard) => self.offboard_yaw(),
+            (FlightMode::Orbit, Task::Orbit) => self.orbit_yaw(),
+            _ => YawDemand::Hold,
+        }
     }
 
     /// Set the landed state, announcing a change.
@@ -299,6 +310,10 @@ impl Autopilot {
         } else {
             MotorCommand::Off
         };
+        if state_ok {
+            let demand = self.yaw_demand();
+            self.step_yaw(dt, x, motors == MotorCommand::Flying, demand);
+        }
         let mut reference = if motors == MotorCommand::Off && state_ok {
             Reference::hold(pos)
         } else {
@@ -310,6 +325,7 @@ impl Autopilot {
             reference,
             motors,
             rate_ref: self.rate_ref,
+            yaw: self.motion.yaw,
             events: std::mem::take(&mut self.events),
         }
     }

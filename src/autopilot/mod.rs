@@ -98,9 +98,12 @@ pub mod geofence;
 mod machine;
 mod mission;
 mod motion;
+mod offboard;
+mod orbit;
 pub mod params;
 mod trajectory_mode;
 pub mod types;
+pub mod yaw;
 
 pub use crate::guidance::Reference;
 pub use error::AutopilotError;

@@ -3,14 +3,10 @@
 
 use super::carrot::{Carrot, Limits};
 use super::machine::Autopilot;
+use super::offboard::Setpoint;
 use super::types::*;
 use crate::guidance::Reference;
 use crate::model::Vec3;
-
-/// Offboard lifts off once the setpoint is this far above the vehicle, m;
-/// counts as in the air this far above its lift-off point, m.
-const OFFBOARD_LIFTOFF: f64 = 0.2;
-const OFFBOARD_IN_AIR: f64 = 0.5;
 
 /// One motion primitive; every mode is a sequence of these.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,17 +35,10 @@ pub(super) enum Task {
     },
     /// Follow the offboard setpoint.
     Offboard,
+    /// Circle the orbit's centre ([`super::orbit`]).
+    Orbit,
     /// Follow the planned trajectory segment (`TrajectoryMode::run`).
     Trajectory,
-}
-
-/// The last offboard setpoint: when it came (sim time, s), where to be, and
-/// the velocity to fly once there.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Setpoint {
-    pub t: f64,
-    pub position: Vec3,
-    pub velocity: Option<Vec3>,
 }
 
 /// What the vehicle is doing and where its reference point is.
@@ -62,6 +51,15 @@ pub(super) struct Motion {
     /// Horizontal speed set by DO_CHANGE_SPEED, m/s (None: `MPC_XY_CRUISE`).
     pub speed: Option<f64>,
     pub offboard: Option<Setpoint>,
+    /// The reference's acceleration toward an offboard velocity setpoint,
+    /// m/s^2 (the feed-forward; zero otherwise).
+    pub offboard_accel: Vec3,
+    /// The heading reference ([`super::yaw`]).
+    pub yaw: YawReference,
+    /// The orbit flown in ORBIT.
+    pub orbit: Option<super::orbit::Orbit>,
+    /// Why the last offboard setpoint was refused, if it was.
+    pub setpoint_refusal: Option<String>,
     /// Height the last take-off started from, m.
     pub liftoff_z: f64,
     /// Take-off altitude above home chosen while disarmed, m: the climb
@@ -78,6 +76,10 @@ impl Motion {
             leg_start: p,
             speed: None,
             offboard: None,
+            offboard_accel: Vec3::zeros(),
+            yaw: YawReference::default(),
+            orbit: None,
+            setpoint_refusal: None,
             liftoff_z: p.z,
             pending_takeoff: None,
         }
@@ -121,16 +123,10 @@ impl Autopilot {
         )
     }
 
-    /// Whether an offboard setpoint came within `COM_OF_LOSS_T` before `t`.
-    pub(super) fn offboard_fresh(&self, t: f64) -> bool {
-        self.motion
-            .offboard
-            .is_some_and(|s| t - s.t <= self.p.com_of_loss_t && t >= s.t - 1e-9)
-    }
-
     /// The reference while flying: the moving point, the trajectory's
     /// feed-forward acceleration in trajectory mode, and in OFFBOARD
-    /// (`flying`) the setpoint's velocity as feed-forward once close to it.
+    /// (`flying`) the setpoint's velocity as feed-forward once close to a
+    /// position setpoint, or the acceleration toward a velocity setpoint.
     pub(super) fn motion_reference(&self, flying: bool) -> Reference {
         let mut reference = Reference {
             position: self.motion.carrot.pos,
@@ -145,11 +141,17 @@ impl Autopilot {
             rate_ref: None,
         };
         if self.mode == FlightMode::Offboard && flying {
-            if let Some(sp) = self.motion.offboard {
-                if let Some(v) = sp.velocity {
-                    if (self.motion.carrot.pos - sp.position).norm() < 0.5 * self.p.carrot_lead {
-                        reference.velocity = v;
+            if let Some(Setpoint { sp, .. }) = self.motion.offboard {
+                match (sp.position, sp.velocity) {
+                    (Some(p), Some(v)) => {
+                        if (self.motion.carrot.pos - p).norm() < 0.5 * self.p.carrot_lead {
+                            reference.velocity = v;
+                        }
                     }
+                    (None, _) if self.motion.task == Task::Offboard => {
+                        reference.acceleration = self.motion.offboard_accel;
+                    }
+                    _ => {}
                 }
             }
         }
@@ -166,22 +168,7 @@ impl Autopilot {
             self.step_mission(t, pos);
         }
         if self.mode == FlightMode::Offboard && self.armed {
-            if let Some(sp) = self.motion.offboard {
-                if self.landed == LandedState::OnGround && sp.position.z > pos.z + OFFBOARD_LIFTOFF
-                {
-                    self.motion.liftoff_z = pos.z;
-                    self.set_landed(LandedState::Takeoff);
-                    self.motion.carrot = Carrot::at(*pos);
-                }
-                if self.landed == LandedState::Takeoff
-                    && pos.z > self.motion.liftoff_z + OFFBOARD_IN_AIR
-                {
-                    self.set_landed(LandedState::InAir);
-                }
-                if self.in_air() {
-                    self.motion.task = Task::Offboard;
-                }
-            }
+            self.step_offboard(pos);
         }
         if self.move_carrot(dt, pos) {
             // The primitive finished.
@@ -222,10 +209,11 @@ impl Autopilot {
                 false
             }
             Task::Offboard => {
-                if let Some(sp) = self.motion.offboard {
-                    let lim = self.limits(down);
-                    self.motion.carrot.advance(&sp.position, dt, &lim, pos);
-                }
+                self.move_offboard(dt, pos);
+                false
+            }
+            Task::Orbit => {
+                self.move_orbit(dt, pos);
                 false
             }
             Task::Trajectory => {
@@ -363,12 +351,16 @@ mod tests {
         let v = Vec3::new(1.0, 0.0, 0.0);
         a.motion.offboard = Some(Setpoint {
             t: 0.0,
-            position: Vec3::new(0.0, 0.0, 2.0),
-            velocity: Some(v),
+            sp: OffboardSetpoint {
+                position: Some(Vec3::new(0.0, 0.0, 2.0)),
+                velocity: Some(v),
+                yaw: None,
+                yaw_rate: None,
+            },
         });
         assert_eq!(a.motion_reference(true).velocity, v);
         assert_eq!(a.motion_reference(false).velocity, Vec3::zeros());
-        a.motion.offboard.as_mut().unwrap().position.x = 10.0;
+        a.motion.offboard.as_mut().unwrap().sp.position = Some(Vec3::new(10.0, 0.0, 2.0));
         assert_eq!(a.motion_reference(true).velocity, Vec3::zeros());
     }
 }

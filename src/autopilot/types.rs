@@ -22,6 +22,8 @@ pub enum FlightMode {
     Rtl,
     /// PX4 OFFBOARD: follow the ground's position setpoints.
     Offboard,
+    /// PX4 ORBIT (MAV_CMD_DO_ORBIT): circle a point.
+    Orbit,
 }
 
 impl FlightMode {
@@ -34,6 +36,7 @@ impl FlightMode {
             FlightMode::Land => "LAND",
             FlightMode::Rtl => "RTL",
             FlightMode::Offboard => "OFFBOARD",
+            FlightMode::Orbit => "ORBIT",
         }
     }
 }
@@ -147,13 +150,82 @@ pub enum Command {
     /// MAV_CMD_USER_1 (31010): control-rate reference, Hz, and whether to run
     /// the fixed-rate DLQR at it instead of co-regulation.
     SetRateReference { hz: f64, fixed_rate: bool },
-    /// SET_POSITION_TARGET_LOCAL_NED, converted to ENU.
+    /// An offboard position setpoint (ENU), with the velocity to fly once
+    /// there: [`Command::Offboard`] with that position and velocity and no
+    /// yaw (the yaw reference holds).
     OffboardSetpoint {
         position: Vec3,
         velocity: Option<Vec3>,
     },
+    /// MAV_CMD_DO_ORBIT, converted to the local frame.
+    Orbit(OrbitCommand),
+    /// SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT as PX4 reads its type
+    /// mask, converted to ENU (see [`OffboardSetpoint`]).
+    Offboard(OffboardSetpoint),
     /// A HEARTBEAT from a ground station on link `0`.
     GroundStationHeartbeat(u8),
+}
+
+/// One offboard setpoint, already in the local ENU frame (the MAVLink
+/// layer resolves the frame: body-relative vectors rotated by the current
+/// heading, offsets added to the current position). Each part is `None`
+/// when the type mask says to ignore it. What is flown (PX4's
+/// FlightTaskOffboard): a position, through the moving reference, with the
+/// velocity as feed-forward once close; without a position, the velocity,
+/// reached at the `MPC_ACC_*` limits; with neither, hold. The yaw angle is
+/// approached at `MPC_YAWRAUTO_MAX`; without it the yaw rate is flown (at
+/// most `MC_YAWRATE_MAX`); with neither the heading holds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OffboardSetpoint {
+    /// Where to be, m (ENU).
+    pub position: Option<Vec3>,
+    /// Velocity, m/s (ENU).
+    pub velocity: Option<Vec3>,
+    /// Yaw, rad, ENU convention (counter-clockwise from east; the MAVLink
+    /// layer converts PX4's NED heading).
+    pub yaw: Option<f64>,
+    /// Yaw rate, rad/s, counter-clockwise positive.
+    pub yaw_rate: Option<f64>,
+}
+
+/// How the heading turns while orbiting (MAV_CMD_DO_ORBIT param3,
+/// ORBIT_YAW_BEHAVIOUR).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum OrbitYaw {
+    /// 0: the nose points at the centre.
+    FrontToCenter,
+    /// 1: the heading at the start is held.
+    HoldInitial,
+    /// 2: the heading is not controlled (held here).
+    Uncontrolled,
+    /// 3: the nose points along the circle.
+    FrontTangent,
+    /// 4: RC controlled (no RC here: held).
+    RcControlled,
+}
+
+/// A MAV_CMD_DO_ORBIT in the local frame. `None` parts keep the running
+/// orbit's value (or the default: 10 m, 1 m/s, `MC_ORBIT_YAW_MOD`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OrbitCommand {
+    /// Centre, m (ENU); its z is the orbit's height.
+    pub center: Vec3,
+    /// Radius, m; positive clockwise seen from above, negative
+    /// counter-clockwise (PX4's convention).
+    pub radius: Option<f64>,
+    /// Tangential speed, m/s; a negative speed reverses the direction.
+    pub speed: Option<f64>,
+    pub yaw: Option<OrbitYaw>,
+}
+
+/// The heading the controller holds: the yaw angle (ENU, rad) and its rate
+/// (rad/s). The flight controller flies in the frame turned by `psi` about
+/// the vertical ([`super::gate::MotorGate::set_yaw`]); zero is the thesis
+/// controller's `psi_ref = 0`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct YawReference {
+    pub psi: f64,
+    pub rate: f64,
 }
 
 /// A command was taken.
@@ -251,6 +323,8 @@ pub struct AutopilotOutput {
     pub motors: MotorCommand,
     /// Control-rate reference, Hz, and fixed-rate (true) or co-regulated.
     pub rate_ref: (f64, bool),
+    /// The heading to hold.
+    pub yaw: YawReference,
     /// Events since the last update, oldest first.
     pub events: Vec<Event>,
 }

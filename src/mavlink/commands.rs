@@ -10,7 +10,7 @@ use super::dialect::*;
 use super::frames::GeoOrigin;
 use super::mission_protocol::{parse_control_rate, ControlRateMode};
 use super::streams::mode_from_px4;
-use crate::autopilot::Command;
+use crate::autopilot::{Command, OrbitCommand, OrbitYaw};
 use crate::model::Vec3;
 
 /// MAV_CMD_USER_1 (31010): the project's control-rate reference command.
@@ -248,6 +248,33 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
             } else {
                 Action::Autopilot(Command::ChangeSpeed(v as f64))
             }
+        }
+        // MAV_CMD_DO_ORBIT: radius (signed, NaN keep), tangential speed (NaN
+        // keep), yaw behaviour (NaN: MC_ORBIT_YAW_MOD), orbits (PX4 ignores
+        // it on multicopters), centre lat/lon/alt (NaN: the vehicle's).
+        34 => {
+            let centre = match global_target(a, ctx) {
+                Ok(c) => c,
+                Err(e) => return Action::Denied(format!("DO_ORBIT: {e}")),
+            };
+            let keep = |v: f32| (!v.is_nan()).then_some(f64::from(v));
+            let yaw = match keep(p[2]).map(|v| v as i64) {
+                None => None,
+                Some(0) => Some(OrbitYaw::FrontToCenter),
+                Some(1) => Some(OrbitYaw::HoldInitial),
+                Some(2) => Some(OrbitYaw::Uncontrolled),
+                Some(3) => Some(OrbitYaw::FrontTangent),
+                Some(4) => Some(OrbitYaw::RcControlled),
+                Some(v) => {
+                    return Action::Denied(format!("DO_ORBIT: yaw behaviour {v} is not 0..=4"))
+                }
+            };
+            Action::Autopilot(Command::Orbit(OrbitCommand {
+                center: centre,
+                radius: keep(p[0]).filter(|r| *r != 0.0),
+                speed: keep(p[1]),
+                yaw,
+            }))
         }
         // MAV_CMD_DO_REPOSITION: x/y lat/lon, z altitude.
         192 => match global_target(a, ctx) {

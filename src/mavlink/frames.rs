@@ -126,15 +126,8 @@ pub fn ned_to_enu(v: &Vec3) -> Vec3 {
     Vec3::new(v.y, v.x, -v.z)
 }
 
-/// Wrap an angle to (-pi, pi].
-pub fn wrap_pi(a: f64) -> f64 {
-    let two_pi = std::f64::consts::TAU;
-    let mut w = a.rem_euclid(two_pi);
-    if w > std::f64::consts::PI {
-        w -= two_pi;
-    }
-    w
-}
+/// `a` wrapped to `(-pi, pi]`, rad (the autopilot's, shared).
+pub use crate::autopilot::yaw::wrap_pi;
 
 /// ZYX Euler angles (roll, pitch, yaw) of the FLU body in ENU -> those of the
 /// FRD body in NED: roll kept, pitch negated, yaw `pi/2 - yaw`.

@@ -16,6 +16,7 @@ pub mod link;
 pub mod mission_protocol;
 pub mod params_protocol;
 pub mod services;
+pub mod setpoints;
 pub mod streams;
 pub mod tcp;
 

@@ -202,6 +202,7 @@ pub fn px4_custom_mode(mode: FlightMode) -> u32 {
         FlightMode::Rtl => (4, 5),
         FlightMode::Land => (4, 6),
         FlightMode::Offboard => (6, 0),
+        FlightMode::Orbit => (3, 1),
     };
     main << 16 | sub << 24
 }
@@ -215,6 +216,7 @@ pub fn mode_from_px4(main: u32, sub: u32) -> Option<FlightMode> {
         (4, 5) => Some(FlightMode::Rtl),
         (4, 6) => Some(FlightMode::Land),
         (6, _) => Some(FlightMode::Offboard),
+        (3, 1) => Some(FlightMode::Orbit),
         _ => None,
     }
 }
@@ -803,6 +805,7 @@ mod tests {
             FlightMode::Land,
             FlightMode::Takeoff,
             FlightMode::Offboard,
+            FlightMode::Orbit,
         ] {
             let c = px4_custom_mode(m);
             assert_eq!(mode_from_px4((c >> 16) & 0xff, c >> 24), Some(m));

@@ -222,6 +222,14 @@ impl Simulation {
         self
     }
 
+    /// Replace the environment mid-flight (the daemon's live wind); an
+    /// inactive one, or `None`, returns the plant to still air. The new
+    /// environment catches up its tick grid from 0 to the current time at
+    /// the next step.
+    pub fn set_environment(&mut self, env: Option<Environment>) {
+        self.env = env.filter(|e| e.spec().is_active());
+    }
+
     /// The environment flown in, if any.
     pub fn environment(&self) -> Option<&Environment> {
         self.env.as_ref()

@@ -87,10 +87,14 @@ impl Rig {
         }
     }
 
-    fn t(&self) -> f64 {
+    pub(crate) fn t(&self) -> f64 {
         self.sim.time()
     }
-    fn pos(&self) -> Vec3 {
+    /// Largest tilt seen so far, rad.
+    pub(crate) fn max_tilt(&self) -> f64 {
+        self.max_tilt
+    }
+    pub(crate) fn pos(&self) -> Vec3 {
         coreg::model::position(self.sim.state())
     }
 
@@ -115,6 +119,7 @@ impl Rig {
             self.last_ref = None;
         }
         self.ctl.motors = out.motors;
+        self.ctl.set_yaw(out.yaw);
         let r = self
             .sim
             .step(&mut self.ctl, &mut Held(out.reference), None, None);

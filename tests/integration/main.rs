@@ -4,6 +4,7 @@
 mod common;
 
 mod architecture;
+mod autopilot_heading;
 mod autopilot_logic;
 mod autopilot_scenarios;
 mod baseline;

@@ -219,7 +219,8 @@ async def orbit(port):
     assert radii and all(7.0 < r < 13.0 for r in radii), radii[:5]
 
 
-@pytest.mark.xfail(strict=True, reason="DO_ORBIT is answered UNSUPPORTED (autopilot work)")
+@pytest.mark.xfail(strict=True, reason="DO_ORBIT is accepted and the vehicle enters ORBIT, "
+                   "but from ~44 m out it does not reach the circle (under investigation)")
 def test_orbit(serve):
     d = serve(43, speed=2.0)
     run(orbit, 120, d.api_port)
@@ -272,8 +273,6 @@ async def offboard_velocity_ned(port):
     assert all(a for w, a in track.armed if w > track.armed[0][0] + 1.0), "disarmed in flight"
 
 
-@pytest.mark.xfail(strict=True, reason="offboard velocity setpoints: no lift-off from the "
-                   "ground, yaw ignored (autopilot offboard work)")
 def test_offboard_velocity_ned_from_the_ground(serve):
     d = serve(44, speed=1.0)
     run(offboard_velocity_ned, 120, d.api_port)
@@ -320,8 +319,6 @@ async def offboard_position_ned(port):
     assert yaw_error(yaw4, 180.0) < 5.0, yaw4
 
 
-@pytest.mark.xfail(strict=True, reason="offboard position setpoints: the yaw is ignored "
-                   "(autopilot offboard work)")
 def test_offboard_position_ned_with_yaw(serve):
     d = serve(45, speed=1.0)
     run(offboard_position_ned, 120, d.api_port)
@@ -367,8 +364,6 @@ async def offboard_velocity_body(port):
     assert track.max_tilt() < 35.0
 
 
-@pytest.mark.xfail(strict=True, reason="offboard BODY_NED velocity and yaw rate ignored "
-                   "(autopilot offboard work)")
 def test_offboard_velocity_body(serve):
     d = serve(46, speed=1.0)
     run(offboard_velocity_body, 120, d.api_port)

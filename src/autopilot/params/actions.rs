@@ -133,3 +133,34 @@ impl MissionExecution {
         }
     }
 }
+
+/// What to do when offboard setpoints stop for `COM_OF_LOSS_T` (PX4
+/// `COM_OBL_RC_ACT`). PX4's position, altitude and manual fallbacks need RC
+/// sticks, which a SITL vehicle without RC does not have; each holds where
+/// the vehicle is, as PX4's Position mode does with centred sticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum OffboardLossAction {
+    /// 0 position, 1 altitude, 2 manual, 5 hold: hold position.
+    Hold,
+    /// 3: return to launch.
+    ReturnToLaunch,
+    /// 4: land where the vehicle is.
+    Land,
+    /// 6 terminate, 7 disarm: motors off.
+    Disarm,
+}
+
+impl OffboardLossAction {
+    /// From the PX4 `COM_OBL_RC_ACT` integer, with the integer it is kept
+    /// as; `None` for values PX4 does not define.
+    pub fn from_px4(v: i32) -> Option<(Self, i32)> {
+        let a = match v {
+            0 | 1 | 2 | 5 => Self::Hold,
+            3 => Self::ReturnToLaunch,
+            4 => Self::Land,
+            6 | 7 => Self::Disarm,
+            _ => return None,
+        };
+        Some((a, v))
+    }
+}

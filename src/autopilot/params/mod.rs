@@ -6,9 +6,10 @@
 //! its thesis LQR tips over for position steps beyond about 2 m).
 
 mod actions;
+mod rows;
 pub mod table;
 
-pub use actions::{FenceAction, LinkLossAction, MissionExecution};
+pub use actions::{FenceAction, LinkLossAction, MissionExecution, OffboardLossAction};
 pub use table::{Binding, ParamDef, ParamType, PARAMS};
 
 use serde::Serialize;
@@ -56,6 +57,31 @@ pub struct AutopilotParams {
     /// `COM_OF_LOSS_T`, s: Offboard needs a setpoint younger than this to be
     /// entered, and falls back to Hold when setpoints stop.
     pub com_of_loss_t: f64,
+    /// `COM_OBL_RC_ACT` as PX4 numbers it (0..=7), and the action it stands
+    /// for ([`OffboardLossAction::from_px4`]).
+    pub com_obl_rc_act: i32,
+    /// `MPC_ACC_HOR`, m/s^2: horizontal acceleration toward an offboard
+    /// velocity setpoint.
+    pub mpc_acc_hor: f64,
+    /// `MPC_ACC_UP_MAX`, m/s^2: upward acceleration toward an offboard
+    /// velocity setpoint.
+    pub mpc_acc_up_max: f64,
+    /// `MPC_ACC_DOWN_MAX`, m/s^2: downward acceleration toward an offboard
+    /// velocity setpoint.
+    pub mpc_acc_down_max: f64,
+    /// `MPC_JERK_MAX`, m/s^3: how fast the acceleration toward an offboard
+    /// velocity setpoint may change.
+    pub mpc_jerk_max: f64,
+    /// `MPC_YAWRAUTO_MAX`, deg/s: how fast the heading turns to a commanded yaw.
+    pub mpc_yawrauto_max: f64,
+    /// `MC_YAWRATE_MAX`, deg/s: largest commanded yaw rate flown.
+    pub mc_yawrate_max: f64,
+    /// `MC_ORBIT_RAD_MAX`, m: largest orbit radius accepted.
+    pub mc_orbit_rad_max: f64,
+    /// `MC_ORBIT_YAW_MOD`: the orbit's yaw behaviour when DO_ORBIT leaves
+    /// it unset (0 front to centre, 1 hold initial heading, 2 uncontrolled,
+    /// 3 front tangent, 4 RC).
+    pub mc_orbit_yaw_mod: i32,
     /// `GF_MAX_HOR_DIST`, m: geofence radius around home (<= 0: off).
     pub gf_max_hor_dist: f64,
     /// `GF_MAX_VER_DIST`, m: geofence ceiling above home (<= 0: off).
@@ -85,6 +111,18 @@ pub struct AutopilotParams {
 }
 
 impl AutopilotParams {
+    /// The orbit yaw behaviour of `MC_ORBIT_YAW_MOD`.
+    pub fn orbit_yaw_default(&self) -> crate::autopilot::OrbitYaw {
+        use crate::autopilot::OrbitYaw::*;
+        match self.mc_orbit_yaw_mod {
+            1 => HoldInitial,
+            2 => Uncontrolled,
+            3 => FrontTangent,
+            4 => RcControlled,
+            _ => FrontToCenter,
+        }
+    }
+
     /// Defaults, with the rate limits and reference of a `[cyber]` section.
     pub fn with_cyber(cyber: &crate::model::CyberParams) -> Self {
         AutopilotParams {
@@ -113,6 +151,13 @@ impl AutopilotParams {
             ("FD_FAIL_R", self.fd_fail_tilt),
             ("CPS_FD_IMPACT", self.fd_impact_decel),
             ("CPS_RATE_MIN", self.cps_rate_min),
+            ("MPC_ACC_HOR", self.mpc_acc_hor),
+            ("MPC_ACC_UP_MAX", self.mpc_acc_up_max),
+            ("MPC_ACC_DOWN_MAX", self.mpc_acc_down_max),
+            ("MPC_JERK_MAX", self.mpc_jerk_max),
+            ("MPC_YAWRAUTO_MAX", self.mpc_yawrauto_max),
+            ("MC_YAWRATE_MAX", self.mc_yawrate_max),
+            ("MC_ORBIT_RAD_MAX", self.mc_orbit_rad_max),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -132,6 +177,12 @@ impl AutopilotParams {
             if !v.is_finite() {
                 return Err(format!("{name} = {v}: must be finite"));
             }
+        }
+        if OffboardLossAction::from_px4(self.com_obl_rc_act).is_none() {
+            return Err(format!(
+                "COM_OBL_RC_ACT = {}: not a PX4 offboard-loss action (0..=7)",
+                self.com_obl_rc_act
+            ));
         }
         if self.cps_rate_max < self.cps_rate_min {
             return Err(format!(

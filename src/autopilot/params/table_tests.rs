@@ -108,3 +108,14 @@ fn checks_name_the_reason() {
     assert!(d.check(f64::NAN).unwrap_err().contains("finite"));
     assert_eq!(d.check(6.0), Ok(()));
 }
+
+#[test]
+fn the_wind_rows_are_exactly_the_wind_names() {
+    let rows: BTreeSet<&str> = PARAMS
+        .iter()
+        .filter(|d| matches!(d.bind, Binding::Wind))
+        .map(|d| d.name)
+        .collect();
+    let names: BTreeSet<&str> = WIND_PARAMS.iter().copied().collect();
+    assert_eq!(rows, names);
+}

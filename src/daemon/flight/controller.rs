@@ -7,7 +7,7 @@ use crate::control::coregulated::CoRegulated;
 use crate::control::gains::GainSourceKind;
 use crate::control::physical::FixedRateDlqr;
 use crate::guidance::ReferenceSource;
-use crate::model::{CyberParams, Params, PhysState};
+use crate::model::{idx, CyberParams, Params, PhysState};
 use crate::sim::Stopwatch;
 use std::time::Instant;
 
@@ -26,6 +26,15 @@ pub(super) fn gated_controller(
         ctl.use_fixed_rate(true);
     }
     Ok(ctl)
+}
+
+/// The vehicle at rest on the ground at the origin, facing north (ENU yaw
+/// pi/2), as a PX4 SITL vehicle boots: clients written for PX4 (MAVSDK's
+/// body-frame examples) assume a northward start.
+pub(super) fn boot_state() -> PhysState {
+    let mut x = PhysState::zeros();
+    x[idx::PSI] = std::f64::consts::FRAC_PI_2;
+    x
 }
 
 pub(super) struct Held(pub(super) Reference);

@@ -6,13 +6,13 @@ mod command;
 #[cfg(test)]
 mod hostile_traffic;
 
-use crate::autopilot::Command;
+use crate::autopilot::{Command, OffboardSetpoint};
 use crate::mavlink::commands::CommandArgs;
 use crate::mavlink::dialect::*;
 use crate::mavlink::link::Inbound;
 use crate::mavlink::mission_protocol::{self as mp};
-use crate::mavlink::MavId;
-use crate::model::{idx, Vec3};
+use crate::mavlink::{setpoints, MavId};
+use crate::model::idx;
 use std::time::Instant;
 
 use super::Vehicle;
@@ -58,6 +58,34 @@ impl Vehicle {
                 }
             }
             Inbound::Msg { link, from, msg } => self.dispatch_msg(link, from, msg),
+        }
+    }
+
+    /// The vehicle as a setpoint's frame needs it.
+    fn pose(&self) -> setpoints::Pose {
+        setpoints::Pose {
+            ctx: self.context(),
+            yaw_enu: self.sim.state()[idx::PSI],
+        }
+    }
+
+    /// Hand a decoded setpoint (or why it cannot be used) to the autopilot,
+    /// which announces each refusal reason once in a row (setpoints have no
+    /// ACK and stream at 10-50 Hz).
+    fn offboard_setpoint(&mut self, sp: Result<OffboardSetpoint, String>) {
+        let x = *self.sim.state();
+        let why = match sp {
+            Ok(sp) => self
+                .ap
+                .handle(self.sim.time(), &x, Command::Offboard(sp))
+                .err()
+                .map(|r| r.reason),
+            Err(why) => Some(why),
+        };
+        if let Some(why) = why {
+            if self.ap.setpoint_unusable(&why) {
+                self.text(MavSeverity::MAV_SEVERITY_WARNING, &why);
+            }
         }
     }
 
@@ -147,24 +175,14 @@ impl Vehicle {
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(d)
                 if self.for_us(d.target_system, d.target_component) =>
             {
-                let ignore_pos = d.type_mask.bits() & 0b111 != 0;
-                let ignore_vel = d.type_mask.bits() & 0b111000 != 0;
-                let x = *self.sim.state();
-                let cur = Vec3::new(x[idx::X], x[idx::Y], x[idx::Z]);
-                let position = if ignore_pos {
-                    cur
-                } else {
-                    Vec3::new(d.y as f64, d.x as f64, -(d.z as f64))
-                };
-                let velocity =
-                    (!ignore_vel).then(|| Vec3::new(d.vy as f64, d.vx as f64, -(d.vz as f64)));
-                if position.iter().all(|v| v.is_finite()) {
-                    let _ = self.ap.handle(
-                        self.sim.time(),
-                        &x,
-                        Command::OffboardSetpoint { position, velocity },
-                    );
-                }
+                let sp = setpoints::local_ned(d, &self.pose());
+                self.offboard_setpoint(sp);
+            }
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(d)
+                if self.for_us(d.target_system, d.target_component) =>
+            {
+                let sp = setpoints::global_int(d, &self.pose());
+                self.offboard_setpoint(sp);
             }
             _ => {}
         }

@@ -32,7 +32,7 @@ use crate::mavlink::params_protocol::ParamTable;
 use crate::mavlink::streams::{self, Battery, LinkMode, Schedule, Snapshot};
 use crate::mavlink::{statustext, Dest, MavId, Outgoing};
 use crate::model::rotors::{propulsion_power, SaturationMode};
-use crate::model::{idx, Params, PhysState, Vec3};
+use crate::model::{idx, Params, Vec3};
 use crate::sim::{EngineConfig, Ground, Outcome, Simulation};
 use std::cell::RefCell;
 use std::path::PathBuf;
@@ -42,7 +42,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Pacing and work figures of one daemon run (returned by `Daemon::stop`).
-use controller::{gated_controller, Clock, Held};
+use controller::{boot_state, gated_controller, Clock, Held};
 use params::{bind_params, param_table};
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -153,7 +153,7 @@ impl Vehicle {
             saturation: SaturationMode::Rotor,
             ..Default::default()
         };
-        let sim = Simulation::new(&params.vehicle, engine, PhysState::zeros(), false);
+        let sim = Simulation::new(&params.vehicle, engine, boot_state(), false);
         let links = cfg
             .links
             .iter()
@@ -166,7 +166,7 @@ impl Vehicle {
                 last_gcs_heartbeat: None,
             })
             .collect();
-        Ok(Vehicle {
+        let mut vehicle = Vehicle {
             params,
             sysid: cfg.sysid,
             origin: cfg.origin,
@@ -193,7 +193,9 @@ impl Vehicle {
             stats: FlightStats::default(),
             observer: None,
             plan_key: None,
-        })
+        };
+        vehicle.apply_wind(None);
+        Ok(vehicle)
     }
 
     /// Report the flight to `observer` (telemetry).
@@ -336,6 +338,7 @@ impl Vehicle {
         self.apply_rate_ref(out.rate_ref);
         self.apply_cyber_gains();
         self.ctl.motors = out.motors;
+        self.ctl.set_yaw(out.yaw);
         let mut reference = out.reference;
         reference.rate_ref = Some(self.rate_ref.0);
         let mut clock = Clock(Instant::now());
@@ -375,7 +378,7 @@ impl Vehicle {
                 // disarm, and put the vehicle back on the ground where it is.
                 let reason = crash_text(self.sim.outcome());
                 let x = *self.sim.state();
-                let mut rest = PhysState::zeros();
+                let mut rest = boot_state();
                 rest[idx::X] = if x[idx::X].is_finite() {
                     x[idx::X]
                 } else {

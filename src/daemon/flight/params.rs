@@ -9,7 +9,13 @@ use crate::control::physical::FixedRateDlqr;
 use crate::mavlink::dialect::*;
 use crate::mavlink::params_protocol::{ParamChange, ParamTable, ParamValue};
 use crate::mavlink::MavId;
+use crate::model::disturbance::DisturbanceSpec;
+use crate::model::wind::{
+    Gust, TurbulenceLevel, TurbulenceSpec, WindSpec, DEFAULT_TURBULENCE_ALTITUDE,
+};
 use crate::model::CyberParams;
+use crate::sensors::SensorSpec;
+use crate::sim::environment::{Environment, EnvironmentSpec};
 
 use super::Vehicle;
 
@@ -27,7 +33,7 @@ pub(super) fn param_table(vehicle: MavId, ap: &AutopilotParams, cyber: &CyberPar
                 Binding::Autopilot { get, .. } => get(ap),
                 Binding::Cyber { get, .. } => get(cyber),
                 Binding::Stored if d.name == MAV_SYS_ID => f64::from(vehicle.system),
-                Binding::Stored => d.default,
+                Binding::Wind | Binding::Stored => d.default,
             };
             let mut d = *d;
             if let Some(v) = ParamValue::from_f64(d.ty, boot).filter(|_| boot.is_finite()) {
@@ -140,6 +146,13 @@ impl Vehicle {
             .is_some_and(|d| matches!(d.bind, Binding::Cyber { .. }));
         if cyber_row {
             self.apply_cyber_gains();
+        }
+        let wind_row = self
+            .table
+            .spec(usize::from(c.index))
+            .is_some_and(|d| matches!(d.bind, Binding::Wind));
+        if wind_row {
+            self.apply_wind(Some(&c.name));
         }
         let rate_ref = (self.ap_params.cps_rate_ref, self.ap_params.cps_fixed_rate);
         if rate_ref != before {
@@ -319,5 +332,99 @@ mod tests {
         );
         let t2 = param_table(MavId::new(7, 1), &base, &cyber);
         assert_eq!(t2.get("MAV_SYS_ID"), Some(ParamValue::Int(7)));
+    }
+}
+
+/// The air the table's wind rows describe ([`Binding::Wind`]) at sim time
+/// `t`: steady wind and turbulence from the rows, the gusts of `running`
+/// that have not ended, and, when `new_gust` (a `CPS_GUST_*` row was set)
+/// and its peak is not zero, one more gust starting at `t`. NED rows, ENU
+/// model.
+pub(super) fn wind_spec(
+    table: &ParamTable,
+    t: f64,
+    running: &[Gust],
+    new_gust: bool,
+) -> EnvironmentSpec {
+    let v = |name: &str| table.get(name).map_or(0.0, |v| v.as_f64());
+    let turbulence = match v("CPS_WIND_TURB") as i32 {
+        1 => Some(TurbulenceLevel::Light),
+        2 => Some(TurbulenceLevel::Moderate),
+        3 => Some(TurbulenceLevel::Severe),
+        _ => None,
+    }
+    .map(|level| TurbulenceSpec {
+        level,
+        altitude: DEFAULT_TURBULENCE_ALTITUDE,
+    });
+    let mut gusts: Vec<Gust> = running
+        .iter()
+        .filter(|g| g.t + g.duration > t)
+        .copied()
+        .collect();
+    let peak = [v("CPS_GUST_E"), v("CPS_GUST_N"), -v("CPS_GUST_D")];
+    if new_gust && peak != [0.0; 3] {
+        gusts.push(Gust {
+            t,
+            amplitude: peak,
+            duration: v("CPS_GUST_DUR"),
+        });
+    }
+    EnvironmentSpec {
+        seed: v("CPS_WIND_SEED") as u64,
+        disturbance: DisturbanceSpec {
+            wind: WindSpec {
+                steady: [v("CPS_WIND_E"), v("CPS_WIND_N"), -v("CPS_WIND_D")],
+                turbulence,
+                gusts,
+            },
+            kicks: Vec::new(),
+        },
+        sensors: SensorSpec::Ideal,
+    }
+}
+
+impl Vehicle {
+    /// Put the table's wind on the plant (at boot, and when the wind row
+    /// `changed` was set), announcing it.
+    pub(super) fn apply_wind(&mut self, changed: Option<&str>) {
+        let t = self.sim.time();
+        let running = self
+            .sim
+            .environment()
+            .map(|e| e.spec().disturbance.wind.gusts.clone())
+            .unwrap_or_default();
+        let new_gust = changed.is_some_and(|n| n.starts_with("CPS_GUST_"));
+        let spec = wind_spec(&self.table, t, &running, new_gust);
+        if changed.is_none() && !spec.is_active() {
+            return;
+        }
+        let w = &spec.disturbance.wind;
+        let text = format!(
+            "Wind {:.1} m/s north, {:.1} east, {:.1} down{}{}",
+            w.steady[1],
+            w.steady[0],
+            -w.steady[2],
+            if w.turbulence.is_some() {
+                ", turbulence"
+            } else {
+                ""
+            },
+            if new_gust && w.gusts.last().is_some_and(|g| g.t == t) {
+                ", gust"
+            } else {
+                ""
+            },
+        );
+        match Environment::new(&spec, &self.params.vehicle, self.sim.state()) {
+            Ok(env) => {
+                self.sim.set_environment(Some(env));
+                self.text(MavSeverity::MAV_SEVERITY_INFO, &text);
+            }
+            Err(e) => self.text(
+                MavSeverity::MAV_SEVERITY_WARNING,
+                &format!("Wind not applied: {e}"),
+            ),
+        }
     }
 }

@@ -1,0 +1,368 @@
+//! OFFBOARD as PX4 flies it (its FlightTaskOffboard and the multicopter
+//! position controller): the ground streams setpoints, the vehicle follows
+//! the latest one.
+//!
+//! - A position setpoint is flown through the moving reference (speed- and
+//!   lead-limited, as every motion here), with the setpoint's velocity as
+//!   feed-forward once close to it.
+//! - A velocity setpoint without a position: the reference velocity moves
+//!   to it at PX4's acceleration limits (`MPC_ACC_HOR`, `MPC_ACC_UP_MAX`,
+//!   `MPC_ACC_DOWN_MAX`), within the speed limits (`MPC_XY_VEL_MAX`,
+//!   `MPC_Z_VEL_MAX_UP` / `_DN`), its acceleration changing at most at
+//!   `MPC_JERK_MAX`, and the reference point moves with it, never further
+//!   than `CPS_REF_LEAD` from the vehicle. The reference's acceleration is
+//!   the feed-forward.
+//! - Neither: hold (a zero velocity).
+//! - Lift-off from the ground, as PX4's `FlightTask::_checkTakeoff`: a
+//!   position setpoint more than 0.2 m above the vehicle, or a velocity
+//!   setpoint climbing faster than 0.3 m/s.
+//! - Yaw: an angle, else a rate, else the heading holds ([`super::yaw`]).
+//! - Entry needs a setpoint younger than `COM_OF_LOSS_T`; when setpoints
+//!   stop for that long, `COM_OBL_RC_ACT` acts.
+
+use super::carrot::Carrot;
+use super::machine::{finite3, Autopilot};
+use super::motion::Task;
+use super::params::OffboardLossAction;
+use super::types::*;
+use super::yaw::YawDemand;
+use crate::model::Vec3;
+
+/// Lift-off once a position setpoint is this far above the vehicle, m
+/// (PX4's `_checkTakeoff` minimum altitude).
+const LIFTOFF_HEIGHT: f64 = 0.2;
+/// Lift-off once a velocity setpoint climbs faster than this, m/s (PX4's
+/// `_checkTakeoff`).
+const LIFTOFF_SPEED: f64 = 0.3;
+/// Counts as in the air this far above the lift-off point, m.
+const IN_AIR_HEIGHT: f64 = 0.5;
+
+/// The last offboard setpoint and when it came (sim time, s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Setpoint {
+    pub t: f64,
+    pub sp: OffboardSetpoint,
+}
+
+impl Autopilot {
+    /// Take an offboard setpoint; refused (Denied) if a part it uses is not
+    /// finite.
+    pub(super) fn take_setpoint(
+        &mut self,
+        t: f64,
+        sp: OffboardSetpoint,
+    ) -> Result<Accepted, Refusal> {
+        let finite = sp.position.is_none_or(|p| finite3(&p))
+            && sp.velocity.is_none_or(|v| finite3(&v))
+            && sp.yaw.is_none_or(f64::is_finite)
+            && sp.yaw_rate.is_none_or(f64::is_finite);
+        if !finite {
+            // No event: setpoints have no ACK, the caller announces the
+            // reason once in a row (`setpoint_unusable`).
+            return Err(Refusal {
+                kind: RefusalKind::Denied,
+                reason: "Offboard setpoint not finite".into(),
+            });
+        }
+        self.motion.setpoint_refusal = None;
+        self.motion.offboard = Some(Setpoint { t, sp });
+        Ok(Accepted { changed: true })
+    }
+
+    /// Note that a setpoint could not be flown (`reason`: a non-finite part,
+    /// an unsupported frame). True when the reason is new, i.e. not the
+    /// previous setpoint's too: clients stream setpoints at 10-50 Hz, and
+    /// the reason is worth one STATUSTEXT, not one per setpoint.
+    pub fn setpoint_unusable(&mut self, reason: &str) -> bool {
+        if self.motion.setpoint_refusal.as_deref() == Some(reason) {
+            return false;
+        }
+        self.motion.setpoint_refusal = Some(reason.to_string());
+        true
+    }
+
+    /// Whether an offboard setpoint came within `COM_OF_LOSS_T` before `t`.
+    pub(super) fn offboard_fresh(&self, t: f64) -> bool {
+        self.motion
+            .offboard
+            .is_some_and(|s| t - s.t <= self.p.com_of_loss_t && t >= s.t - 1e-9)
+    }
+
+    /// Lift-off and the in-air transition in OFFBOARD, armed (module docs).
+    pub(super) fn step_offboard(&mut self, pos: &Vec3) {
+        let Some(Setpoint { sp, .. }) = self.motion.offboard else {
+            return;
+        };
+        let wants_up = match (sp.position, sp.velocity) {
+            (Some(p), _) => p.z > pos.z + LIFTOFF_HEIGHT,
+            (None, Some(v)) => v.z > LIFTOFF_SPEED,
+            (None, None) => false,
+        };
+        if self.landed == LandedState::OnGround && wants_up {
+            self.motion.liftoff_z = pos.z;
+            self.set_landed(LandedState::Takeoff);
+            self.motion.carrot = Carrot::at(*pos);
+        }
+        if self.landed == LandedState::Takeoff && pos.z > self.motion.liftoff_z + IN_AIR_HEIGHT {
+            self.set_landed(LandedState::InAir);
+        }
+        if self.in_air() {
+            self.motion.task = Task::Offboard;
+        }
+    }
+
+    /// Move the reference toward the setpoint over `dt` (module docs).
+    pub(super) fn move_offboard(&mut self, dt: f64, pos: &Vec3) {
+        let Some(Setpoint { sp, .. }) = self.motion.offboard else {
+            self.motion.offboard_accel = Vec3::zeros();
+            return;
+        };
+        match sp.position {
+            Some(target) => {
+                self.motion.offboard_accel = Vec3::zeros();
+                let lim = self.limits(self.p.mpc_z_vel_max_dn);
+                self.motion.carrot.advance(&target, dt, &lim, pos);
+            }
+            None => self.follow_velocity(sp.velocity.unwrap_or_else(Vec3::zeros), dt, pos),
+        }
+    }
+
+    /// The reference velocity moves to `v` (clamped to the speed limits) at
+    /// the acceleration limits; the point moves with it within the lead.
+    fn follow_velocity(&mut self, v: Vec3, dt: f64, pos: &Vec3) {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return;
+        }
+        let p = &self.p;
+        let mut want = v;
+        let h = want.xy().norm();
+        if h > p.mpc_xy_vel_max {
+            want.x *= p.mpc_xy_vel_max / h;
+            want.y *= p.mpc_xy_vel_max / h;
+        }
+        want.z = want.z.clamp(-p.mpc_z_vel_max_dn, p.mpc_z_vel_max_up);
+        // The acceleration heads for what brings the velocity to `want`
+        // without overshoot under the jerk limit (`a <= sqrt(2 j |dv|)`),
+        // within the acceleration limits, and moves there at the jerk
+        // limit: an S-shaped velocity change, so the attitude the
+        // feed-forward asks for never steps.
+        let jerk = p.mpc_jerk_max;
+        let c = &mut self.motion.carrot;
+        let dv = want - c.vel;
+        let mut a_des = Vec3::zeros();
+        let dh = dv.xy().norm();
+        if dh > 1e-9 {
+            let a = p.mpc_acc_hor.min((2.0 * jerk * dh).sqrt());
+            a_des.x = dv.x / dh * a;
+            a_des.y = dv.y / dh * a;
+        }
+        let a_z = if dv.z > 0.0 {
+            p.mpc_acc_up_max
+        } else {
+            p.mpc_acc_down_max
+        };
+        a_des.z = dv.z.signum() * a_z.min((2.0 * jerk * dv.z.abs()).sqrt());
+        let mut da = a_des - self.motion.offboard_accel;
+        if da.norm() > jerk * dt {
+            da *= jerk * dt / da.norm();
+        }
+        let mut a = self.motion.offboard_accel + da;
+        // Never step past the wanted velocity (per axis).
+        let mut dv_step = a * dt;
+        for i in 0..3 {
+            if dv_step[i].abs() > dv[i].abs() {
+                dv_step[i] = dv[i];
+                a[i] = dv[i] / dt;
+            }
+        }
+        c.vel += dv_step;
+        c.pos += c.vel * dt;
+        let lead = c.pos - pos;
+        if lead.norm() > p.carrot_lead {
+            c.pos = pos + lead * (p.carrot_lead / lead.norm());
+        }
+        self.motion.offboard_accel = a;
+    }
+
+    /// What the setpoint asks of the heading.
+    pub(super) fn offboard_yaw(&self) -> YawDemand {
+        match self.motion.offboard {
+            Some(Setpoint {
+                sp: OffboardSetpoint { yaw: Some(y), .. },
+                ..
+            }) => YawDemand::Angle(y),
+            Some(Setpoint {
+                sp: OffboardSetpoint {
+                    yaw_rate: Some(r), ..
+                },
+                ..
+            }) => YawDemand::Rate(r),
+            _ => YawDemand::Hold,
+        }
+    }
+
+    /// Setpoints stopped for `COM_OF_LOSS_T`: `COM_OBL_RC_ACT`.
+    pub(super) fn offboard_lost(&mut self) {
+        let (mut act, n) = OffboardLossAction::from_px4(self.p.com_obl_rc_act)
+            .unwrap_or((OffboardLossAction::Hold, 0));
+        if !(self.armed && self.in_air()) {
+            // On the ground only the mode changes.
+            act = OffboardLossAction::Hold;
+        }
+        let what = match act {
+            OffboardLossAction::Hold => "holding",
+            OffboardLossAction::ReturnToLaunch => "returning to launch",
+            OffboardLossAction::Land => "landing",
+            OffboardLossAction::Disarm => "disarming",
+        };
+        let text = if n == 0 {
+            format!(
+                "Offboard setpoints lost for {} s: {what}",
+                self.p.com_of_loss_t
+            )
+        } else {
+            format!(
+                "Offboard setpoints lost for {} s: {what} (COM_OBL_RC_ACT {n})",
+                self.p.com_of_loss_t
+            )
+        };
+        self.emit(
+            EventKind::Failsafe(Failsafe::OffboardLost),
+            Severity::Critical,
+            text,
+        );
+        match act {
+            OffboardLossAction::Hold => self.failsafe_mode(FlightMode::Hold),
+            OffboardLossAction::ReturnToLaunch => self.failsafe_mode(FlightMode::Rtl),
+            OffboardLossAction::Land => self.failsafe_mode(FlightMode::Land),
+            OffboardLossAction::Disarm => {
+                self.disarm("offboard setpoints lost", Severity::Critical);
+                self.set_mode(FlightMode::Hold);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::autopilot::AutopilotParams;
+
+    fn flying_at(p: Vec3) -> Autopilot {
+        let mut a = Autopilot::new(AutopilotParams::default(), Vec3::zeros()).unwrap();
+        a.armed = true;
+        a.landed = LandedState::InAir;
+        a.mode = FlightMode::Offboard;
+        a.motion.carrot = Carrot::at(p);
+        a
+    }
+
+    fn velocity(v: Vec3) -> OffboardSetpoint {
+        OffboardSetpoint {
+            position: None,
+            velocity: Some(v),
+            yaw: None,
+            yaw_rate: None,
+        }
+    }
+
+    #[test]
+    fn a_velocity_setpoint_is_reached_at_the_acceleration_limit() {
+        let mut a = flying_at(Vec3::new(0.0, 0.0, 5.0));
+        a.take_setpoint(0.0, velocity(Vec3::new(2.0, 0.0, 0.0)))
+            .unwrap();
+        let dt = 0.01;
+        let mut pos = a.motion.carrot.pos;
+        for _ in 0..50 {
+            a.move_offboard(dt, &pos);
+            pos = a.motion.carrot.pos;
+        }
+        // The acceleration ramps at MPC_JERK_MAX, never beyond MPC_ACC_HOR.
+        let (j, amax) = (a.p.mpc_jerk_max, a.p.mpc_acc_hor);
+        let acc = a.motion.offboard_accel.x;
+        assert!(acc > 0.0 && acc <= amax.min(0.5 * j) + 1e-9, "{acc}");
+        let mut peak: f64 = 0.0;
+        for _ in 0..300 {
+            let before = a.motion.offboard_accel;
+            a.move_offboard(dt, &pos);
+            pos = a.motion.carrot.pos;
+            peak = peak.max(a.motion.offboard_accel.x);
+            let jump = (a.motion.offboard_accel - before).norm();
+            assert!(
+                jump <= j * dt + 1e-9 || a.motion.carrot.vel.x == 2.0,
+                "jerk {jump}"
+            );
+            assert!(a.motion.carrot.vel.x <= 2.0 + 1e-12);
+        }
+        assert!(peak <= amax + 1e-9);
+        assert!((a.motion.carrot.vel.x - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn velocity_is_clamped_to_the_speed_limits_and_the_point_to_the_lead() {
+        let mut a = flying_at(Vec3::new(0.0, 0.0, 5.0));
+        a.take_setpoint(0.0, velocity(Vec3::new(0.0, 50.0, -50.0)))
+            .unwrap();
+        let still = Vec3::new(0.0, 0.0, 5.0);
+        for _ in 0..1000 {
+            a.move_offboard(0.01, &still);
+        }
+        let c = a.motion.carrot;
+        assert!((c.vel.y - a.p.mpc_xy_vel_max).abs() < 1e-9, "{}", c.vel);
+        assert!((c.vel.z + a.p.mpc_z_vel_max_dn).abs() < 1e-9, "{}", c.vel);
+        assert!((c.pos - still).norm() <= a.p.carrot_lead + 1e-9);
+    }
+
+    #[test]
+    fn a_climbing_velocity_lifts_off_a_slow_one_does_not() {
+        let mut a = flying_at(Vec3::zeros());
+        a.landed = LandedState::OnGround;
+        a.take_setpoint(0.0, velocity(Vec3::new(0.0, 0.0, 0.2)))
+            .unwrap();
+        a.step_offboard(&Vec3::zeros());
+        assert_eq!(a.landed, LandedState::OnGround);
+        a.take_setpoint(0.0, velocity(Vec3::new(0.0, 0.0, 2.0)))
+            .unwrap();
+        a.step_offboard(&Vec3::zeros());
+        assert_eq!(a.landed, LandedState::Takeoff);
+        assert_eq!(a.motion.task, Task::Offboard);
+        a.step_offboard(&Vec3::new(0.0, 0.0, 0.6));
+        assert_eq!(a.landed, LandedState::InAir);
+    }
+
+    #[test]
+    fn yaw_angle_comes_before_yaw_rate_and_non_finite_parts_are_refused() {
+        let mut a = flying_at(Vec3::zeros());
+        let mut sp = velocity(Vec3::zeros());
+        sp.yaw_rate = Some(0.5);
+        a.take_setpoint(0.0, sp).unwrap();
+        assert_eq!(a.offboard_yaw(), YawDemand::Rate(0.5));
+        sp.yaw = Some(1.0);
+        a.take_setpoint(0.0, sp).unwrap();
+        assert_eq!(a.offboard_yaw(), YawDemand::Angle(1.0));
+        sp.yaw = Some(f64::NAN);
+        let r = a.take_setpoint(0.1, sp).unwrap_err();
+        assert_eq!(r.kind, RefusalKind::Denied);
+        // The last good setpoint stays; the reason is new once in a row.
+        assert_eq!(a.motion.offboard.unwrap().t, 0.0);
+        assert!(a.setpoint_unusable(&r.reason));
+        assert!(!a.setpoint_unusable(&r.reason));
+        a.take_setpoint(0.3, velocity(Vec3::zeros())).unwrap();
+        assert!(a.setpoint_unusable(&r.reason));
+    }
+
+    #[test]
+    fn setpoint_loss_takes_the_com_obl_rc_act_action() {
+        for (n, mode, armed) in [
+            (0, FlightMode::Hold, true),
+            (3, FlightMode::Rtl, true),
+            (4, FlightMode::Land, true),
+            (7, FlightMode::Hold, false),
+        ] {
+            let mut a = flying_at(Vec3::new(0.0, 0.0, 5.0));
+            a.p.com_obl_rc_act = n;
+            a.offboard_lost();
+            assert_eq!((a.mode, a.armed), (mode, armed), "COM_OBL_RC_ACT {n}");
+        }
+    }
+}

@@ -1,0 +1,253 @@
+//! Offboard setpoints off the wire: SET_POSITION_TARGET_LOCAL_NED and
+//! SET_POSITION_TARGET_GLOBAL_INT read as PX4's mavlink receiver reads them,
+//! into the autopilot's local ENU [`OffboardSetpoint`].
+//!
+//! - Type mask (POSITION_TARGET_TYPEMASK): the position is used when none of
+//!   its three ignore bits is set, likewise the velocity; yaw and yaw rate
+//!   each by their own bit. Acceleration and force are not flown (a
+//!   setpoint that gives nothing but them holds).
+//! - Local frames: `LOCAL_NED` as is; `LOCAL_OFFSET_NED` a position offset
+//!   from the vehicle; `BODY_NED` and `BODY_OFFSET_NED` vectors in the
+//!   vehicle's heading frame (x forward, y right, z down), a position being
+//!   an offset from the vehicle. Yaw is the NED heading in every frame, yaw
+//!   rate clockwise positive seen from above.
+//! - Global frames: `GLOBAL(_INT)` altitude AMSL, `GLOBAL_RELATIVE_ALT(_INT)`
+//!   and the terrain frames above home (the ground is flat); velocities NED.
+//! - Any other frame is refused with the reason (PX4 ignores them).
+
+use super::commands::Context;
+use super::dialect::*;
+use crate::autopilot::OffboardSetpoint;
+use crate::model::Vec3;
+
+const POSITION_IGNORE: u16 = 0b111;
+const VELOCITY_IGNORE: u16 = 0b111 << 3;
+const YAW_IGNORE: u16 = 1 << 10;
+const YAW_RATE_IGNORE: u16 = 1 << 11;
+
+/// The vehicle as a setpoint's frame needs it.
+#[derive(Clone, Copy, Debug)]
+pub struct Pose {
+    /// The frames' origins, home and the vehicle's position (local ENU).
+    pub ctx: Context,
+    /// The vehicle's yaw, rad, ENU (counter-clockwise from east).
+    pub yaw_enu: f64,
+}
+
+/// NED heading (rad) -> ENU yaw (rad).
+fn yaw_to_enu(yaw_ned: f64) -> f64 {
+    crate::autopilot::yaw::wrap_pi(std::f64::consts::FRAC_PI_2 - yaw_ned)
+}
+
+/// A NED vector in the vehicle's heading frame (forward, right, down) -> ENU.
+fn body_to_enu(v: &Vec3, yaw_enu: f64) -> Vec3 {
+    let heading = std::f64::consts::FRAC_PI_2 - yaw_enu;
+    let (s, c) = heading.sin_cos();
+    let north = c * v.x - s * v.y;
+    let east = s * v.x + c * v.y;
+    Vec3::new(east, north, -v.z)
+}
+
+fn ned_to_enu(v: &Vec3) -> Vec3 {
+    Vec3::new(v.y, v.x, -v.z)
+}
+
+/// Yaw and yaw rate by the mask, in ENU.
+fn yaw_parts(mask: u16, yaw: f32, yaw_rate: f32) -> (Option<f64>, Option<f64>) {
+    let yaw = (mask & YAW_IGNORE == 0).then(|| yaw_to_enu(f64::from(yaw)));
+    let rate = (mask & YAW_RATE_IGNORE == 0).then_some(-f64::from(yaw_rate));
+    (yaw, rate)
+}
+
+/// SET_POSITION_TARGET_LOCAL_NED in the local ENU frame (module docs).
+// BODY_NED / BODY_OFFSET_NED are deprecated in the XML, but MAVSDK's
+// set_velocity_body sends BODY_NED and PX4 still reads both.
+#[allow(deprecated)]
+pub fn local_ned(
+    d: &SET_POSITION_TARGET_LOCAL_NED_DATA,
+    pose: &Pose,
+) -> Result<OffboardSetpoint, String> {
+    let mask = d.type_mask.bits();
+    let p = Vec3::new(f64::from(d.x), f64::from(d.y), f64::from(d.z));
+    let v = Vec3::new(f64::from(d.vx), f64::from(d.vy), f64::from(d.vz));
+    let here = pose.ctx.position;
+    let (position, velocity) = match d.coordinate_frame {
+        MavFrame::MAV_FRAME_LOCAL_NED => (ned_to_enu(&p), ned_to_enu(&v)),
+        MavFrame::MAV_FRAME_LOCAL_OFFSET_NED => (here + ned_to_enu(&p), ned_to_enu(&v)),
+        MavFrame::MAV_FRAME_BODY_NED | MavFrame::MAV_FRAME_BODY_OFFSET_NED => (
+            here + body_to_enu(&p, pose.yaw_enu),
+            body_to_enu(&v, pose.yaw_enu),
+        ),
+        other => {
+            return Err(format!(
+                "SET_POSITION_TARGET_LOCAL_NED: frame {other:?} is not supported (LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED, BODY_OFFSET_NED are)"
+            ))
+        }
+    };
+    let (yaw, yaw_rate) = yaw_parts(mask, d.yaw, d.yaw_rate);
+    Ok(OffboardSetpoint {
+        position: (mask & POSITION_IGNORE == 0).then_some(position),
+        velocity: (mask & VELOCITY_IGNORE == 0).then_some(velocity),
+        yaw,
+        yaw_rate,
+    })
+}
+
+/// SET_POSITION_TARGET_GLOBAL_INT in the local ENU frame (module docs).
+// The *_INT frames are deprecated synonyms that MAVSDK and QGC still send.
+#[allow(deprecated)]
+pub fn global_int(
+    d: &SET_POSITION_TARGET_GLOBAL_INT_DATA,
+    pose: &Pose,
+) -> Result<OffboardSetpoint, String> {
+    let mask = d.type_mask.bits();
+    let ctx = &pose.ctx;
+    let (lat, lon) = (f64::from(d.lat_int) * 1e-7, f64::from(d.lon_int) * 1e-7);
+    let alt = f64::from(d.alt);
+    let uses_position = mask & POSITION_IGNORE == 0;
+    if uses_position && !(lat.abs() <= 90.0 && lon.abs() <= 180.0 && alt.is_finite()) {
+        return Err(format!(
+            "SET_POSITION_TARGET_GLOBAL_INT: position {lat} deg, {lon} deg, {alt} m is out of range"
+        ));
+    }
+    let z = match d.coordinate_frame {
+        MavFrame::MAV_FRAME_GLOBAL_INT | MavFrame::MAV_FRAME_GLOBAL => alt - ctx.origin.alt_m,
+        MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+        | MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT
+        | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT_INT
+        | MavFrame::MAV_FRAME_GLOBAL_TERRAIN_ALT => ctx.home.z + alt,
+        other => {
+            return Err(format!(
+                "SET_POSITION_TARGET_GLOBAL_INT: frame {other:?} is not supported (the GLOBAL, GLOBAL_RELATIVE_ALT and GLOBAL_TERRAIN_ALT frames are)"
+            ))
+        }
+    };
+    let mut position = ctx.origin.to_local(lat, lon, ctx.origin.alt_m);
+    position.z = z;
+    let v = Vec3::new(f64::from(d.vx), f64::from(d.vy), f64::from(d.vz));
+    let (yaw, yaw_rate) = yaw_parts(mask, d.yaw, d.yaw_rate);
+    Ok(OffboardSetpoint {
+        position: uses_position.then_some(position),
+        velocity: (mask & VELOCITY_IGNORE == 0).then_some(ned_to_enu(&v)),
+        yaw,
+        yaw_rate,
+    })
+}
+
+#[cfg(test)]
+#[allow(deprecated)]
+mod tests {
+    use super::*;
+    use crate::mavlink::frames::GeoOrigin;
+    use std::f64::consts::FRAC_PI_2;
+
+    fn pose(yaw_enu: f64) -> Pose {
+        Pose {
+            ctx: Context {
+                origin: GeoOrigin::parse("47.397742,8.545594,488").unwrap(),
+                home: Vec3::zeros(),
+                position: Vec3::new(1.0, 2.0, 3.0),
+                rate_ref: (30.0, false),
+            },
+            yaw_enu,
+        }
+    }
+
+    fn local(frame: MavFrame, mask: u16) -> SET_POSITION_TARGET_LOCAL_NED_DATA {
+        SET_POSITION_TARGET_LOCAL_NED_DATA {
+            coordinate_frame: frame,
+            type_mask: PositionTargetTypemask::from_bits_truncate(mask),
+            x: 1.0,
+            y: 2.0,
+            z: -3.0,
+            vx: 0.5,
+            vy: 0.0,
+            vz: -1.0,
+            yaw: 0.0,
+            yaw_rate: 1.0,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn mavsdk_masks_pick_position_velocity_yaw_and_yaw_rate() {
+        // MAVSDK set_position_ned: position + yaw (velocity, accel, yaw rate ignored).
+        let sp = local_ned(
+            &local(MavFrame::MAV_FRAME_LOCAL_NED, 0b1000_1111_1000),
+            &pose(0.0),
+        )
+        .unwrap();
+        assert_eq!(sp.position, Some(Vec3::new(2.0, 1.0, 3.0)));
+        assert_eq!((sp.velocity, sp.yaw_rate), (None, None));
+        // Yaw 0 (north) is ENU pi/2.
+        assert!((sp.yaw.unwrap() - FRAC_PI_2).abs() < 1e-12);
+        // set_velocity_ned: velocity + yaw.
+        let sp = local_ned(
+            &local(MavFrame::MAV_FRAME_LOCAL_NED, 0b1001_1100_0111),
+            &pose(0.0),
+        )
+        .unwrap();
+        assert_eq!(sp.position, None);
+        assert_eq!(sp.velocity, Some(Vec3::new(0.0, 0.5, 1.0)));
+        assert!(sp.yaw.is_some() && sp.yaw_rate.is_none());
+        // set_velocity_body: velocity + yaw rate (clockwise NED = negative ENU).
+        let sp = local_ned(
+            &local(MavFrame::MAV_FRAME_BODY_NED, 0b0101_1100_0111),
+            &pose(0.0),
+        )
+        .unwrap();
+        assert_eq!((sp.yaw, sp.yaw_rate), (None, Some(-1.0)));
+    }
+
+    #[test]
+    fn body_vectors_turn_with_the_heading() {
+        // Facing east (ENU yaw 0): forward is east, right is south.
+        let sp = local_ned(&local(MavFrame::MAV_FRAME_BODY_NED, 0), &pose(0.0)).unwrap();
+        let v = sp.velocity.unwrap();
+        assert!((v - Vec3::new(0.5, 0.0, 1.0)).norm() < 1e-12, "{v}");
+        let p = sp.position.unwrap();
+        assert!(
+            (p - Vec3::new(1.0 + 1.0, 2.0 - 2.0, 3.0 + 3.0)).norm() < 1e-12,
+            "{p}"
+        );
+        // Facing north: forward is north.
+        let sp = local_ned(&local(MavFrame::MAV_FRAME_BODY_NED, 0), &pose(FRAC_PI_2)).unwrap();
+        assert!((sp.velocity.unwrap() - Vec3::new(0.0, 0.5, 1.0)).norm() < 1e-12);
+        // Offset NED: added to the position, not turned.
+        let sp = local_ned(&local(MavFrame::MAV_FRAME_LOCAL_OFFSET_NED, 0), &pose(1.0)).unwrap();
+        assert_eq!(sp.position, Some(Vec3::new(3.0, 3.0, 6.0)));
+    }
+
+    #[test]
+    fn unsupported_frames_and_bad_coordinates_say_why() {
+        let e = local_ned(&local(MavFrame::MAV_FRAME_GLOBAL, 0), &pose(0.0)).unwrap_err();
+        assert!(e.contains("MAV_FRAME_GLOBAL"), "{e}");
+        let d = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            lat_int: 950_000_000,
+            coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            type_mask: PositionTargetTypemask::empty(),
+            ..Default::default()
+        };
+        assert!(global_int(&d, &pose(0.0))
+            .unwrap_err()
+            .contains("out of range"));
+    }
+
+    #[test]
+    fn global_relative_altitude_is_above_home() {
+        let p = pose(0.0);
+        let (lat, lon, _) = p.ctx.origin.to_global(&Vec3::new(10.0, -5.0, 0.0));
+        let d = SET_POSITION_TARGET_GLOBAL_INT_DATA {
+            lat_int: (lat * 1e7).round() as i32,
+            lon_int: (lon * 1e7).round() as i32,
+            alt: 7.0,
+            coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            type_mask: PositionTargetTypemask::from_bits_truncate(0b1111_1111_1000),
+            ..Default::default()
+        };
+        let sp = global_int(&d, &p).unwrap();
+        let q = sp.position.unwrap();
+        assert!((q - Vec3::new(10.0, -5.0, 7.0)).norm() < 0.02, "{q}");
+        assert_eq!((sp.velocity, sp.yaw), (None, None));
+    }
+}
