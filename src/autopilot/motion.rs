@@ -143,10 +143,10 @@ impl Autopilot {
         if self.mode == FlightMode::Offboard && flying {
             if let Some(Setpoint { sp, .. }) = self.motion.offboard {
                 match (sp.position, sp.velocity) {
-                    (Some(p), Some(v)) => {
-                        if (self.motion.carrot.pos - p).norm() < 0.5 * self.p.carrot_lead {
-                            reference.velocity = v;
-                        }
+                    (Some(p), Some(v))
+                        if (self.motion.carrot.pos - p).norm() < 0.5 * self.p.carrot_lead =>
+                    {
+                        reference.velocity = v;
                     }
                     (None, _) if self.motion.task == Task::Offboard => {
                         reference.acceleration = self.motion.offboard_accel;
@@ -285,11 +285,13 @@ impl Autopilot {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::autopilot::AutopilotParams;
 
-    fn flying_at(p: Vec3) -> Autopilot {
+    /// Armed in the air with the reference at rest at `p` (default
+    /// parameters): the start of the autopilot's motion unit tests.
+    pub(crate) fn flying_at(p: Vec3) -> Autopilot {
         let mut a = Autopilot::new(AutopilotParams::default(), Vec3::zeros()).unwrap();
         a.armed = true;
         a.landed = LandedState::InAir;

@@ -246,14 +246,10 @@ impl Autopilot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::autopilot::AutopilotParams;
 
     fn flying_at(p: Vec3) -> Autopilot {
-        let mut a = Autopilot::new(AutopilotParams::default(), Vec3::zeros()).unwrap();
-        a.armed = true;
-        a.landed = LandedState::InAir;
+        let mut a = crate::autopilot::motion::tests::flying_at(p);
         a.mode = FlightMode::Offboard;
-        a.motion.carrot = Carrot::at(p);
         a
     }
 

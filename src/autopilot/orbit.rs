@@ -189,16 +189,9 @@ impl Autopilot {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::autopilot::carrot::Carrot;
+    use crate::autopilot::motion::tests::flying_at;
+    use crate::autopilot::motion::Task;
     use crate::autopilot::AutopilotParams;
-
-    fn flying_at(p: Vec3) -> Autopilot {
-        let mut a = Autopilot::new(AutopilotParams::default(), Vec3::zeros()).unwrap();
-        a.armed = true;
-        a.landed = LandedState::InAir;
-        a.motion.carrot = Carrot::at(p);
-        a
-    }
 
     fn orbit(center: Vec3, r: f64, v: f64) -> OrbitCommand {
         OrbitCommand {
