@@ -241,100 +241,6 @@ impl Vehicle {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::autopilot::MissionExecution;
-    use crate::guidance::Reference;
-    use crate::model::{Params, PhysState, Vec3};
-
-    fn table() -> (ParamTable, CyberParams) {
-        let p = Params::hummingbird();
-        let cyber = p.cyber.expect("[cyber] section");
-        let ap = AutopilotParams::with_cyber(&cyber);
-        (param_table(MavId::new(1, 1), &ap, &cyber), cyber)
-    }
-
-    /// The rate the cyber law settles at with a 0.5 m error in x (thesis 4.1.1:
-    /// `x_c = x_c,ref + k_cp |e| / k_c`).
-    fn settled_rate(c: &mut CyberController) -> f64 {
-        let r = Reference::hold(Vec3::new(0.5, 0.0, 0.0));
-        for _ in 0..20_000 {
-            c.update(&PhysState::zeros(), &r, 30.0);
-        }
-        c.rate
-    }
-
-    #[test]
-    fn table_carries_the_file_gains_and_leaves_them_untouched() {
-        let (t, cyber) = table();
-        assert_eq!(t.get("CPS_K_C"), Some(ParamValue::Real(cyber.k_c as f32)));
-        assert_eq!(
-            t.get("CPS_K_CP_POS"),
-            Some(ParamValue::Real(cyber.k_cp[0] as f32))
-        );
-        let mut c = CyberController::new(&cyber, 30.0);
-        assert_eq!(sync_cyber_gains(&t, &cyber, &mut c), Ok(vec![]));
-        assert_eq!(c.k_c, cyber.k_c, "file gain kept bit for bit");
-    }
-
-    #[test]
-    fn param_set_gains_change_the_running_rate_law() {
-        let (mut t, cyber) = table();
-        let mut c = CyberController::new(&cyber, 30.0);
-        let before = settled_rate(&mut c);
-        // 30 + 7.6969 * 0.5 / 15.3335 = 30.25 Hz.
-        assert!((before - 30.251).abs() < 0.01, "{before}");
-        t.set("CPS_K_CP_POS", 300.0).unwrap();
-        t.set("CPS_K_C", 5.0).unwrap();
-        let changed = sync_cyber_gains(&t, &cyber, &mut c).unwrap();
-        assert_eq!(changed.len(), 2, "{changed:?}");
-        let after = settled_rate(&mut c);
-        // 30 + 300 * 0.5 / 5 = 60 Hz.
-        assert!((after - 60.0).abs() < 0.01, "{after}");
-        assert_eq!(
-            sync_cyber_gains(&t, &cyber, &mut c),
-            Ok(vec![]),
-            "idempotent"
-        );
-    }
-
-    #[test]
-    fn mission_mode_binds_and_unknown_values_keep_the_base() {
-        let (mut t, cyber) = table();
-        let base = AutopilotParams::with_cyber(&cyber);
-        assert_eq!(bind_params(&t, &base).cps_mis_mode, MissionExecution::Reach);
-        t.set("CPS_MIS_MODE", 2.0).unwrap();
-        assert_eq!(
-            bind_params(&t, &base).cps_mis_mode,
-            MissionExecution::Trajectory
-        );
-        assert!(t.set("CPS_MIS_MODE", 3.0).is_err(), "out of range");
-        assert!(t.set("CPS_MIS_MODE", 1.5).is_err(), "not an integer");
-    }
-
-    #[test]
-    fn boot_defaults_come_from_the_vehicle_and_px4() {
-        let (t, cyber) = table();
-        assert_eq!(
-            t.get("CPS_RATE_REF"),
-            Some(ParamValue::Real(cyber.rate_ref as f32))
-        );
-        assert_eq!(t.get("MAV_SYS_ID"), Some(ParamValue::Int(1)));
-        assert_eq!(t.get("RTL_RETURN_ALT"), Some(ParamValue::Real(60.0)));
-        assert_eq!(t.get("NAV_DLL_ACT"), Some(ParamValue::Int(0)));
-        assert_eq!(t.get("MPC_XY_CRUISE"), Some(ParamValue::Real(5.0)));
-        let base = AutopilotParams::with_cyber(&cyber);
-        assert_eq!(
-            bind_params(&t, &base),
-            base,
-            "the boot table changes nothing"
-        );
-        let t2 = param_table(MavId::new(7, 1), &base, &cyber);
-        assert_eq!(t2.get("MAV_SYS_ID"), Some(ParamValue::Int(7)));
-    }
-}
-
 /// The air the table's wind rows describe ([`Binding::Wind`]) at sim time
 /// `t`: steady wind and turbulence from the rows, the gusts of `running`
 /// that have not ended, and, when `new_gust` (a `CPS_GUST_*` row was set)
@@ -426,5 +332,99 @@ impl Vehicle {
                 &format!("Wind not applied: {e}"),
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::autopilot::MissionExecution;
+    use crate::guidance::Reference;
+    use crate::model::{Params, PhysState, Vec3};
+
+    fn table() -> (ParamTable, CyberParams) {
+        let p = Params::hummingbird();
+        let cyber = p.cyber.expect("[cyber] section");
+        let ap = AutopilotParams::with_cyber(&cyber);
+        (param_table(MavId::new(1, 1), &ap, &cyber), cyber)
+    }
+
+    /// The rate the cyber law settles at with a 0.5 m error in x (thesis 4.1.1:
+    /// `x_c = x_c,ref + k_cp |e| / k_c`).
+    fn settled_rate(c: &mut CyberController) -> f64 {
+        let r = Reference::hold(Vec3::new(0.5, 0.0, 0.0));
+        for _ in 0..20_000 {
+            c.update(&PhysState::zeros(), &r, 30.0);
+        }
+        c.rate
+    }
+
+    #[test]
+    fn table_carries_the_file_gains_and_leaves_them_untouched() {
+        let (t, cyber) = table();
+        assert_eq!(t.get("CPS_K_C"), Some(ParamValue::Real(cyber.k_c as f32)));
+        assert_eq!(
+            t.get("CPS_K_CP_POS"),
+            Some(ParamValue::Real(cyber.k_cp[0] as f32))
+        );
+        let mut c = CyberController::new(&cyber, 30.0);
+        assert_eq!(sync_cyber_gains(&t, &cyber, &mut c), Ok(vec![]));
+        assert_eq!(c.k_c, cyber.k_c, "file gain kept bit for bit");
+    }
+
+    #[test]
+    fn param_set_gains_change_the_running_rate_law() {
+        let (mut t, cyber) = table();
+        let mut c = CyberController::new(&cyber, 30.0);
+        let before = settled_rate(&mut c);
+        // 30 + 7.6969 * 0.5 / 15.3335 = 30.25 Hz.
+        assert!((before - 30.251).abs() < 0.01, "{before}");
+        t.set("CPS_K_CP_POS", 300.0).unwrap();
+        t.set("CPS_K_C", 5.0).unwrap();
+        let changed = sync_cyber_gains(&t, &cyber, &mut c).unwrap();
+        assert_eq!(changed.len(), 2, "{changed:?}");
+        let after = settled_rate(&mut c);
+        // 30 + 300 * 0.5 / 5 = 60 Hz.
+        assert!((after - 60.0).abs() < 0.01, "{after}");
+        assert_eq!(
+            sync_cyber_gains(&t, &cyber, &mut c),
+            Ok(vec![]),
+            "idempotent"
+        );
+    }
+
+    #[test]
+    fn mission_mode_binds_and_unknown_values_keep_the_base() {
+        let (mut t, cyber) = table();
+        let base = AutopilotParams::with_cyber(&cyber);
+        assert_eq!(bind_params(&t, &base).cps_mis_mode, MissionExecution::Reach);
+        t.set("CPS_MIS_MODE", 2.0).unwrap();
+        assert_eq!(
+            bind_params(&t, &base).cps_mis_mode,
+            MissionExecution::Trajectory
+        );
+        assert!(t.set("CPS_MIS_MODE", 3.0).is_err(), "out of range");
+        assert!(t.set("CPS_MIS_MODE", 1.5).is_err(), "not an integer");
+    }
+
+    #[test]
+    fn boot_defaults_come_from_the_vehicle_and_px4() {
+        let (t, cyber) = table();
+        assert_eq!(
+            t.get("CPS_RATE_REF"),
+            Some(ParamValue::Real(cyber.rate_ref as f32))
+        );
+        assert_eq!(t.get("MAV_SYS_ID"), Some(ParamValue::Int(1)));
+        assert_eq!(t.get("RTL_RETURN_ALT"), Some(ParamValue::Real(60.0)));
+        assert_eq!(t.get("NAV_DLL_ACT"), Some(ParamValue::Int(0)));
+        assert_eq!(t.get("MPC_XY_CRUISE"), Some(ParamValue::Real(5.0)));
+        let base = AutopilotParams::with_cyber(&cyber);
+        assert_eq!(
+            bind_params(&t, &base),
+            base,
+            "the boot table changes nothing"
+        );
+        let t2 = param_table(MavId::new(7, 1), &base, &cyber);
+        assert_eq!(t2.get("MAV_SYS_ID"), Some(ParamValue::Int(7)));
     }
 }
