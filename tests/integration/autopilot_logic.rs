@@ -190,13 +190,21 @@ fn every_refusal_says_why() {
         RefusalKind::TemporarilyRejected,
         "moving",
     );
-    // Every refusal is also an event for STATUSTEXT, with the same text.
+    // Every refusal of a command is also an event for STATUSTEXT, with the
+    // same text. The non-finite offboard setpoint is the one exception:
+    // setpoints have no ACK and stream at 10-50 Hz, so the link announces
+    // its reason once per run of bad setpoints (`setpoint_unusable`).
     let events = a.update(0.0, &g).events;
     let refused = events
         .iter()
         .filter(|e| e.kind == EventKind::Refused)
         .count();
-    assert_eq!(refused, 20);
+    assert_eq!(refused, 19);
+    assert!(!events
+        .iter()
+        .any(|e| e.text == "Offboard setpoint not finite"));
+    assert!(a.setpoint_unusable("Offboard setpoint not finite"));
+    assert!(!a.setpoint_unusable("Offboard setpoint not finite"));
     assert!(events.iter().all(|e| !e.text.is_empty()));
     // Nothing changed state.
     assert!(!a.armed());
