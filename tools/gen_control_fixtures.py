@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Reference values for the controller linear algebra (thesis 3.2, DESIGN.md s. 3).
+"""Reference values for the controller linear algebra (thesis 3.2).
 
 Builds the augmented hover model of thesis eq. 3.2/3.3 from the Table 3.1
 constants *independently of the Rust code*, and for log-spaced sampling periods

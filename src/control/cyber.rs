@@ -1,5 +1,5 @@
 //! The cyber controller: the control task's sampling rate as a state
-//! (thesis 4.1.1, DESIGN.md section 3).
+//! (thesis 4.1.1).
 //!
 //! `xdot_c = u_c`, `u_c = k_cp . |X_p - X_p,ref| - k_c (x_c - x_c,ref)`,
 //! discretised once per control step as `x_c[k+1] = x_c[k] + T_d[k] u_c[k]`

@@ -1,5 +1,5 @@
 //! Where the physical controller gets its gain for a new sampling period
-//! (thesis 4.1, Algorithm 2; DESIGN.md section 3). Three interchangeable
+//! (thesis 4.1, Algorithm 2). Three interchangeable
 //! sources behind one trait:
 //!
 //! - [`DareEachStep`]: discretise and solve the DARE at every step (what the

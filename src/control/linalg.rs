@@ -1,7 +1,7 @@
 //! Dense linear algebra the controllers need: the matrix exponential.
 //!
 //! The exact zero-order-hold discretisation of thesis 3.2 reads `Phi` and
-//! `Gamma` off `expm([[A, B], [0, 0]] T_d)` (DESIGN.md section 3), so `expm` is
+//! `Gamma` off `expm([[A, B], [0, 0]] T_d)`, so `expm` is
 //! the one numerically delicate primitive here. It is generic over the (fixed)
 //! size so that the 19 x 19 block matrix stays on the stack.
 

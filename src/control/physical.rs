@@ -1,7 +1,7 @@
 //! The physical controller: DLQR state feedback on the 15-state augmented
 //! model (thesis eq. 3.3-3.4) with position-error integrators and anti-windup.
 //!
-//! Control law (DESIGN.md section 3):
+//! Control law (thesis 3.2, with the integral states of 4.1):
 //! `u[k] = -K (X_aug[k] - X_aug,ref[k])`, `X_aug = (X_p, x_I)`,
 //! `X_aug,ref = (p_ref, 0, ..., 0)`, and the integrators
 //! `x_I[k+1] = x_I[k] + T_d[k] (p[k] - p_ref[k])`.

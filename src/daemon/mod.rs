@@ -55,7 +55,7 @@ pub struct ServeConfig {
     pub state_dir: Option<PathBuf>,
     /// Print events (mode changes, refusals) to stderr.
     pub verbose: bool,
-    /// MAVLink 2 signing key (issue 5 item 9): with a key both links sign
+    /// MAVLink 2 signing key: with a key both links sign
     /// their output; the GCS link refuses unsigned or badly signed input,
     /// the API link accepts unsigned input (MAVSDK cannot sign).
     pub signing_key: Option<[u8; 32]>,

@@ -1,4 +1,4 @@
-//! What the flight thread tells an observer (Rerun telemetry, issue 6)
+//! What the flight thread tells an observer (Rerun telemetry)
 //! about a running daemon, without the daemon depending on the observer:
 //! `telemetry` implements [`DaemonObserver`], the core only calls it.
 //!

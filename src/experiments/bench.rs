@@ -274,7 +274,7 @@ fn process_cpu_s() -> f64 {
     crate::os::cpu::process_times().map_or(f64::NAN, |(u, s)| u + s)
 }
 
-/// Logging cost (issue 6): the lockstep wall time of the five-waypoint
+/// Logging cost: the lockstep wall time of the five-waypoint
 /// mission flown with telemetry to an `.rrd` file (default decimation)
 /// against the same flight without, alternated `rounds` times in this run
 /// (best of each), for a 20 s and a 200 s flight.

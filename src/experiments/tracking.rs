@@ -1,5 +1,5 @@
-//! `coreg experiment tracking` and `coreg experiment rate-plan` (issue 4,
-//! items 4-6; thesis 5.5.2 and the end of 4.3.2).
+//! `coreg experiment tracking` and `coreg experiment rate-plan` (thesis
+//! 5.5.2 and the end of 4.3.2).
 //!
 //! # Timing of the comparison (`tracking`)
 //!

@@ -1,6 +1,6 @@
 //! Guidance: turns a mission into the reference the controller tracks.
 //!
-//! Reference modes (DESIGN.md section 3): `timed` (thesis Chapters 3-4: the
+//! Reference modes: `timed` (thesis Chapters 3-4: the
 //! next waypoint becomes the reference at a fixed time, reached or not),
 //! `reach` (advance inside an acceptance radius) and `trajectory` (the thesis
 //! Chapter 5 LSPB trajectory sampled at the control instants).

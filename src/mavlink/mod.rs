@@ -5,9 +5,10 @@
 //! The protocol modules ([`mission_protocol`], [`params_protocol`]) are pure:
 //! no sockets, no clocks. The caller passes the current time in seconds, the
 //! sender's ids and the decoded message; the state machine answers with the
-//! messages to send ([`Outgoing`]) and with events for the autopilot. The
-//! research note `research/mavlink-vehicle.md` (sections 2 and 4) is their
-//! specification.
+//! messages to send ([`Outgoing`]) and with events for the autopilot. Their
+//! specification is the MAVLink devguide's mission and parameter services,
+//! with PX4's `mavlink_mission.cpp` and `mavlink_parameters.cpp` where it is
+//! silent.
 
 pub mod commands;
 pub mod frames;

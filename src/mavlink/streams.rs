@@ -193,7 +193,7 @@ impl Snapshot {
     }
 }
 
-/// PX4 custom mode (`main << 16 | sub << 24`, research note 1.2).
+/// PX4 custom mode (`main << 16 | sub << 24`, PX4 `px4_custom_mode.h`).
 pub fn px4_custom_mode(mode: FlightMode) -> u32 {
     let (main, sub): (u32, u32) = match mode {
         FlightMode::Takeoff => (4, 2),
@@ -252,7 +252,7 @@ pub fn heartbeat(s: &Snapshot) -> MavMessage {
 }
 
 /// The sensors reported present, enabled and healthy: what MAVSDK needs for
-/// `health_all_ok` (research note 1.3).
+/// `health_all_ok` (MAVSDK `telemetry_impl.cpp`).
 pub fn healthy_sensors() -> MavSysStatusSensor {
     MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO
         | MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_ACCEL

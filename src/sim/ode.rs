@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 /// Error tolerances and step limits.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Tolerances {
-    /// Relative tolerance (1e-6 by default, thesis Algorithm 1 / DESIGN.md).
+    /// Relative tolerance (1e-6 by default: ode45, thesis Algorithm 1).
     pub rtol: f64,
     /// Absolute tolerance (1e-9 by default).
     pub atol: f64,

@@ -1,4 +1,4 @@
-//! Controller linear algebra against SciPy references (DESIGN.md section 3).
+//! Controller linear algebra against SciPy references (tools/gen_control_fixtures.py).
 //!
 //! The fixture `tests/fixtures/control/dlqr_reference.json` comes from
 //! `tools/gen_control_fixtures.py`, which builds the augmented model of thesis

@@ -1,5 +1,5 @@
 //! `coreg experiment NAME --rrd FILE` records the whole comparison into one
-//! recording, each flight under its own `flights/<name>` prefix (issue 6):
+//! recording, each flight under its own `flights/<name>` prefix:
 //! every flight has its path, pose and plots, as many points as the
 //! decimation implies, ending where the flight ended.
 

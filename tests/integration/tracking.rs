@@ -1,4 +1,4 @@
-//! Trajectory tracking and the rate planner (issue 4, items 4-6).
+//! Trajectory tracking and the rate planner (thesis 5.5.2).
 
 use coreg::control::gains::GainSourceKind;
 use coreg::control::physical::{FeedbackLaw, FixedRateDlqr, HoverFeedforward};

@@ -1,4 +1,4 @@
-"""`coreg fly` leaves an .rrd that opens to the same layout (issue 6): the
+"""`coreg fly` leaves an .rrd that opens to the same layout: the
 recording of a short flight, served by the venv's `rerun --serve-web`
 (rerun-sdk 0.36.3: its gRPC server replays the file to the web viewer it
 hosts; it opens no browser itself), is loaded in the headless Chromium of

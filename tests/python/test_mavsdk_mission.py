@@ -27,7 +27,7 @@ async def fly(port: int, grpc_port: int):
     async for state in drone.core.connection_state():
         if state.is_connected:
             break
-    # "Health all OK" as MAVSDK computes it (research note 1.3), plus armable.
+    # "Health all OK" as MAVSDK computes it (`telemetry_impl.cpp`), plus armable.
     async for h in drone.telemetry.health():
         if all([h.is_gyrometer_calibration_ok, h.is_accelerometer_calibration_ok,
                 h.is_magnetometer_calibration_ok, h.is_local_position_ok,

@@ -1,4 +1,4 @@
-"""MAVLink 2 signing with pymavlink's setup_signing (issue 5 item 9): with
+"""MAVLink 2 signing with pymavlink's setup_signing: with
 --signing-key, the GCS link signs its output and acts only on signed input;
 an unsigned command gets no answer, a signed one is ACKed."""
 

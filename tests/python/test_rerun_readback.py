@@ -1,6 +1,6 @@
 """Read back the Rerun recording `coreg fly` writes, with the matching Python
 SDK (rerun-sdk 0.36.3, see tests/python/requirements.txt), and check it
-against the CSV of the same flight (issue 6).
+against the CSV of the same flight.
 
 Run from the repository root after `cargo build --release`:
     python -m pytest tests/python/test_rerun_readback.py

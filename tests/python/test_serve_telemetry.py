@@ -1,4 +1,4 @@
-"""Rerun telemetry of `coreg serve` (issue 6): a live client of the daemon's
+"""Rerun telemetry of `coreg serve`: a live client of the daemon's
 gRPC server receives the flight while a pymavlink mission flies; when it
 leaves the flight goes on undisturbed; with no client a long lockstep
 flight does not stall; a teed file survives a viewer that never answers and
@@ -145,7 +145,7 @@ def test_live_client_receives_and_leaves_flight_undisturbed(serve, tmp_path):
 def test_no_client_long_lockstep_flight_does_not_stall(serve, tmp_path):
     """The gRPC server with nobody connected never blocks the flight: a
     lockstep flight runs past the ~70k control steps after which a gRPC
-    client sink with no viewer would block (research note, pitfall 2)."""
+    client sink with no viewer would block (rerun-sdk buffers for a viewer that never comes)."""
     port = free_port()
     d = serve(32, speed=0.0, extra=["--rerun-port", str(port),
                                     "--stats-json", str(tmp_path / "stats.json")])

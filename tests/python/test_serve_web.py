@@ -1,4 +1,4 @@
-"""`coreg serve --web` (issue 6): the daemon serves the Rerun web viewer; a
+"""`coreg serve --web`: the daemon serves the Rerun web viewer; a
 headless Chromium (Debian's package, installed by tools/test-python.sh)
 loads it from localhost while the vehicle hovers, and the screenshot must
 show the 3D view with the vehicle: its red front rotor disc

@@ -113,7 +113,7 @@ pub(super) struct Vehicle {
     rate_ref: (f64, bool),
     exec: Ring,
     stats: FlightStats,
-    /// Telemetry (issue 6), if any. A RefCell so that the `&self` senders
+    /// Telemetry, if any. A RefCell so that the `&self` senders
     /// can report refusals; only the flight thread touches it.
     observer: Option<RefCell<Box<dyn DaemonObserver>>>,
     /// What the observer last saw of home, mission and geofence.

@@ -3,8 +3,8 @@
 
 use super::{cmd, ItemPosition, MissionItem, RATE_REF_MAX_HZ, RATE_REF_MIN_HZ};
 
-/// How the control rate is chosen (DESIGN.md section 4; `MAV_CMD_USER_1`
-/// param2).
+/// How the control rate is chosen (`MAV_CMD_USER_1` param2: 0 co-regulated,
+/// thesis 4.1.1; 1 fixed-rate DLQR).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ControlRateMode {
     /// 0: co-regulated, the rate is a state with its own control law

@@ -105,7 +105,7 @@ pub enum ItemPosition {
         down_m: f64,
     },
     /// Local east-north-up coordinates from the local origin, metres (the
-    /// core's world frame, DESIGN.md section 3).
+    /// core's world frame: x east, y north, z up).
     LocalEnu {
         /// East, m.
         east_m: f64,
@@ -226,7 +226,7 @@ impl MissionItem {
 
     /// The frame to announce in a MISSION_ITEM_INT: float-era global frames
     /// are normalised 0 -> 5 and 3 -> 6, because MAVSDK rejects waypoints whose
-    /// frame is not GLOBAL_RELATIVE_ALT_INT (research note 2.3).
+    /// frame is not GLOBAL_RELATIVE_ALT_INT (MAVSDK `mission_impl.cpp`).
     fn int_frame(&self) -> u8 {
         match self.frame {
             frame::GLOBAL => frame::GLOBAL_INT,

@@ -1,5 +1,5 @@
 //! The vehicle side of the MAVLink mission protocol as a pure, per-link state
-//! machine (research note `mavlink-vehicle.md` section 2; devguide
+//! machine (MAVLink devguide
 //! `services/mission.md`; PX4 `mavlink_mission.cpp` where the spec is silent).
 //!
 //! - [`MissionStore`] holds the vehicle's active mission (shared by all links):
@@ -73,7 +73,7 @@ pub const DEFAULT_CAPACITY: usize = 2000;
 const TIMER_EPS_S: f64 = 1e-6;
 
 /// Lower bound of the control-rate reference of `MAV_CMD_USER_1`, Hz
-/// (DESIGN.md section 3: x_c,min = 1 Hz).
+/// (x_c,min = 1 Hz: the thesis's rates span 1 Hz to 1000 Hz).
 pub const RATE_REF_MIN_HZ: f32 = 1.0;
 /// Upper bound of the control-rate reference of `MAV_CMD_USER_1`, Hz
 /// (x_c,max = 1000 Hz, the thesis' fastest control task).
@@ -96,7 +96,7 @@ pub mod cmd {
     pub const DO_CHANGE_SPEED: u16 = 178;
     /// p1 mission seq to continue at (-1 = keep), p2 reset (0/1).
     pub const DO_SET_MISSION_CURRENT: u16 = 224;
-    /// The project's control-rate command (DESIGN.md section 4): p1 rate
+    /// The project's control-rate command: p1 rate
     /// reference in Hz within [1, 1000] (NaN keeps the current one), p2 mode,
     /// 0 co-regulated (thesis 4.1.1) or 1 fixed-rate DLQR at p1.
     pub const USER_1_CONTROL_RATE: u16 = 31010;

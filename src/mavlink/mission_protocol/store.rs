@@ -187,7 +187,7 @@ impl MissionStore {
     }
 
     /// MISSION_CURRENT as streamed at 1 Hz and sent on every change:
-    /// `total` is UINT16_MAX without a mission (research note 2.6).
+    /// `total` is UINT16_MAX without a mission (as PX4 sends it).
     pub fn mission_current(&self) -> MavMessage {
         MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
             seq: self.current,
@@ -283,7 +283,7 @@ pub const REACHED_REPEATS: u8 = 10;
 /// is reached, then again every [`REACHED_REPEAT_INTERVAL_S`] up to
 /// [`REACHED_REPEATS`] times, so a lost datagram does not leave a client
 /// without it. MAVSDK needs a reached seq >= 0 before it reports a mission
-/// finished (research note 2.6) and only stores the latest seq, so the
+/// finished (`mission_impl.cpp`) and only stores the latest seq, so the
 /// repetitions are harmless. Pure: the caller passes the time.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ReachedRepeater {

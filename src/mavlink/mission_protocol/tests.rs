@@ -34,7 +34,7 @@ fn ack_msg(r: MavMissionResult) -> MavMessage {
     })
 }
 
-/// What MAVSDK uploads for a waypoint (research note 2.1).
+/// What MAVSDK uploads for a waypoint (MAVSDK `mission_impl.cpp`: MISSION_ITEM_INT, GLOBAL_RELATIVE_ALT_INT).
 fn wp_int(seq: u16, lat: f64, lon: f64, alt: f32) -> MISSION_ITEM_INT_DATA {
     MISSION_ITEM_INT_DATA {
         param1: 0.0,
