@@ -53,6 +53,22 @@ class Stepper:
     @property
     def executions(self) -> int: ...
 
+class TuneObjective:
+    def __init__(
+        self,
+        params: Params,
+        rate_ref: float = 30.0,
+        cr_weight: float = 1.0,
+        saturation: str = "rotor",
+        gain_source: str = "schedule",
+        missions: Optional[Union[str, PathLike[str]]] = None,
+    ) -> None: ...
+    def cost(
+        self, k_cp_position: float, k_cp_attitude: float, k_c: float
+    ) -> tuple[float, tuple[float, float, float, float]]: ...
+    @property
+    def baseline(self) -> tuple[float, float, float, float]: ...
+
 def fly(
     params: Params, mission: Mission, options: str, measure: bool = False
 ) -> tuple[str, Sequence[bytes]]: ...

@@ -1,6 +1,6 @@
 //! `coreg tune`: search the co-regulation gains (see `coreg::experiments::tune`).
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
 use coreg::control::gains::GainSourceKind;
 use coreg::experiments::runner::Context;
@@ -32,15 +32,6 @@ pub struct TuneArgs {
 
 pub fn run(args: TuneArgs) -> Result<()> {
     let params = Params::load(&args.params)?;
-    if !(args.rate_ref.is_finite() && (1.0..=1000.0).contains(&args.rate_ref)) {
-        bail!("--rate-ref {}: must lie in [1, 1000] Hz", args.rate_ref);
-    }
-    if !(args.cr_weight.is_finite() && args.cr_weight >= 0.0) {
-        bail!(
-            "--cr-weight {}: must be a non-negative number",
-            args.cr_weight
-        );
-    }
     let mut ctx = Context::new(params, &args.missions, std::path::Path::new("out"));
     ctx.saturation = args.saturation;
     let s = TuneSettings {

@@ -29,6 +29,24 @@ pub struct TuneSettings {
     pub gains: GainSourceKind,
 }
 
+impl TuneSettings {
+    /// Refuse a rate reference outside the plant's [1, 1000] Hz or a negative
+    /// or non-finite CR weight, naming the flag (messages shared by `coreg
+    /// tune` and the Python package).
+    pub fn check(&self) -> anyhow::Result<()> {
+        if !(self.rate_ref.is_finite() && (1.0..=1000.0).contains(&self.rate_ref)) {
+            anyhow::bail!("--rate-ref {}: must lie in [1, 1000] Hz", self.rate_ref);
+        }
+        if !(self.cr_weight.is_finite() && self.cr_weight >= 0.0) {
+            anyhow::bail!(
+                "--cr-weight {}: must be a non-negative number",
+                self.cr_weight
+            );
+        }
+        Ok(())
+    }
+}
+
 /// The outcome of a tuning run.
 #[derive(Debug, Clone, Serialize)]
 pub struct TuneResult {
@@ -72,53 +90,89 @@ fn terms(
     Some(out)
 }
 
-/// Run the search.
-pub fn tune(ctx: &Context, s: &TuneSettings) -> anyhow::Result<TuneResult> {
-    let base =
-        ctx.params.cyber.clone().ok_or_else(|| {
+/// The cost `J` of the module documentation as a function of the gains,
+/// with the DLQR baseline flown once. `coreg tune` minimises it by
+/// Nelder-Mead; the Python package's `coreg.tune` hands the same function to
+/// Ray Tune, so both searches score a point identically.
+pub struct TuneObjective {
+    params: Params,
+    base: CyberParams,
+    missions: [Mission; 2],
+    settings: [FlightSettings; 2],
+    baseline: [f64; 4],
+    cr_weight: f64,
+}
+
+impl TuneObjective {
+    /// Load the step and five-waypoint missions from `ctx`, fly the DLQR
+    /// baseline at `s.rate_ref`, and set up the co-regulated flights.
+    pub fn new(ctx: &Context, s: &TuneSettings) -> anyhow::Result<Self> {
+        s.check()?;
+        let base = ctx.params.cyber.clone().ok_or_else(|| {
             anyhow::anyhow!("the params file has no [cyber] section to start from")
         })?;
-    let missions = [ctx.mission("step")?, ctx.mission("five_waypoint")?];
-    let dlqr = ControllerSpec::Dlqr {
-        rate_hz: s.rate_ref,
-    };
-    let base_settings = [
-        ctx.settings(&missions[0], dlqr.clone()),
-        ctx.settings(&missions[1], dlqr),
-    ];
-    let baseline = terms(&ctx.params, &missions, &base_settings).ok_or_else(|| {
-        anyhow::anyhow!(
-            "DLQR at the reference rate {} Hz does not fly both missions",
-            s.rate_ref
-        )
-    })?;
-    let coreg = ControllerSpec::Coreg {
-        rate_ref_hz: s.rate_ref,
-        gains: s.gains,
-    };
-    let settings = [
-        ctx.settings(&missions[0], coreg.clone()),
-        ctx.settings(&missions[1], coreg),
-    ];
+        let missions = [ctx.mission("step")?, ctx.mission("five_waypoint")?];
+        let dlqr = ControllerSpec::Dlqr {
+            rate_hz: s.rate_ref,
+        };
+        let base_settings = [
+            ctx.settings(&missions[0], dlqr.clone()),
+            ctx.settings(&missions[1], dlqr),
+        ];
+        let baseline = terms(&ctx.params, &missions, &base_settings).ok_or_else(|| {
+            anyhow::anyhow!(
+                "DLQR at the reference rate {} Hz does not fly both missions",
+                s.rate_ref
+            )
+        })?;
+        let coreg = ControllerSpec::Coreg {
+            rate_ref_hz: s.rate_ref,
+            gains: s.gains,
+        };
+        let settings = [
+            ctx.settings(&missions[0], coreg.clone()),
+            ctx.settings(&missions[1], coreg),
+        ];
+        Ok(TuneObjective {
+            params: ctx.params.clone(),
+            base,
+            missions,
+            settings,
+            baseline,
+            cr_weight: s.cr_weight,
+        })
+    }
 
-    let evaluate = |x: &[f64; 3]| -> (f64, [f64; 4]) {
-        let mut p = ctx.params.clone();
-        p.cyber = Some(cyber_for(
-            &base,
-            10f64.powf(x[0]),
-            10f64.powf(x[1]),
-            10f64.powf(x[2]),
-        ));
-        match terms(&p, &missions, &settings) {
+    /// `(pse_step, pse_traj, cr_step, cr_traj)` of DLQR at the reference rate.
+    pub fn baseline(&self) -> [f64; 4] {
+        self.baseline
+    }
+
+    /// `J` and its four terms for the gains `k_cp` on the position errors
+    /// (Hz/s per m), on the attitude errors (Hz/s per rad) and `k_c` (1/s).
+    /// A flight that loses control costs 1e6, with NaN terms.
+    pub fn cost(&self, k_pos: f64, k_att: f64, k_c: f64) -> (f64, [f64; 4]) {
+        let mut p = self.params.clone();
+        p.cyber = Some(cyber_for(&self.base, k_pos, k_att, k_c));
+        match terms(&p, &self.missions, &self.settings) {
             Some(t) => {
-                let j = t[0] / baseline[0]
-                    + t[1] / baseline[1]
-                    + s.cr_weight * (t[2] / baseline[2] + t[3] / baseline[3]);
+                let b = &self.baseline;
+                let j = t[0] / b[0] + t[1] / b[1] + self.cr_weight * (t[2] / b[2] + t[3] / b[3]);
                 (j, t)
             }
-            None => (1e6, [f64::NAN; 4]),
+            None => (LOST_CONTROL_COST, [f64::NAN; 4]),
         }
-    };
+    }
+}
+
+/// The cost of gains whose flight loses control.
+pub const LOST_CONTROL_COST: f64 = 1e6;
+
+/// Run the search.
+pub fn tune(ctx: &Context, s: &TuneSettings) -> anyhow::Result<TuneResult> {
+    let objective = TuneObjective::new(ctx, s)?;
+    let evaluate =
+        |x: &[f64; 3]| objective.cost(10f64.powf(x[0]), 10f64.powf(x[1]), 10f64.powf(x[2]));
     // Start: k_pos 10, k_att 10, k_c 2, steps of one decade.
     let start = [1.0, 1.0, 0.3];
     let (best, cost, evals, best_terms) = nelder_mead(evaluate, start, 1.0, s.max_evaluations);
@@ -129,7 +183,7 @@ pub fn tune(ctx: &Context, s: &TuneSettings) -> anyhow::Result<TuneResult> {
         cost,
         evaluations: evals,
         best_terms,
-        baseline_terms: baseline,
+        baseline_terms: objective.baseline(),
     })
 }
 

@@ -14,6 +14,7 @@ mod flight;
 mod objects;
 mod options;
 mod stepping;
+mod tune;
 
 use pyo3::prelude::*;
 
@@ -37,6 +38,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<objects::Params>()?;
     m.add_class::<objects::Mission>()?;
     m.add_class::<stepping::Stepper>()?;
+    m.add_class::<tune::TuneObjective>()?;
     m.add_function(wrap_pyfunction!(flight::fly, m)?)?;
     m.add_function(wrap_pyfunction!(batch::fly_batch, m)?)?;
     Ok(())
