@@ -117,7 +117,8 @@ def fly(
         params: the vehicle (default: the bundled Hummingbird set).
         rate: the DLQR's sampling rate, Hz, in [1, 1000].
         rate_ref: co-regulation's rate reference, Hz (default: the params').
-        gain_source: ``"schedule"``, ``"fprb"`` or ``"dare"``.
+        gain_source: ``"schedule"``, ``"dare"``, ``"fprb"`` (forward Riccati from
+            the DARE solution), ``"fprb-q"`` or ``"fprb-zero"`` (from P_0 = Q or 0).
         saturation: ``"rotor"``, ``"channel"`` or ``"none"``.
         reference: ``"timed"`` waypoints or the LSPB ``"trajectory"``.
         seed: seed of every random stream (turbulence, sensor noise).

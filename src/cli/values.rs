@@ -60,6 +60,16 @@ pub fn gain_source() -> impl TypedValueParser<Value = GainSourceKind> {
             GainSourceKind::Fprb,
         ),
         (
+            "fprb-q",
+            "FPRB from P_0 = Q instead of the DARE solution (a cold start)",
+            GainSourceKind::FprbQ,
+        ),
+        (
+            "fprb-zero",
+            "FPRB from P_0 = 0 (a cold start: the first gain is zero)",
+            GainSourceKind::FprbZero,
+        ),
+        (
             "schedule",
             "Gains precomputed on a grid of rates, interpolated in log(rate)",
             GainSourceKind::Schedule,

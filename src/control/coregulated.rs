@@ -5,7 +5,8 @@
 
 use super::cyber::CyberController;
 use super::gains::{
-    DareEachStep, ForwardRiccati, GainSchedule, GainSource, GainSourceKind, SCHEDULE_POINTS,
+    DareEachStep, ForwardRiccati, GainSchedule, GainSource, GainSourceKind, RiccatiStart,
+    SCHEDULE_POINTS,
 };
 use super::physical::{fmt_rate, FeedbackLaw};
 use super::{ControlError, LqrCost};
@@ -44,7 +45,16 @@ impl CoRegulated {
         let initial = rate_ref.clamp(cyber.rate_min, cyber.rate_max);
         let gains: Box<dyn GainSource + Send> = match kind {
             GainSourceKind::Dare => Box::new(DareEachStep::new(&a, &b, &cost)),
-            GainSourceKind::Fprb => Box::new(ForwardRiccati::new(&a, &b, &cost, 1.0 / initial)?),
+            GainSourceKind::Fprb | GainSourceKind::FprbQ | GainSourceKind::FprbZero => {
+                let start = kind.riccati_start().unwrap_or(RiccatiStart::Dare);
+                Box::new(ForwardRiccati::starting_from(
+                    &a,
+                    &b,
+                    &cost,
+                    1.0 / initial,
+                    start,
+                )?)
+            }
             GainSourceKind::Schedule => Box::new(GainSchedule::new(
                 &a,
                 &b,
@@ -56,7 +66,7 @@ impl CoRegulated {
         };
         Ok(CoRegulated {
             cyber: CyberController::new(cyber, initial),
-            law: FeedbackLaw::for_vehicle(&params.vehicle),
+            law: FeedbackLaw::for_vehicle(params),
             rate_ref,
             gains,
             kind,
@@ -104,6 +114,8 @@ impl Controller for CoRegulated {
             match self.kind {
                 GainSourceKind::Dare => "dare",
                 GainSourceKind::Fprb => "fprb",
+                GainSourceKind::FprbQ => "fprb-q",
+                GainSourceKind::FprbZero => "fprb-zero",
                 GainSourceKind::Schedule => "schedule",
             }
         )

@@ -21,8 +21,38 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "lowercase")]
 pub enum GainSourceKind {
     Dare,
+    /// Forward Riccati with `P_0` the DARE solution at the initial rate.
     Fprb,
+    /// Forward Riccati with `P_0 = Q` (one step of the recursion from a
+    /// cold start: smaller gains at first).
+    #[serde(rename = "fprb-q")]
+    FprbQ,
+    /// Forward Riccati with `P_0 = 0` (a cold start: the first gain is 0).
+    #[serde(rename = "fprb-zero")]
+    FprbZero,
     Schedule,
+}
+
+/// The initial Riccati matrix `P_0` of a [`ForwardRiccati`] recursion. The
+/// thesis starts the FPRB from the DARE solution (4.1); `Q` and `0` are the
+/// cold starts its under-damped first inputs could come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RiccatiStart {
+    Dare,
+    Q,
+    Zero,
+}
+
+impl GainSourceKind {
+    /// The forward-Riccati start of an FPRB source, `None` for the others.
+    pub fn riccati_start(self) -> Option<RiccatiStart> {
+        match self {
+            GainSourceKind::Fprb => Some(RiccatiStart::Dare),
+            GainSourceKind::FprbQ => Some(RiccatiStart::Q),
+            GainSourceKind::FprbZero => Some(RiccatiStart::Zero),
+            GainSourceKind::Dare | GainSourceKind::Schedule => None,
+        }
+    }
 }
 
 /// Counted work of a gain source.
@@ -107,18 +137,34 @@ impl ForwardRiccati {
         cost: &LqrCost,
         initial_period: f64,
     ) -> Result<Self, ControlError> {
-        let model = zoh(a, b, initial_period)?;
-        let sol = solve_dare(&model, cost)?;
+        Self::starting_from(a, b, cost, initial_period, RiccatiStart::Dare)
+    }
+
+    /// `P_0` as `start` says (the DARE solution at `initial_period`, `Q`, or 0).
+    pub fn starting_from(
+        a: &AugA,
+        b: &AugB,
+        cost: &LqrCost,
+        initial_period: f64,
+        start: RiccatiStart,
+    ) -> Result<Self, ControlError> {
+        let mut work = GainWork::default();
+        let p = match start {
+            RiccatiStart::Dare => {
+                let model = zoh(a, b, initial_period)?;
+                work.discretisations += 1;
+                work.dare_solves += 1;
+                solve_dare(&model, cost)?.p
+            }
+            RiccatiStart::Q => cost.q,
+            RiccatiStart::Zero => AugA::zeros(),
+        };
         Ok(ForwardRiccati {
             a: *a,
             b: *b,
             cost: cost.clone(),
-            p: sol.p,
-            work: GainWork {
-                dare_solves: 1,
-                discretisations: 1,
-                ..Default::default()
-            },
+            p,
+            work,
         })
     }
 

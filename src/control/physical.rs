@@ -64,6 +64,10 @@ pub struct FeedbackLaw {
     pub integrator: Vec3,
     /// Hold the integrators while saturated.
     pub anti_windup: bool,
+    /// Feed the integrators back (`LqrWeights::integral_feedback`); when
+    /// `false` their entries of the error are 0, so `K` acts on the
+    /// physical error alone.
+    pub integral_feedback: bool,
     /// Acceleration feed-forward of the module docs; `None` ignores the
     /// reference acceleration (the law before trajectory tracking). Boxed to
     /// keep the controllers small (they are moved by value in enums).
@@ -140,6 +144,7 @@ impl Default for FeedbackLaw {
         FeedbackLaw {
             integrator: Vec3::zeros(),
             anti_windup: true,
+            integral_feedback: true,
             feedforward: None,
         }
     }
@@ -156,15 +161,19 @@ impl FeedbackLaw {
         for i in 0..3 {
             e[i] -= r.position[i];
             e[6 + i] -= r.velocity[i];
-            e[12 + i] = self.integrator[i];
+            if self.integral_feedback {
+                e[12 + i] = self.integrator[i];
+            }
         }
         e
     }
 
-    /// The law with the acceleration feed-forward of a vehicle.
-    pub fn for_vehicle(p: &VehicleParams) -> Self {
+    /// The law with the acceleration feed-forward of a vehicle and its
+    /// integral-feedback setting.
+    pub fn for_vehicle(p: &Params) -> Self {
         FeedbackLaw {
-            feedforward: Some(Box::new(HoverFeedforward::from_vehicle(p))),
+            feedforward: Some(Box::new(HoverFeedforward::from_vehicle(&p.vehicle))),
+            integral_feedback: p.lqr.integral_feedback,
             ..FeedbackLaw::default()
         }
     }
@@ -220,7 +229,7 @@ impl FixedRateDlqr {
             period,
             gain: sol.k,
             riccati_residual: sol.residual,
-            law: FeedbackLaw::for_vehicle(&params.vehicle),
+            law: FeedbackLaw::for_vehicle(params),
             counters: ControlCounters {
                 dare_solves: 1,
                 discretisations: 1,

@@ -167,28 +167,37 @@ pub fn savings_of(f: &Flight) -> Savings {
 /// the fair second baseline: a fixed-rate DLQR at the average rate the
 /// 30 Hz co-regulation actually ran at on that mission.
 pub fn table_4_2_flights(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Vec<Vec<Flight>>> {
-    let mut out = Vec::new();
-    for name in TABLE_4_2_MISSIONS {
-        let m = ctx.mission(name)?;
-        let jobs: Vec<_> = table_controllers(gains)
-            .into_iter()
-            .map(|c| (m.clone(), ctx.settings(&m, c)))
-            .collect();
-        let mut flights = ctx.fly_all(&jobs)?;
-        let avg = savings_of(&flights[2]).mean_rate_hz.clamp(1.0, 1000.0);
-        let extra = vec![(
-            m.clone(),
-            ctx.settings(&m, ControllerSpec::Dlqr { rate_hz: avg }),
-        )];
-        flights.extend(fly_all_observed(
-            &ctx.params,
-            &extra,
-            false,
-            ctx.observer_factory(),
-        )?);
-        out.push(flights);
-    }
-    Ok(out)
+    TABLE_4_2_MISSIONS
+        .iter()
+        .map(|name| table_4_2_mission_flights(ctx, gains, name))
+        .collect()
+}
+
+/// The rows of Table 4.2 for one mission: the five thesis controllers, then
+/// DLQR at co-regulation's average rate.
+pub fn table_4_2_mission_flights(
+    ctx: &Context,
+    gains: GainSourceKind,
+    name: &str,
+) -> anyhow::Result<Vec<Flight>> {
+    let m = ctx.mission(name)?;
+    let jobs: Vec<_> = table_controllers(gains)
+        .into_iter()
+        .map(|c| (m.clone(), ctx.settings(&m, c)))
+        .collect();
+    let mut flights = ctx.fly_all(&jobs)?;
+    let avg = savings_of(&flights[2]).mean_rate_hz.clamp(1.0, 1000.0);
+    let extra = vec![(
+        m.clone(),
+        ctx.settings(&m, ControllerSpec::Dlqr { rate_hz: avg }),
+    )];
+    flights.extend(fly_all_observed(
+        &ctx.params,
+        &extra,
+        false,
+        ctx.observer_factory(),
+    )?);
+    Ok(flights)
 }
 
 pub fn table_4_2(ctx: &Context, gains: GainSourceKind) -> anyhow::Result<Report> {

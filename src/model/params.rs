@@ -47,6 +47,20 @@ pub struct LqrWeights {
     pub q: [f64; 15],
     /// Input weights for (tau_phi, tau_theta, tau_psi, N).
     pub r: [f64; 4],
+    /// Feed the position-error integrators back (thesis 4.1's augmented
+    /// state; default). `false` zeroes their share of `u = -K e`, keeping
+    /// the gains, to ask what the integral action changes (pse-claim).
+    /// Written only when `false`, so files and JSON read as before.
+    #[serde(default = "integral_feedback_default", skip_serializing_if = "is_true")]
+    pub integral_feedback: bool,
+}
+
+fn integral_feedback_default() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 /// Co-regulation (cyber controller) parameters, thesis section 4.1.1.

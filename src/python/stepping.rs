@@ -140,7 +140,7 @@ impl Stepper {
                 let gains = GainSchedule::new(&a, &b, &cost, rate_min, rate_max, SCHEDULE_POINTS)
                     .map_err(refused)?;
                 Actuated::Rate(CommandedRate {
-                    law: FeedbackLaw::for_vehicle(&p.inner.vehicle),
+                    law: FeedbackLaw::for_vehicle(&p.inner),
                     gains,
                     rate,
                     evaluations: 0,

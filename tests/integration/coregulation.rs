@@ -5,7 +5,8 @@ use crate::common::ctx;
 
 use coreg::control::discretize::zoh;
 use coreg::control::gains::{
-    DareEachStep, ForwardRiccati, GainSchedule, GainSource, GainSourceKind, SCHEDULE_POINTS,
+    DareEachStep, ForwardRiccati, GainSchedule, GainSource, GainSourceKind, RiccatiStart,
+    SCHEDULE_POINTS,
 };
 use coreg::control::riccati::solve_dare;
 use coreg::control::LqrCost;
@@ -13,6 +14,83 @@ use coreg::experiments::flight::{fly, ControllerSpec};
 use coreg::model::linear::augmented_model;
 use coreg::model::{position, Params};
 use proptest::prelude::*;
+
+/// Forward Riccati from a cold start: with `P_0 = 0` the first gain is 0;
+/// with `P_0 = Q` it is `(R + G'QG)^-1 G'Q Phi` (solved here by a general LU,
+/// not the recursion's Cholesky); from any start, steps at one rate
+/// converge to the DARE gain of that rate.
+#[test]
+fn forward_riccati_cold_starts_begin_small_and_converge_to_the_dare_gain() {
+    let p = Params::hummingbird();
+    let (a, b) = augmented_model(&p.vehicle);
+    let cost = LqrCost::from_weights(&p.lqr);
+    let period = 1.0 / 30.0;
+    let model = zoh(&a, &b, period).unwrap();
+    let k_dare = solve_dare(&model, &cost).unwrap().k;
+    let mut zero =
+        ForwardRiccati::starting_from(&a, &b, &cost, period, RiccatiStart::Zero).unwrap();
+    assert_eq!(zero.gain(period).unwrap().norm(), 0.0);
+    let mut q = ForwardRiccati::starting_from(&a, &b, &cost, period, RiccatiStart::Q).unwrap();
+    let k_q = q.gain(period).unwrap();
+    let g = model.gamma;
+    let s = cost.r + g.transpose() * cost.q * g;
+    let expected = s.lu().solve(&(g.transpose() * cost.q * model.phi)).unwrap();
+    assert!(
+        (k_q - expected).norm() <= 1e-9 * expected.norm(),
+        "{}",
+        (k_q - expected).norm()
+    );
+    assert!(
+        k_q.norm() < 0.9 * k_dare.norm(),
+        "{} vs {}",
+        k_q.norm(),
+        k_dare.norm()
+    );
+    let mut warm = ForwardRiccati::new(&a, &b, &cost, period).unwrap();
+    let k_warm = warm.gain(period).unwrap();
+    assert!((k_warm - k_dare).norm() <= 1e-6 * k_dare.norm());
+    let mut k = k_q;
+    for _ in 0..3000 {
+        zero.gain(period).unwrap();
+        k = q.gain(period).unwrap();
+    }
+    let k_zero = zero.gain(period).unwrap();
+    for (name, k) in [("P_0 = Q", k), ("P_0 = 0", k_zero)] {
+        let rel = (k - k_dare).norm() / k_dare.norm();
+        assert!(rel < 1e-6, "{name}: {rel}");
+    }
+    assert_eq!(zero.work().dare_solves, 0);
+    assert_eq!(warm.work().dare_solves, 1);
+}
+
+/// With `integral_feedback = false` the law feeds no integrator back: the
+/// augmented error's integral entries are 0 and a flight differs from the
+/// default one; the default flight is unchanged by the setting existing.
+#[test]
+fn integral_feedback_off_removes_the_integral_action() {
+    use coreg::control::physical::FeedbackLaw;
+    let c = ctx();
+    let mut p = c.params.clone();
+    let mut law = FeedbackLaw::for_vehicle(&p);
+    law.integrator = coreg::model::Vec3::new(0.5, -0.25, 0.125);
+    let x = coreg::model::PhysState::zeros();
+    let r = coreg::guidance::Reference::hold(coreg::model::Vec3::new(1.0, 0.0, 1.0));
+    assert_eq!(law.error(&x, &r)[13], -0.25);
+    p.lqr.integral_feedback = false;
+    let law_off = FeedbackLaw {
+        integrator: law.integrator,
+        ..FeedbackLaw::for_vehicle(&p)
+    };
+    let e = law_off.error(&x, &r);
+    assert_eq!([e[12], e[13], e[14]], [0.0; 3]);
+    assert_eq!(e.rows(0, 12), law.error(&x, &r).rows(0, 12));
+
+    let m = c.mission("step").unwrap();
+    let s = c.settings(&m, ControllerSpec::Dlqr { rate_hz: 50.0 });
+    let on = fly(&c.params, &m, &s, false).unwrap();
+    let off = fly(&p, &m, &s, false).unwrap();
+    assert_ne!(on.metrics.te, off.metrics.te);
+}
 
 /// The schedule (241 log-spaced rates, linear interpolation in log rate)
 /// agrees with a fresh DARE solve to 0.5 % of ||K|| at every rate in

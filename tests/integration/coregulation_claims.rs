@@ -121,27 +121,35 @@ fn peak_power_saving_is_a_rate_effect() {
     );
 }
 
-/// `pse-claim`: no combination of gain source (dare, fprb, schedule),
-/// saturation (none, channel, rotor) and PSE normalisation (envelope, flight
-/// maxima) reproduces the thesis's step pattern (every ratio within 25 %).
-/// Measured: the closest is schedule/channel/flight maxima, mean |ln ratio|
-/// 0.60; co-regulation's PSE stays within 6 % of DLQR @ 1 kHz's in every
-/// setting (thesis: 0.24), because its rate stays near 30 Hz where the DARE
-/// gain is close to the 1 kHz one.
+/// `pse-claim`: no combination of gain source (dare, fprb from P_0 = DARE,
+/// Q or 0, schedule), integrator feedback on/off, saturation (none,
+/// channel, rotor) and PSE normalisation (envelope, flight maxima)
+/// reproduces the thesis's step pattern (every ratio within 25 %).
+/// Measured: the closest is fprb/channel/no-int/flight maxima, mean |ln
+/// ratio| 0.57. With a warm Riccati start (DARE, schedule, fprb from the
+/// DARE) co-regulation's PSE stays within 0.9-1.25 of DLQR @ 1 kHz's in
+/// every setting (thesis: 0.24): its rate stays near 30 Hz where the DARE
+/// gain is close to the 1 kHz one. A cold start (P_0 = Q or 0) makes the
+/// first inputs small, as the thesis describes, but PSE then rises (2.5-8.7
+/// times DLQR's), the opposite of the thesis's 0.24.
 #[test]
 fn no_setting_reproduces_the_thesis_step_pattern() {
+    use coreg::control::gains::GainSourceKind;
     let c = crate::common::ctx();
     let pats = coreg::experiments::pse_claim::patterns(&c).unwrap();
-    assert_eq!(pats.len(), 18);
+    assert_eq!(pats.len(), 60);
     assert!(pats.iter().all(|p| !p.reproduces));
     for p in &pats {
+        let cold = matches!(p.gains, GainSourceKind::FprbQ | GainSourceKind::FprbZero);
+        let pse = p.values[2];
+        let expected = if cold { 2.0..10.0 } else { 0.9..1.25 };
         assert!(
-            (0.9..1.25).contains(&p.values[2]),
-            "{:?}/{:?}/{}: PSE ratio {}",
+            expected.contains(&pse),
+            "{:?}/{:?}/int {}/{}: PSE ratio {pse}",
             p.gains,
             p.saturation,
+            p.integral_feedback,
             p.pse_normalisation,
-            p.values[2]
         );
     }
     let best = pats
@@ -149,4 +157,22 @@ fn no_setting_reproduces_the_thesis_step_pattern() {
         .map(|p| p.log_error)
         .fold(f64::INFINITY, f64::min);
     assert!(best > 0.4, "closest setting log error {best}");
+    // Integrator feedback is a real variation: switching it off changes
+    // the flights (TE of the same gain source and saturation differs).
+    let te = |integral: bool| {
+        pats.iter()
+            .find(|p| {
+                p.gains == GainSourceKind::Schedule
+                    && p.saturation == coreg::model::rotors::SaturationMode::Rotor
+                    && p.integral_feedback == integral
+            })
+            .map(|p| p.values[0])
+            .unwrap()
+    };
+    assert!(
+        (te(true) - te(false)).abs() > 0.01,
+        "{} vs {}",
+        te(true),
+        te(false)
+    );
 }

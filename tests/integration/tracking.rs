@@ -105,7 +105,7 @@ fn old_law(k: &coreg::control::Gain, law: &FeedbackLaw, x: &PhysState, r: &Refer
 fn zero_acceleration_law_is_bit_identical() {
     let p = params();
     let dlqr = FixedRateDlqr::design(&p, 0.02).unwrap();
-    let mut law = FeedbackLaw::for_vehicle(&p.vehicle);
+    let mut law = FeedbackLaw::for_vehicle(&p);
     assert!(law.feedforward.is_some());
     law.integrator = Vec3::new(0.03, -0.2, 0.11);
     for s in 0..20 {
