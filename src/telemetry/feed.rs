@@ -34,7 +34,13 @@ impl Decimator {
         if self.rate.is_infinite() {
             return true;
         }
-        let k = (t * self.rate + 1e-6).floor() as i64;
+        let x = t * self.rate + 1e-6;
+        // `floor(x) >= next` exactly when `x >= next` (an integer): most
+        // samples (every 1 ms grid point, on the flight thread) stop here.
+        if x < self.next as f64 {
+            return false;
+        }
+        let k = x.floor() as i64;
         if k >= self.next {
             self.next = k + 1;
             true

@@ -47,16 +47,23 @@ struct FlightState {
 
 /// Plot rows buffered per flight before they go out as one column chunk per
 /// entity (`send_columns`): one call per entity instead of one `log` per
-/// value, which is what makes logging cheap next to a lockstep flight; each
-/// chunk carries fixed costs (schema, metadata, encoding), so bigger is
-/// cheaper. The buffer is also sent once its oldest row is
-/// [`BATCH_MAX_AGE`] old (wall clock), so a live viewer lags little.
-const BATCH_ROWS: usize = 1024;
+/// value, which is what makes logging cheap next to a lockstep flight.
+/// Each chunk carries fixed costs that outweigh its data here (the Arrow
+/// IPC schema with Rerun's column metadata, the batcher's and the file
+/// footer's per-chunk bookkeeping), so bigger is cheaper: in a 1000 s
+/// lockstep flight at 30 Hz co-regulation, logging took 0.45 s of CPU with
+/// 1024 plot / 256 pose rows per chunk, 0.36 s with 4x that and 0.32 s with
+/// 16x (this); larger gained nothing more (`coreg bench` measures it). The
+/// buffer is also sent once its oldest row is [`BATCH_MAX_AGE`] old (wall
+/// clock), so a live flight, which fills none of these in 100 ms, still
+/// reaches its viewer with that lag at most.
+const BATCH_ROWS: usize = 16384;
 /// Longest a row waits in the buffer (wall clock): the live viewer's lag.
 const BATCH_MAX_AGE: Duration = Duration::from_millis(100);
 /// Pose and path rows buffered per flight (each holds a strip of up to
-/// `trail_points` or `path_piece_points` points, so fewer than plot rows).
-const BATCH_POSE_ROWS: usize = 256;
+/// `trail_points` or `path_piece_points` points, so fewer than plot rows:
+/// at the default 90-point trail, 4096 pose rows hold about 4.4 MB).
+const BATCH_POSE_ROWS: usize = 4096;
 
 struct Writer {
     rec: RecordingStream,
