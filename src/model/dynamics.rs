@@ -42,6 +42,25 @@ pub fn derivative_with(p: &VehicleParams, x: &PhysState, u: &Input, ext: &Extern
     derivative_inner(p, x, u, Some(ext))
 }
 
+/// Below this magnitude (2^-27) `sin x` rounds to `x` and `cos x` to 1:
+/// `x - sin x < x^3 / 6` is under half an ulp of `x`, and `1 - cos x <
+/// x^2 / 2 <= 2^-55` under half an ulp of 1 below it.
+const SIN_COS_TINY: f64 = 7.450580596923828e-9;
+
+/// `x.sin_cos()`, without the library call for tiny angles (yaw stays
+/// below 2^-27 for long stretches of a flight; each derivative evaluation
+/// takes three of these). Bit-identical to `x.sin_cos()` for every `x`
+/// (tested), since a correctly rounded or faithful `sin`/`cos` returns
+/// exactly `(x, 1)` there, and glibc's `sincos` takes this very branch.
+#[inline(always)]
+fn sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() < SIN_COS_TINY {
+        (x, 1.0)
+    } else {
+        x.sin_cos()
+    }
+}
+
 #[inline(always)]
 fn derivative_inner(
     p: &VehicleParams,
@@ -51,9 +70,9 @@ fn derivative_inner(
 ) -> PhysState {
     let (phi, theta, psi) = (x[3], x[4], x[5]);
     let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
-    let (sf, cf) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    let (sp, cp) = psi.sin_cos();
+    let (sf, cf) = sin_cos(phi);
+    let (st, ct) = sin_cos(theta);
+    let (sp, cp) = sin_cos(psi);
 
     // Translational: thrust along body z, rotated to world.
     let thrust = p.mass * p.gravity + u[3];
@@ -116,6 +135,42 @@ fn derivative_inner(
 mod tests {
     use super::*;
     use crate::model::Params;
+
+    #[test]
+    fn tiny_angle_sin_cos_is_the_library_s() {
+        assert_eq!(SIN_COS_TINY, 2f64.powi(-27));
+        let same = |x: f64| {
+            let (s, c) = sin_cos(x);
+            let (ls, lc) = x.sin_cos();
+            s.to_bits() == ls.to_bits()
+                && c.to_bits() == lc.to_bits()
+                && ls.to_bits() == x.sin().to_bits()
+                && lc.to_bits() == x.cos().to_bits()
+        };
+        let mut x = 2.0 * SIN_COS_TINY;
+        while x > 1e-320 {
+            let (below, above) = (
+                f64::from_bits(x.to_bits() - 1),
+                f64::from_bits(x.to_bits() + 1),
+            );
+            for v in [x, -x, below, -below, above, -above] {
+                assert!(same(v), "{v:e}");
+            }
+            x *= 0.93;
+        }
+        for v in [0.0, -0.0, 0.1, -0.6, 1.0, 3.0, f64::NAN, f64::INFINITY] {
+            let (s, c) = sin_cos(v);
+            let (ls, lc) = v.sin_cos();
+            assert!(
+                s.to_bits() == ls.to_bits() || (s.is_nan() && ls.is_nan()),
+                "{v}"
+            );
+            assert!(
+                c.to_bits() == lc.to_bits() || (c.is_nan() && lc.is_nan()),
+                "{v}"
+            );
+        }
+    }
 
     #[test]
     fn hover_is_an_equilibrium() {

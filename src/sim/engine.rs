@@ -537,6 +537,14 @@ struct Envelope {
     /// evaluating `acos` (checked at every grid sample, so it counts).
     /// Infinite (always the full check) for limits near 0 or pi.
     cos_inside: f64,
+    /// `phi^2 + theta^2` below this is inside without any cosine: for
+    /// `phi^2, theta^2 <= 2`, `cos(phi) cos(theta) >= (1 - phi^2 / 2)
+    /// (1 - theta^2 / 2) >= 1 - (phi^2 + theta^2) / 2`, so a sum below
+    /// `2 (1 - cos_inside)` (less a margin far above the rounding of the
+    /// sum and of the cosines) already clears `cos_inside`. At most 2;
+    /// negative (never taken) when `cos_inside` is infinite. The decision
+    /// is the full check's, bit for bit, at a fraction of its cost.
+    sq_inside: f64,
 }
 
 impl Envelope {
@@ -547,15 +555,28 @@ impl Envelope {
         } else {
             f64::INFINITY
         };
+        let sq_inside = (2.0 * (1.0 - cos_inside - 1e-12) * (1.0 - 1e-12)).min(2.0);
         Envelope {
             max_tilt: m,
             cos_inside,
+            sq_inside,
         }
     }
 
     /// Why `x` is outside the envelope, if it is.
+    #[inline]
     fn check(&self, x: &PhysState) -> Option<String> {
-        if !x.iter().all(|v| v.is_finite()) {
+        let all_finite = x.as_slice().iter().all(|v| v.is_finite());
+        if all_finite && x[3] * x[3] + x[4] * x[4] < self.sq_inside {
+            return None;
+        }
+        self.check_full(all_finite, x)
+    }
+
+    /// [`Envelope::check`] past the cheap test.
+    #[cold]
+    fn check_full(&self, all_finite: bool, x: &PhysState) -> Option<String> {
+        if !all_finite {
             return Some("non-finite state".into());
         }
         // tilt = acos(cos(phi) cos(theta)) (model::tilt), decreasing in it.
@@ -584,5 +605,47 @@ fn rest_on_ground(x: &mut PhysState, z: f64) {
     x[2] = z;
     for i in [3, 4, 6, 7, 8, 9, 10, 11] {
         x[i] = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Params;
+
+    #[test]
+    fn cheap_envelope_test_decides_as_the_full_check() {
+        // Over limits from tiny to past pi and tilts around each limit and
+        // around the cheap test's own bound, `check` says what the cosine
+        // check alone says.
+        let mut v = Params::hummingbird().vehicle;
+        let mut x = PhysState::zeros();
+        let mut taken = 0;
+        for max_tilt in [1e-4, 0.1, 0.5, 0.8, 1.0, 1.2, 1.4, 1.5708, 2.0, 3.1, 3.2] {
+            v.max_tilt = max_tilt;
+            let env = Envelope::of(&v);
+            let bound = env.sq_inside.max(0.0).sqrt();
+            for centre in [max_tilt, bound] {
+                for i in 0..=400 {
+                    let r = centre * (0.9 + 0.2 * i as f64 / 400.0);
+                    for k in 0..16 {
+                        let a = k as f64 * std::f64::consts::PI / 8.0;
+                        (x[3], x[4]) = (r * a.cos(), r * a.sin());
+                        let full = env.check_full(true, &x);
+                        assert_eq!(env.check(&x), full, "limit {max_tilt} at {x}");
+                        if x[3] * x[3] + x[4] * x[4] < env.sq_inside {
+                            assert!(full.is_none());
+                            taken += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(taken > 1000, "{taken}");
+        x[7] = f64::NAN;
+        assert_eq!(
+            Envelope::of(&v).check(&x).as_deref(),
+            Some("non-finite state")
+        );
     }
 }

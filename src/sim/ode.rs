@@ -102,6 +102,13 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
+/// Scaled errors at or below this grow the step by the largest factor, 5:
+/// `0.9 err^-0.2 >= 5` for `err <= (0.9 / 5)^5 = 1.8896e-4`, so with a 5 %
+/// margin over the rounding of `powf` the clamp is known without it (and
+/// `err = 0`, which `powf` would make infinite, is included). Bit-identical
+/// to computing the clamp; at 1 kHz nearly every step takes this path.
+const GROW_MAX_BELOW: f64 = 1.8e-4;
+
 /// Stages 2-7 of one DP5(4) step from `y` (first stage `k1`), the 5th-order
 /// solution and the RMS error scaled by the tolerances (Hairer's dopri5).
 struct Stages<const N: usize> {
@@ -239,7 +246,7 @@ impl Dopri5 {
                     ],
                 };
                 on_step(&dense);
-                let factor = if err == 0.0 {
+                let factor = if err <= GROW_MAX_BELOW {
                     5.0
                 } else {
                     (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
@@ -365,6 +372,18 @@ mod tests {
             y = ode.integrate(f, t0, t0 + 1e-3, y, |_| {}).unwrap();
         }
         assert!((y[0] - (-2.0f64).exp()).abs() < 1e-8, "{}", y[0]);
+    }
+
+    #[test]
+    fn largest_growth_below_the_threshold_is_the_clamp() {
+        // The shortcut gives what the clamp of the formula gives.
+        let mut err = GROW_MAX_BELOW;
+        while err > 1e-300 {
+            assert_eq!((0.9 * err.powf(-0.2)).clamp(0.2, 5.0), 5.0, "{err:e}");
+            err *= 0.37;
+        }
+        // And the threshold is not far below where the clamp starts.
+        assert!((0.9 * (GROW_MAX_BELOW * 1.1).powf(-0.2)) < 5.0);
     }
 
     #[test]
