@@ -11,7 +11,7 @@ use crate::control::gains::{
 };
 use crate::control::riccati::solve_dare;
 use crate::control::LqrCost;
-use crate::model::dynamics::derivative;
+use crate::model::dynamics::{derivative, HeldPlant};
 use crate::model::linear::augmented_model;
 use crate::model::{Input, PhysState};
 use crate::sim::ode::{Dopri5, Tolerances};
@@ -58,9 +58,10 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
     ) * 1e9;
 
     let mut ode = Dopri5::new(Tolerances::default());
+    let plant = HeldPlant::new(v, &u);
     let hold_ns = per_call(
         || {
-            let f = |y: &PhysState| derivative(v, y, &u);
+            let f = |y: &PhysState| plant.derivative(y);
             black_box(ode.integrate(f, 0.0, 1e-3, black_box(x), |_| {}).ok());
         },
         budget,
@@ -70,7 +71,7 @@ pub fn run(ctx: &Context, quick: bool) -> anyhow::Result<Value> {
     // derivative evaluations, no step control, sampling or controller).
     let plant_limit_ns = per_call(
         || {
-            let f = |y: &PhysState| derivative(v, y, &u);
+            let f = |y: &PhysState| plant.derivative(y);
             black_box(ode.single_step(f, black_box(&x), 1e-3));
         },
         budget,

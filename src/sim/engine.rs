@@ -26,7 +26,7 @@ use super::ode::{DenseStep, Dopri5, OdeError, Tolerances};
 use super::record::{FlightRecord, Hold, Outcome, Sample};
 use super::Controller;
 use crate::guidance::ReferenceSource;
-use crate::model::dynamics::{derivative, derivative_with};
+use crate::model::dynamics::HeldPlant;
 use crate::model::rotors::{Actuation, Actuators, RotorThrusts, SaturationMode};
 use crate::model::{tilt, Input, PhysState, VehicleParams};
 use serde::{Deserialize, Serialize};
@@ -371,7 +371,8 @@ impl Simulation {
         };
         let result = match self.env.as_mut() {
             None => {
-                let f = |y: &PhysState| derivative(p, y, &u);
+                let plant = HeldPlant::new(p, &u);
+                let f = |y: &PhysState| plant.derivative(y);
                 self.ode
                     .integrate(f, t, t_end, self.x, |step| sampler.on_step(step))
             }
@@ -386,7 +387,8 @@ impl Simulation {
                 let mut result = Ok(x);
                 for b in bounds {
                     let ext = env.external(0.5 * (a + b));
-                    let f = |y: &PhysState| derivative_with(p, y, &u, &ext);
+                    let plant = HeldPlant::with(p, &u, &ext);
+                    let f = |y: &PhysState| plant.derivative(y);
                     match self.ode.integrate(f, a, b, x, |step| sampler.on_step(step)) {
                         Ok(xb) => x = xb,
                         Err(e) => {

@@ -279,7 +279,9 @@ impl Dopri5 {
     /// here, as at the start of every hold): the new state and the scaled
     /// error norm, without step control, dense output or counters. The cost
     /// floor of one hold that the integrator can finish in one step (`coreg
-    /// bench`'s `plant_limit`).
+    /// bench`'s `plant_limit`). Never inlined, so that a profiler counts
+    /// it as a function of its own.
+    #[inline(never)]
     pub fn single_step<const N: usize, F>(
         &self,
         f: F,
