@@ -74,7 +74,7 @@ def main():
     lag = s["lag"]
     print(json.dumps({
         "rate_hz": a.rate, "fixed": a.fixed, "pacing": a.pacing, "speed": a.speed,
-        "alt_m_at_end": round(alt, 2), "steps": s["steps"], "wakes": s["wakes"],
+        "alt_m_at_end": round(alt, 2), "steps": s["steps"], "wakes": s["wakes"], "service_wakes": s.get("service_wakes"),
         "sim_time_s": round(s["sim_time"], 2),
         "cpu_fraction_of_one_core": round(s["cpu"]["fraction_of_one_core"], 4),
         "lag_ms": {k: round(lag[k] * 1e3, 3) for k in ("p50", "p99", "max")},

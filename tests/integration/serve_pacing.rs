@@ -103,6 +103,15 @@ fn sleep_pacing_keeps_sim_time_to_the_wall_clock_and_streams_to_sim_time() {
         );
     }
     assert!(stats.cpu.wall_s > 0.0 && stats.cpu.fraction_of_one_core >= 0.0);
+    // Between the idle 20 ms holds little is due: HEARTBEAT's wall second,
+    // and a 50 Hz stream whose sim-time slot rounds to just before the hold
+    // is sent again once its wall cap has passed (about 35 such wake-ups in
+    // 3 s here). The thread does not poll: a 5 ms poll wakes about 450 times.
+    assert!(
+        stats.service_wakes <= 90,
+        "{} wake-ups for the streams alone in {wall:.1} s",
+        stats.service_wakes
+    );
 }
 
 #[test]

@@ -59,6 +59,10 @@ pub struct FlightStats {
     /// Times the thread woke and stepped (sleep pacing: once per catch-up,
     /// which may fly several control steps).
     pub wakes: u64,
+    /// Times the thread woke between control steps for the streams or
+    /// protocol timers alone (no step due, no message): the streams wake it
+    /// when one is due, so a hover at 50 Hz holds wakes for HEARTBEAT only.
+    pub service_wakes: u64,
     /// Wake-up minus deadline per control instant, s (spin pacing only:
     /// sleep pacing has no per-step deadlines).
     pub period_error: Percentiles,
@@ -302,6 +306,27 @@ impl Vehicle {
 
     // ------------------------------------------------------------ service
 
+    /// When [`Self::service`] next has something to do while sim time stands
+    /// still between control steps: the first stream due on any link (a
+    /// stream held back by its wall cap, HEARTBEAT's wall second), or a
+    /// poll soon while a mission transfer runs its wall-time timers. The
+    /// link-liveness refresh and the streams not yet due in sim time wait
+    /// for the next control step, after which the loop serves anyway.
+    fn next_service(&self) -> Option<Instant> {
+        let t = self.sim.time();
+        let mut next = self
+            .links
+            .iter()
+            .filter_map(|l| l.schedule.next_due(t))
+            .min_by(f64::total_cmp)
+            .map(|w| self.wall0 + Duration::from_secs_f64(w.max(0.0)));
+        if self.links.iter().any(|l| l.mission.is_busy()) {
+            let poll = Instant::now() + TRANSFER_POLL;
+            next = Some(next.map_or(poll, |n| n.min(poll)));
+        }
+        next
+    }
+
     /// Streams, mission retries, link liveness: called between and during holds.
     fn service(&mut self) {
         let wall = self.wall();
@@ -497,21 +522,28 @@ impl Vehicle {
             }
             let deadline = pacer.deadline(self.sim.time());
             // Absolute deadline: a message wakes the thread early, it is
-            // served, and the wait resumes towards the same instant.
-            // Waits are capped so that a stop request is seen promptly.
+            // served, and the wait resumes towards the same instant. A
+            // stream or protocol timer due before it ends the wait early.
             loop {
                 let now = Instant::now();
                 if now >= deadline || stop.load(Ordering::Relaxed) {
                     break;
                 }
-                let wait = (deadline - now).min(MAX_WAIT);
+                let (until, serve) = match self.next_service() {
+                    Some(at) if at < deadline => (at, true),
+                    _ => (deadline, false),
+                };
+                let wait = until.saturating_duration_since(now).min(MAX_WAIT);
                 match inbound.recv_timeout(wait) {
                     Ok(m) => {
                         self.dispatch(m);
                         self.drain_and_service(inbound);
                     }
-                    // A capped wait: the wall-time timers may be due.
-                    Err(RecvTimeoutError::Timeout) if wait == MAX_WAIT => self.service(),
+                    // The streams or timers are due (or a stop check).
+                    Err(RecvTimeoutError::Timeout) if serve || wait == MAX_WAIT => {
+                        self.stats.service_wakes += 1;
+                        self.service();
+                    }
                     Err(RecvTimeoutError::Timeout) => {}
                     Err(RecvTimeoutError::Disconnected) => std::thread::sleep(wait),
                 }
@@ -532,10 +564,12 @@ impl Vehicle {
                 if now + SPIN >= deadline {
                     break;
                 }
-                let wait = (deadline - now - SPIN).min(MAX_WAIT);
+                let spin_at = deadline - SPIN;
+                let until = self.next_service().map_or(spin_at, |at| at.min(spin_at));
+                let wait = until.saturating_duration_since(now).min(MAX_WAIT);
                 match inbound.recv_timeout(wait) {
                     Ok(m) => self.dispatch(m),
-                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Timeout) => self.stats.service_wakes += 1,
                     Err(RecvTimeoutError::Disconnected) => {
                         std::thread::sleep(wait);
                     }
@@ -550,13 +584,14 @@ impl Vehicle {
     }
 }
 
-/// Longest single wait of sleep pacing: the streams, the stop flag and the
-/// wall-time protocol timers (mission retries, link liveness) are served at
-/// least this often between control steps. A stream faster than the holds
-/// (ATTITUDE asked at 100 Hz over 20 ms idle holds) is sent again once a
-/// wait of this length has passed (it is capped at its rate in wall time), as
-/// under spin pacing, which serves at the same interval while it waits.
-const MAX_WAIT: Duration = Duration::from_millis(5);
+/// Longest single wait between control steps: the stop flag is seen at
+/// least this often. The streams wake the thread when they are due
+/// ([`Vehicle::next_service`]), not by polling.
+const MAX_WAIT: Duration = Duration::from_millis(100);
+
+/// Wait while a mission transfer is in progress: its retries (0.25 s) and
+/// timeouts (5 s) run in wall time and are polled at this interval.
+const TRANSFER_POLL: Duration = Duration::from_millis(5);
 
 /// A lost-control outcome in plain words for STATUSTEXT (sim time and the
 /// engine's reason), not Rust debug text.

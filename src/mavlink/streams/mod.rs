@@ -1,0 +1,142 @@
+//! Telemetry streams: one small function per message, built from a
+//! [`Snapshot`] of the vehicle (local ENU, converted to NED / WGS84 here via
+//! [`super::frames`]), and ONE rate table ([`RATES`]) with PX4 SITL's rates
+//! per link mode (PX4 `mavlink_main.cpp configure_streams`: normal mode for
+//! the GCS link, with the 50 Hz attitude / position boosts of PX4 SITL's
+//! `px4-rc.mavlink`; onboard mode for the API link).
+//!
+//! Rates are in sim time (the daemon's `--speed` scales them). The default
+//! rates are capped at [`MAX_WALL_RATE_HZ`] of wall time so that a fast run
+//! does not flood Python clients; a rate a client asked for with
+//! SET_MESSAGE_INTERVAL is given as asked (up to one message per service
+//! pass of the flight loop). HEARTBEAT leaves at least once per wall second
+//! whatever the speed (MAVSDK drops a system after 3 s of silence).
+//!
+//! The data flow: [`Snapshot`] (what the flight state is) -> the message
+//! builders ([`state`], [`sensors`], [`modes`], [`version`]) -> [`messages`]
+//! per [`Stream`] -> [`Schedule`] (which streams are due, per link).
+
+mod modes;
+mod schedule;
+mod sensors;
+mod snapshot;
+mod state;
+mod version;
+
+pub use modes::*;
+pub use schedule::Schedule;
+pub use sensors::*;
+pub use snapshot::{Battery, Snapshot};
+pub use state::*;
+pub use version::*;
+
+use super::dialect::*;
+
+/// Highest wall-clock rate of a stream at its default rate, Hz.
+pub const MAX_WALL_RATE_HZ: f64 = 50.0;
+
+/// Shortest interval SET_MESSAGE_INTERVAL can ask for, s (1 kHz, the
+/// fastest control rate the flight loop runs).
+pub const MIN_INTERVAL_S: f64 = 1e-3;
+
+/// The two stream sets PX4 SITL uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LinkMode {
+    /// PX4 `MAVLINK_MODE_NORMAL` (the GCS link, QGC / pymavlink).
+    Normal,
+    /// PX4 `MAVLINK_MODE_ONBOARD` (the API link, MAVSDK / MAVROS).
+    Onboard,
+}
+
+/// The streams the vehicle can send periodically.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stream {
+    Heartbeat,
+    SysStatus,
+    ExtendedSysState,
+    Attitude,
+    AttitudeQuaternion,
+    LocalPositionNed,
+    GlobalPositionInt,
+    GpsRawInt,
+    Altitude,
+    VfrHud,
+    HomePosition,
+    BatteryStatus,
+    MissionCurrent,
+    /// NAMED_VALUE_FLOAT CPS_RATE, CPS_RREF, CPS_UTIL (three messages).
+    CoRegulation,
+    ServoOutputRaw,
+    Odometry,
+    HighresImu,
+    SystemTime,
+}
+
+/// The rate table: stream, message id, default rate in normal mode and in
+/// onboard mode, Hz (0 = off by default).
+pub const RATES: [(Stream, u32, f64, f64); 18] = [
+    (Stream::Heartbeat, 0, 1.0, 1.0),
+    (Stream::SysStatus, 1, 1.0, 5.0),
+    (Stream::ExtendedSysState, 245, 1.0, 5.0),
+    // PX4 SITL boosts these four to 50 Hz on the GCS link.
+    (Stream::Attitude, 30, 50.0, 50.0),
+    (Stream::AttitudeQuaternion, 31, 50.0, 50.0),
+    (Stream::LocalPositionNed, 32, 50.0, 30.0),
+    (Stream::GlobalPositionInt, 33, 50.0, 50.0),
+    (Stream::GpsRawInt, 24, 1.0, 5.0),
+    (Stream::Altitude, 141, 1.0, 10.0),
+    (Stream::VfrHud, 74, 4.0, 10.0),
+    (Stream::HomePosition, 242, 0.5, 0.5),
+    (Stream::BatteryStatus, 147, 0.5, 0.5),
+    (Stream::MissionCurrent, 42, 1.0, 1.0),
+    (Stream::CoRegulation, 251, 2.0, 5.0),
+    (Stream::ServoOutputRaw, 36, 1.0, 10.0),
+    (Stream::Odometry, 331, 0.0, 30.0),
+    (Stream::HighresImu, 105, 0.0, 50.0),
+    (Stream::SystemTime, 2, 1.0, 1.0),
+];
+
+/// Default rate of `stream` in `mode`, Hz.
+pub fn default_rate(stream: Stream, mode: LinkMode) -> f64 {
+    RATES
+        .iter()
+        .find(|r| r.0 == stream)
+        .map(|r| match mode {
+            LinkMode::Normal => r.2,
+            LinkMode::Onboard => r.3,
+        })
+        .unwrap_or(0.0)
+}
+
+/// The stream that sends message `msg_id`, if any.
+pub fn stream_of(msg_id: u32) -> Option<Stream> {
+    RATES.iter().find(|r| r.1 == msg_id).map(|r| r.0)
+}
+
+fn e7(deg: f64) -> i32 {
+    (deg * 1e7).round().clamp(i32::MIN as f64, i32::MAX as f64) as i32
+}
+
+/// The messages of one stream.
+pub fn messages(stream: Stream, s: &Snapshot, mission_current: &MavMessage) -> Vec<MavMessage> {
+    match stream {
+        Stream::Heartbeat => vec![heartbeat(s)],
+        Stream::SysStatus => vec![sys_status(s)],
+        Stream::ExtendedSysState => vec![extended_sys_state(s)],
+        Stream::Attitude => vec![attitude(s)],
+        Stream::AttitudeQuaternion => vec![attitude_quaternion(s)],
+        Stream::LocalPositionNed => vec![local_position_ned(s)],
+        Stream::GlobalPositionInt => vec![global_position_int(s)],
+        Stream::GpsRawInt => vec![gps_raw_int(s)],
+        Stream::Altitude => vec![altitude(s)],
+        Stream::VfrHud => vec![vfr_hud(s)],
+        Stream::HomePosition => vec![home_position(s)],
+        Stream::BatteryStatus => vec![battery_status(s)],
+        Stream::MissionCurrent => vec![mission_current.clone()],
+        Stream::CoRegulation => coregulation(s),
+        Stream::ServoOutputRaw => vec![servo_output_raw(s)],
+        Stream::Odometry => vec![odometry(s)],
+        Stream::HighresImu => vec![highres_imu(s)],
+        Stream::SystemTime => vec![system_time(s)],
+    }
+}
