@@ -14,6 +14,23 @@
 use crate::guidance::Reference;
 use crate::model::{CyberParams, PhysState};
 
+/// A co-regulation gain refused by the setters (the old one is kept).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum GainError {
+    /// `k_c` negative or not finite.
+    #[error("k_c = {0} 1/s must be finite and >= 0")]
+    Reference(f64),
+    /// The position coupling gain negative or not finite.
+    #[error("k_cp (position) = {0} Hz/(m s) must be finite and >= 0")]
+    Position(f64),
+}
+
+impl From<GainError> for String {
+    fn from(e: GainError) -> String {
+        e.to_string()
+    }
+}
+
 /// Rate state and gains.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CyberController {
@@ -50,9 +67,9 @@ impl CyberController {
 
     /// Set the reference gain `k_c`, 1/s (how hard the rate is pulled back
     /// to `x_c,ref`); refused, keeping the old one, unless finite and >= 0.
-    pub fn set_reference_gain(&mut self, k_c: f64) -> Result<(), String> {
+    pub fn set_reference_gain(&mut self, k_c: f64) -> Result<(), GainError> {
         if !(k_c.is_finite() && k_c >= 0.0) {
-            return Err(format!("k_c = {k_c} 1/s must be finite and >= 0"));
+            return Err(GainError::Reference(k_c));
         }
         self.k_c = k_c;
         Ok(())
@@ -61,11 +78,9 @@ impl CyberController {
     /// Set the coupling gains on the three position-error components (the
     /// first three entries of `k_cp`), Hz/(m s): how hard a position error
     /// pushes the rate up. Refused, keeping the old ones, unless finite and >= 0.
-    pub fn set_position_gains(&mut self, k: f64) -> Result<(), String> {
+    pub fn set_position_gains(&mut self, k: f64) -> Result<(), GainError> {
         if !(k.is_finite() && k >= 0.0) {
-            return Err(format!(
-                "k_cp (position) = {k} Hz/(m s) must be finite and >= 0"
-            ));
+            return Err(GainError::Position(k));
         }
         self.k_cp[..3].fill(k);
         Ok(())

@@ -290,7 +290,7 @@ impl MissionEnvironment {
     }
 }
 
-fn invalid(origin: &Path, field: &str, reason: &str) -> MissionError {
+fn invalid(origin: &Path, field: &str, reason: impl std::fmt::Display) -> MissionError {
     MissionError::Invalid {
         file: origin.to_path_buf(),
         field: field.to_string(),
@@ -353,7 +353,7 @@ enum RawTurbulence {
 }
 
 impl RawTurbulence {
-    fn level(&self) -> Result<TurbulenceLevel, String> {
+    fn level(&self) -> Result<TurbulenceLevel, TurbulenceParseError> {
         match self {
             RawTurbulence::Sigma(s) => Ok(TurbulenceLevel::Sigma(*s)),
             RawTurbulence::Name(n) => parse_turbulence(n),
@@ -361,8 +361,14 @@ impl RawTurbulence {
     }
 }
 
+/// A turbulence level that is neither a name nor a usable intensity (the
+/// text as given).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0:?}: expected light, moderate, severe or a sigma in m/s (>= 0)")]
+pub struct TurbulenceParseError(pub String);
+
 /// `light`, `moderate`, `severe`, or a horizontal intensity in m/s.
-pub fn parse_turbulence(text: &str) -> Result<TurbulenceLevel, String> {
+pub fn parse_turbulence(text: &str) -> Result<TurbulenceLevel, TurbulenceParseError> {
     match text.trim() {
         "light" => Ok(TurbulenceLevel::Light),
         "moderate" => Ok(TurbulenceLevel::Moderate),
@@ -372,9 +378,7 @@ pub fn parse_turbulence(text: &str) -> Result<TurbulenceLevel, String> {
             .ok()
             .filter(|s| s.is_finite() && *s >= 0.0)
             .map(TurbulenceLevel::Sigma)
-            .ok_or_else(|| {
-                format!("{other:?}: expected light, moderate, severe or a sigma in m/s (>= 0)")
-            }),
+            .ok_or_else(|| TurbulenceParseError(other.to_string())),
     }
 }
 

@@ -26,6 +26,41 @@ pub struct GeoOrigin {
     pub alt_m: f64,
 }
 
+/// A home position that cannot be used; the message says which part.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HomeError {
+    /// Not three comma-separated parts.
+    #[error("home {0:?}: expected LAT,LON,ALT (degrees, degrees, metres AMSL)")]
+    Parts(String),
+    /// A part that is not a number.
+    #[error("home {text:?}: {name} {part:?} is not a number")]
+    NotANumber {
+        /// The text as given.
+        text: String,
+        /// `latitude`, `longitude` or `altitude`.
+        name: &'static str,
+        /// The offending part.
+        part: String,
+    },
+    /// A part that parses but is infinite or NaN.
+    #[error("home {text:?}: {name} must be finite")]
+    NotFinite {
+        /// The text as given.
+        text: String,
+        /// `latitude`, `longitude` or `altitude`.
+        name: &'static str,
+    },
+    /// A latitude outside (-85, 85) degrees.
+    #[error("home latitude {0} must lie in (-85, 85) degrees")]
+    Latitude(f64),
+    /// A longitude outside [-180, 180] degrees.
+    #[error("home longitude {0} must lie in [-180, 180] degrees")]
+    Longitude(f64),
+    /// An altitude at or beyond 10 km.
+    #[error("home altitude {0} m is out of range")]
+    Altitude(f64),
+}
+
 impl GeoOrigin {
     /// PX4 SITL's default home (Zurich, Irchel park): 47.397742 N,
     /// 8.545594 E, 488 m AMSL, so that scripts written for PX4 SITL see
@@ -38,12 +73,10 @@ impl GeoOrigin {
 
     /// Parse `lat,lon,alt` (degrees, degrees, metres AMSL); the error says
     /// which part is wrong.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, HomeError> {
         let parts: Vec<&str> = text.split(',').map(str::trim).collect();
         if parts.len() != 3 {
-            return Err(format!(
-                "home {text:?}: expected LAT,LON,ALT (degrees, degrees, metres AMSL)"
-            ));
+            return Err(HomeError::Parts(text.to_string()));
         }
         let mut v = [0.0; 3];
         for (i, (p, name)) in parts
@@ -51,11 +84,16 @@ impl GeoOrigin {
             .zip(["latitude", "longitude", "altitude"])
             .enumerate()
         {
-            v[i] = p
-                .parse::<f64>()
-                .map_err(|_| format!("home {text:?}: {name} {p:?} is not a number"))?;
+            v[i] = p.parse::<f64>().map_err(|_| HomeError::NotANumber {
+                text: text.to_string(),
+                name,
+                part: p.to_string(),
+            })?;
             if !v[i].is_finite() {
-                return Err(format!("home {text:?}: {name} must be finite"));
+                return Err(HomeError::NotFinite {
+                    text: text.to_string(),
+                    name,
+                });
             }
         }
         let o = GeoOrigin {
@@ -69,21 +107,15 @@ impl GeoOrigin {
 
     /// Check the ranges: |lat| < 85 (the flat-earth scale 1/cos(lat) stays
     /// sane), |lon| <= 180, |alt| < 10 km.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), HomeError> {
         if self.lat_deg.is_nan() || self.lat_deg.abs() >= 85.0 {
-            return Err(format!(
-                "home latitude {} must lie in (-85, 85) degrees",
-                self.lat_deg
-            ));
+            return Err(HomeError::Latitude(self.lat_deg));
         }
         if self.lon_deg.is_nan() || self.lon_deg.abs() > 180.0 {
-            return Err(format!(
-                "home longitude {} must lie in [-180, 180] degrees",
-                self.lon_deg
-            ));
+            return Err(HomeError::Longitude(self.lon_deg));
         }
         if self.alt_m.is_nan() || self.alt_m.abs() >= 10_000.0 {
-            return Err(format!("home altitude {} m is out of range", self.alt_m));
+            return Err(HomeError::Altitude(self.alt_m));
         }
         Ok(())
     }
@@ -241,11 +273,19 @@ mod tests {
         );
         assert!(GeoOrigin::parse("47,8")
             .unwrap_err()
+            .to_string()
             .contains("LAT,LON,ALT"));
-        assert!(GeoOrigin::parse("x,8,1").unwrap_err().contains("latitude"));
-        assert!(GeoOrigin::parse("91,8,1").unwrap_err().contains("latitude"));
+        assert!(GeoOrigin::parse("x,8,1")
+            .unwrap_err()
+            .to_string()
+            .contains("latitude"));
+        assert_eq!(
+            GeoOrigin::parse("91,8,1").unwrap_err(),
+            HomeError::Latitude(91.0)
+        );
         assert!(GeoOrigin::parse("1,8,NaN")
             .unwrap_err()
+            .to_string()
             .contains("altitude"));
     }
 }

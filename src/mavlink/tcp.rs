@@ -11,12 +11,10 @@
 //! up the others or the flight thread).
 
 use super::link::{
-    bind_error, decode_datagram_signed, deliver, lock, Framer, Inbound, Link, LinkCounters, LinkRx,
-    LinkSetup, LinkSpec, MAX_PEERS, STOP_POLL,
+    bind_error, lock, FrameSink, Link, LinkCounters, LinkReader, LinkSetup, LinkSpec, MAX_PEERS,
+    STOP_POLL,
 };
-use ::mavlink::SigningData;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::SyncSender;
+use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
@@ -75,61 +73,24 @@ pub fn take_frames(pending: &mut Vec<u8>) -> Vec<Vec<u8>> {
 
 /// Listen on `spec.bind` and start the link's tasks.
 pub fn open(setup: LinkSetup<'_>, spec: LinkSpec) -> std::io::Result<Link> {
-    let LinkSetup {
-        runtime,
-        index,
-        sysid,
-        inbound,
-        stop,
-        signing,
-    } = setup;
     let std_listener = std::net::TcpListener::bind(spec.bind).map_err(|e| bind_error(&spec, e))?;
     std_listener.set_nonblocking(true)?;
     let local = std_listener.local_addr()?;
     let listener = {
-        let _enter = runtime.enter();
+        let _enter = setup.runtime.enter();
         tokio::net::TcpListener::from_std(std_listener)?
     };
-    let counters = Arc::new(LinkCounters::default());
-    let (tx, rx) = Link::channel(&counters);
     let clients: Clients = Arc::default();
-    let acceptor = runtime.spawn(accept_task(
-        index,
-        listener,
-        clients.clone(),
-        counters.clone(),
-        inbound,
-        stop.clone(),
-        signing.clone(),
-    ));
-    let writer = runtime.spawn(writer_task(
-        sysid,
-        clients,
-        counters.clone(),
-        rx,
-        stop,
-        signing,
-    ));
-    Ok(Link::from_tasks(
-        spec,
-        local,
-        counters,
-        tx,
-        vec![acceptor, writer],
-        runtime,
-    ))
+    let sink = TcpSink(clients.clone());
+    Ok(Link::start(setup, spec, local, sink, |r| {
+        accept_task(r, listener, clients)
+    }))
 }
 
-async fn accept_task(
-    index: usize,
-    listener: tokio::net::TcpListener,
-    clients: Clients,
-    counters: Arc<LinkCounters>,
-    inbound: SyncSender<Inbound>,
-    stop: Arc<AtomicBool>,
-    signing: Option<Arc<SigningData>>,
-) {
-    while !stop.load(Ordering::Relaxed) {
+/// The link's reader: accept connections, each with its own reader and
+/// writer task.
+async fn accept_task(r: LinkReader, listener: tokio::net::TcpListener, clients: Clients) {
+    while !r.stopping() {
         let Ok(Ok((stream, _peer))) = tokio::time::timeout(STOP_POLL, listener.accept()).await
         else {
             continue;
@@ -147,37 +108,22 @@ async fn accept_task(
             }
             c.push(ctx);
         }
-        tokio::spawn(client_writer(write, crx, stop.clone()));
-        tokio::spawn(client_reader(
-            index,
-            read,
-            counters.clone(),
-            inbound.clone(),
-            stop.clone(),
-            signing.clone(),
-        ));
+        tokio::spawn(client_writer(write, crx, r.clone()));
+        tokio::spawn(client_reader(read, r.clone()));
     }
 }
 
-async fn client_reader(
-    index: usize,
-    mut read: tokio::net::tcp::OwnedReadHalf,
-    counters: Arc<LinkCounters>,
-    inbound: SyncSender<Inbound>,
-    stop: Arc<AtomicBool>,
-    signing: Option<Arc<SigningData>>,
-) {
+async fn client_reader(mut read: tokio::net::tcp::OwnedReadHalf, r: LinkReader) {
     let mut buf = vec![0u8; 4096];
     let mut pending = Vec::new();
-    while !stop.load(Ordering::Relaxed) {
+    while !r.stopping() {
         match tokio::time::timeout(STOP_POLL, read.read(&mut buf)).await {
             Ok(Ok(0)) | Ok(Err(_)) => return,
             Ok(Ok(n)) => {
                 pending.extend_from_slice(&buf[..n]);
                 for f in take_frames(&mut pending) {
-                    counters.rx_datagrams.fetch_add(1, Ordering::Relaxed);
-                    let msgs = decode_datagram_signed(index, &f, &counters, signing.as_deref());
-                    if !deliver(&inbound, msgs, &counters) {
+                    let msgs = r.decode(&f);
+                    if !r.deliver(msgs) {
                         return;
                     }
                 }
@@ -190,7 +136,7 @@ async fn client_reader(
 async fn client_writer(
     mut write: tokio::net::tcp::OwnedWriteHalf,
     mut frames: tokio::sync::mpsc::Receiver<Arc<[u8]>>,
-    stop: Arc<AtomicBool>,
+    r: LinkReader,
 ) {
     loop {
         match tokio::time::timeout(STOP_POLL, frames.recv()).await {
@@ -200,42 +146,24 @@ async fn client_writer(
                 }
             }
             Ok(None) => return,
-            Err(_) if stop.load(Ordering::Relaxed) => return,
+            Err(_) if r.stopping() => return,
             Err(_) => {}
         }
     }
 }
 
-async fn writer_task(
-    sysid: u8,
-    clients: Clients,
-    counters: Arc<LinkCounters>,
-    mut rx: LinkRx,
-    stop: Arc<AtomicBool>,
-    signing: Option<Arc<SigningData>>,
-) {
-    let mut framer = Framer::new(sysid, signing);
-    loop {
-        match tokio::time::timeout(STOP_POLL, rx.recv()).await {
-            Ok(Some(out)) => {
-                let frame: Arc<[u8]> = framer.frame(&out).into();
-                if frame.is_empty() {
-                    // Not encodable (said by `encode`): nothing to send.
-                    counters.tx_errors.fetch_add(1, Ordering::Relaxed);
-                    continue;
-                }
-                counters.tx_messages.fetch_add(1, Ordering::Relaxed);
-                let mut c = lock(&clients);
-                c.retain(|t| !t.is_closed());
-                for t in c.iter() {
-                    if t.try_send(frame.clone()).is_err() {
-                        counters.tx_errors.fetch_add(1, Ordering::Relaxed);
-                    }
-                }
+/// The connections of a TCP link, as the link's writer sees them: each
+/// frame is queued to every connection's own writer without waiting.
+struct TcpSink(Clients);
+
+impl FrameSink for TcpSink {
+    async fn send_all(&mut self, frame: Arc<[u8]>, counters: &LinkCounters) {
+        let mut c = lock(&self.0);
+        c.retain(|t| !t.is_closed());
+        for t in c.iter() {
+            if t.try_send(frame.clone()).is_err() {
+                counters.tx_errors.fetch_add(1, Ordering::Relaxed);
             }
-            Ok(None) => return,
-            Err(_) if stop.load(Ordering::Relaxed) => return,
-            Err(_) => {}
         }
     }
 }
@@ -243,8 +171,8 @@ async fn writer_task(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mavlink::codec::encode;
     use crate::mavlink::dialect::*;
-    use crate::mavlink::link::encode;
 
     #[test]
     fn frames_are_cut_from_a_byte_stream() {

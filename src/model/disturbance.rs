@@ -3,9 +3,33 @@
 //! for disturbance-rejection tests).
 
 use super::dynamics::External;
-use super::wind::WindSpec;
+use super::wind::{WindError, WindSpec};
 use super::Vec3;
 use serde::{Deserialize, Serialize};
+
+/// A disturbance specification that cannot be flown; the message names the
+/// value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DisturbanceError {
+    /// The wind (steady, gusts, turbulence).
+    #[error(transparent)]
+    Wind(#[from] WindError),
+    /// A kick with a negative start, a non-positive duration, or a force or
+    /// torque that is not finite or too large.
+    #[error("kick {index}: start {} s must be >= 0, duration {} s > 0, force {:?} N (at most 1000) and torque {:?} N m (at most 100) finite", kick.t, kick.duration, kick.force, kick.torque)]
+    Kick {
+        /// Index of the kick in the list.
+        index: usize,
+        /// The kick as given.
+        kick: Kick,
+    },
+}
+
+impl From<DisturbanceError> for String {
+    fn from(e: DisturbanceError) -> String {
+        e.to_string()
+    }
+}
 
 /// A force and/or torque held on `[t, t + duration)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -45,7 +69,7 @@ impl DisturbanceSpec {
     }
 
     /// Check every value; the message names the bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), DisturbanceError> {
         self.wind.validate()?;
         for (i, k) in self.kicks.iter().enumerate() {
             let finite = |v: &[f64; 3], lim: f64| v.iter().all(|c| c.is_finite() && c.abs() <= lim);
@@ -56,10 +80,7 @@ impl DisturbanceSpec {
                 && finite(&k.force, 1e3)
                 && finite(&k.torque, 1e2);
             if !ok {
-                return Err(format!(
-                    "kick {i}: start {} s must be >= 0, duration {} s > 0, force {:?} N (at most 1000) and torque {:?} N m (at most 100) finite",
-                    k.t, k.duration, k.force, k.torque
-                ));
+                return Err(DisturbanceError::Kick { index: i, kick: *k });
             }
         }
         Ok(())

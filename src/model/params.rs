@@ -203,7 +203,7 @@ impl Params {
             sp.validate(super::wind::WIND_DT)
                 .map_err(|reason| ParamsError::Parse {
                     file: file.to_path_buf(),
-                    message: reason,
+                    message: reason.to_string(),
                 })?;
         }
         if let Some(cy) = &self.cyber {

@@ -90,15 +90,47 @@ pub struct DrydenParams {
     pub speed: f64,
 }
 
+/// A wind specification that cannot be flown; the message names the value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WindError {
+    /// The altitude lies outside MIL-F-8785C's low-altitude model.
+    #[error(
+        "turbulence altitude {0} m: the MIL-F-8785C low-altitude model holds from 3.048 to 304.8 m"
+    )]
+    TurbulenceAltitude(f64),
+    /// An explicit turbulence intensity outside [0, 50] m/s.
+    #[error("turbulence sigma {0} m/s: must lie in [0, 50]")]
+    TurbulenceSigma(f64),
+    /// A steady wind component that is not finite or above 100 m/s.
+    #[error("wind {0:?} m/s: each component must be finite, at most 100")]
+    Steady([f64; 3]),
+    /// A gust with a negative start, a non-positive duration or a bad
+    /// amplitude.
+    #[error("gust {index}: start {t} s must be >= 0, duration {duration} s > 0, amplitude {amplitude:?} m/s finite (at most 100)")]
+    Gust {
+        /// Index of the gust in the list.
+        index: usize,
+        /// Start, s.
+        t: f64,
+        /// Duration, s.
+        duration: f64,
+        /// Amplitude, m/s.
+        amplitude: [f64; 3],
+    },
+}
+
+impl From<WindError> for String {
+    fn from(e: WindError) -> String {
+        e.to_string()
+    }
+}
+
 impl TurbulenceSpec {
     /// MIL-F-8785C low-altitude lengths and intensities at `altitude`, with
     /// the field carried past at `speed` (m/s).
-    pub fn params(&self, speed: f64) -> Result<DrydenParams, String> {
+    pub fn params(&self, speed: f64) -> Result<DrydenParams, WindError> {
         if !(self.altitude.is_finite() && (10.0 * FT..=1000.0 * FT).contains(&self.altitude)) {
-            return Err(format!(
-                "turbulence altitude {} m: the MIL-F-8785C low-altitude model holds from 3.048 to 304.8 m",
-                self.altitude
-            ));
+            return Err(WindError::TurbulenceAltitude(self.altitude));
         }
         let h = self.altitude / FT;
         let base = 0.177 + 0.000823 * h;
@@ -108,7 +140,7 @@ impl TurbulenceSpec {
         let (s_uv, s_w) = match self.level {
             TurbulenceLevel::Sigma(s) => {
                 if !(s.is_finite() && (0.0..=50.0).contains(&s)) {
-                    return Err(format!("turbulence sigma {s} m/s: must lie in [0, 50]"));
+                    return Err(WindError::TurbulenceSigma(s));
                 }
                 (s, s * ratio)
             }
@@ -168,22 +200,19 @@ impl WindSpec {
     }
 
     /// The Dryden parameters in force, if there is turbulence.
-    pub fn dryden(&self) -> Result<Option<DrydenParams>, String> {
+    pub fn dryden(&self) -> Result<Option<DrydenParams>, WindError> {
         let speed = Vec3::new(self.steady[0], self.steady[1], 0.0).norm();
         self.turbulence.map(|t| t.params(speed)).transpose()
     }
 
     /// Check every value; the message names the bad one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), WindError> {
         if !self
             .steady
             .iter()
             .all(|v| v.is_finite() && v.abs() <= 100.0)
         {
-            return Err(format!(
-                "wind {:?} m/s: each component must be finite, at most 100",
-                self.steady
-            ));
+            return Err(WindError::Steady(self.steady));
         }
         for (i, g) in self.gusts.iter().enumerate() {
             let ok = g.t.is_finite()
@@ -194,10 +223,12 @@ impl WindSpec {
                     .iter()
                     .all(|v| v.is_finite() && v.abs() <= 100.0);
             if !ok {
-                return Err(format!(
-                    "gust {i}: start {} s must be >= 0, duration {} s > 0, amplitude {:?} m/s finite (at most 100)",
-                    g.t, g.duration, g.amplitude
-                ));
+                return Err(WindError::Gust {
+                    index: i,
+                    t: g.t,
+                    duration: g.duration,
+                    amplitude: g.amplitude,
+                });
             }
         }
         self.dryden().map(|_| ())
@@ -310,7 +341,7 @@ pub struct WindField {
 impl WindField {
     /// The field of `spec`, its turbulence drawn from `seed`'s turbulence
     /// streams. `spec` must be valid ([`WindSpec::validate`]).
-    pub fn new(spec: &WindSpec, seed: u64) -> Result<Self, String> {
+    pub fn new(spec: &WindSpec, seed: u64) -> Result<Self, WindError> {
         spec.validate()?;
         let steady = Vec3::from(spec.steady);
         let mut turbulence = Vec::new();

@@ -76,17 +76,47 @@ pub enum SensorSpec {
     },
 }
 
+/// Sensor parameters that cannot be simulated; the message names the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SensorError {
+    /// A sample rate that is not a whole division of the tick rate.
+    #[error("sensors.{name} = {rate} Hz: must divide {tick_rate} Hz (the sensor tick grid)")]
+    Rate {
+        /// Field name.
+        name: &'static str,
+        /// The rate given, Hz.
+        rate: f64,
+        /// The sensor tick rate, Hz.
+        tick_rate: f64,
+    },
+    /// A noise parameter that is negative or not finite.
+    #[error("sensors.{name} = {value}: must be finite and >= 0")]
+    Negative {
+        /// Field name.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
+}
+
+impl From<SensorError> for String {
+    fn from(e: SensorError) -> String {
+        e.to_string()
+    }
+}
+
 impl SensorParams {
     /// Check every value against the tick grid `dt` (s): each rate must be a
     /// whole division of `1 / dt`.
-    pub fn validate(&self, dt: f64) -> Result<(), String> {
+    pub fn validate(&self, dt: f64) -> Result<(), SensorError> {
         for (name, rate) in [("mocap_rate", self.mocap_rate), ("imu_rate", self.imu_rate)] {
             let n = 1.0 / (rate * dt);
             if !(rate.is_finite() && rate > 0.0 && n >= 1.0 && (n - n.round()).abs() < 1e-9) {
-                return Err(format!(
-                    "sensors.{name} = {rate} Hz: must divide {} Hz (the sensor tick grid)",
-                    1.0 / dt
-                ));
+                return Err(SensorError::Rate {
+                    name,
+                    rate,
+                    tick_rate: 1.0 / dt,
+                });
             }
         }
         for (name, v) in [
@@ -95,7 +125,7 @@ impl SensorParams {
             ("accel_noise_density", self.accel_noise_density),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("sensors.{name} = {v}: must be finite and >= 0"));
+                return Err(SensorError::Negative { name, value: v });
             }
         }
         Ok(())
@@ -311,6 +341,10 @@ mod tests {
         let mut p = SensorParams::default();
         assert!(p.validate(1e-3).is_ok());
         p.mocap_rate = 300.0;
-        assert!(p.validate(1e-3).unwrap_err().contains("mocap_rate"));
+        assert!(p
+            .validate(1e-3)
+            .unwrap_err()
+            .to_string()
+            .contains("mocap_rate"));
     }
 }

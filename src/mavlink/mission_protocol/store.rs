@@ -18,6 +18,16 @@ struct Plan {
     opaque_id: u32,
 }
 
+/// A seq beyond the stored mission (MISSION_SET_CURRENT, progress).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("mission item {seq} does not exist (the mission has {len} items)")]
+pub struct NoSuchItem {
+    /// The seq asked for.
+    pub seq: u16,
+    /// Items in the mission.
+    pub len: usize,
+}
+
 /// The vehicle's active mission and its progress, and its geofence and
 /// rally points, shared by every link.
 #[derive(Clone, Debug)]
@@ -93,16 +103,15 @@ impl MissionStore {
 
     /// Set the current seq (autopilot progress, MISSION_SET_CURRENT); an
     /// out-of-range seq is refused with a reason and changes nothing.
-    pub fn set_current_seq(&mut self, seq: u16) -> Result<(), String> {
+    pub fn set_current_seq(&mut self, seq: u16) -> Result<(), NoSuchItem> {
         if (seq as usize) < self.items.len() {
             self.current = seq;
             Ok(())
         } else {
-            Err(format!(
-                "mission item {} does not exist (the mission has {} items)",
+            Err(NoSuchItem {
                 seq,
-                self.items.len()
-            ))
+                len: self.items.len(),
+            })
         }
     }
 

@@ -37,7 +37,9 @@ mod value;
 
 pub use hash::{param_hash, HASH_CHECK};
 pub use state::ParamStateError;
-pub use table::{ParamChange, ParamTable, ParamTableError, MAX_NAME_LEN};
+pub use table::{
+    CrossCheckError, ParamChange, ParamSetError, ParamTable, ParamTableError, MAX_NAME_LEN,
+};
 pub use value::{wire_type, ParamValue};
 
 use super::dialect::{MavMessage, MavParamError, PARAM_ERROR_DATA};

@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 
 use super::hash::{param_hash, HASH_CHECK};
 use super::value::{wire_type, ParamValue};
-use crate::autopilot::params::{AutopilotParams, Binding, ParamDef, PARAMS};
+use crate::autopilot::params::{AutopilotParams, Binding, ParamDef, ParamType, PARAMS};
 use crate::mavlink::dialect::{MavMessage, MavParamType, PARAM_VALUE_DATA};
 use crate::mavlink::{encode_char_array, MavId};
 
@@ -39,6 +39,56 @@ pub enum ParamTableError {
     #[error("{0} parameters do not fit the protocol's u16 count")]
     TooMany(usize),
 }
+
+/// A value the table refused, and why (the text goes into PARAM_SET's
+/// STATUSTEXT and the CLI's error).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamSetError {
+    /// No row at this index.
+    #[error("no parameter with index {0}")]
+    NoIndex(usize),
+    /// No row of this name.
+    #[error("unknown parameter {0:?}")]
+    Unknown(String),
+    /// The value's type is not the row's.
+    #[error("{name} is {row:?}, not {given:?}")]
+    WrongType {
+        /// The parameter.
+        name: &'static str,
+        /// The row's type.
+        row: ParamType,
+        /// The type of the value given.
+        given: ParamType,
+    },
+    /// The row's own check (range, integer, enum value) refused it.
+    #[error("{0}")]
+    Row(String),
+    /// The value cannot be represented in the row's type.
+    #[error("{name}: {value} does not fit {ty:?}")]
+    DoesNotFit {
+        /// The parameter.
+        name: &'static str,
+        /// The value given, in the row's unit.
+        value: f64,
+        /// The row's type.
+        ty: ParamType,
+    },
+    /// A cross-parameter constraint refused it.
+    #[error("{name}: {value} refused: {reason}")]
+    Constraint {
+        /// The parameter.
+        name: &'static str,
+        /// The value given.
+        value: ParamValue,
+        /// The constraint that failed.
+        reason: CrossCheckError,
+    },
+}
+
+/// The bound autopilot parameters do not validate (the autopilot's reason).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct CrossCheckError(pub String);
 
 /// A parameter value that changed (for the autopilot).
 #[derive(Clone, Debug, PartialEq)]
@@ -100,9 +150,9 @@ impl ParamTable {
             values,
         };
         t.cross_check(&t.values)
-            .map_err(|reason| ParamTableError::BadRange {
+            .map_err(|e| ParamTableError::BadRange {
                 name: "defaults".to_string(),
-                reason,
+                reason: e.0,
             })?;
         Ok(t)
     }
@@ -160,7 +210,7 @@ impl ParamTable {
 
     /// The cross-parameter constraints: the autopilot parameters bound to
     /// `values` must validate (e.g. CPS_RATE_MIN <= CPS_RATE_REF <= CPS_RATE_MAX).
-    pub(super) fn cross_check(&self, values: &[ParamValue]) -> Result<(), String> {
+    pub(super) fn cross_check(&self, values: &[ParamValue]) -> Result<(), CrossCheckError> {
         let mut p = AutopilotParams::default();
         let mut any = false;
         for (d, v) in self.defs.iter().zip(values) {
@@ -170,7 +220,7 @@ impl ParamTable {
             }
         }
         if any {
-            p.validate()
+            p.validate().map_err(CrossCheckError)
         } else {
             Ok(())
         }
@@ -178,19 +228,28 @@ impl ParamTable {
 
     /// Set `index` to `value` if its row and the cross-parameter constraints
     /// allow it; the error says why not.
-    pub fn set_index(&mut self, index: usize, value: ParamValue) -> Result<ParamChange, String> {
-        let d = self
-            .defs
-            .get(index)
-            .ok_or_else(|| format!("no parameter with index {index}"))?;
+    pub fn set_index(
+        &mut self,
+        index: usize,
+        value: ParamValue,
+    ) -> Result<ParamChange, ParamSetError> {
+        let d = self.defs.get(index).ok_or(ParamSetError::NoIndex(index))?;
         if value.ty() != d.ty {
-            return Err(format!("{} is {:?}, not {:?}", d.name, d.ty, value.ty()));
+            return Err(ParamSetError::WrongType {
+                name: d.name,
+                row: d.ty,
+                given: value.ty(),
+            });
         }
-        d.check(value.as_f64())?;
+        d.check(value.as_f64()).map_err(ParamSetError::Row)?;
         let mut candidate = self.values.clone();
         candidate[index] = value;
         self.cross_check(&candidate)
-            .map_err(|e| format!("{}: {} refused: {}", d.name, value, e))?;
+            .map_err(|reason| ParamSetError::Constraint {
+                name: d.name,
+                value,
+                reason,
+            })?;
         let old = self.values[index];
         self.values[index] = value;
         Ok(ParamChange {
@@ -203,14 +262,17 @@ impl ParamTable {
 
     /// Set `name` to `value`, given in the row's unit and converted to its
     /// type (see [`Self::set_index`]).
-    pub fn set(&mut self, name: &str, value: f64) -> Result<ParamChange, String> {
+    pub fn set(&mut self, name: &str, value: f64) -> Result<ParamChange, ParamSetError> {
         let i = self
             .index_of(name)
-            .ok_or_else(|| format!("unknown parameter {name:?}"))?;
+            .ok_or_else(|| ParamSetError::Unknown(name.to_string()))?;
         let d = &self.defs[i];
-        d.check(value)?;
-        let v = ParamValue::from_f64(d.ty, value)
-            .ok_or_else(|| format!("{}: {value} does not fit {:?}", d.name, d.ty))?;
+        d.check(value).map_err(ParamSetError::Row)?;
+        let v = ParamValue::from_f64(d.ty, value).ok_or(ParamSetError::DoesNotFit {
+            name: d.name,
+            value,
+            ty: d.ty,
+        })?;
         self.set_index(i, v)
     }
 
