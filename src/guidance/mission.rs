@@ -274,14 +274,14 @@ impl MissionEnvironment {
                     return Err(invalid(
                         origin,
                         "sensors.noise",
-                        &format!("{n:?}: expected \"gaussian\" or \"arma\""),
+                        format!("{n:?}: expected \"gaussian\" or \"arma\""),
                     ))
                 }
                 (k, _) => {
                     return Err(invalid(
                         origin,
                         "sensors.kind",
-                        &format!("{k:?}: expected \"ideal\" or \"mocap\""),
+                        format!("{k:?}: expected \"ideal\" or \"mocap\""),
                     ))
                 }
             });

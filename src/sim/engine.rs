@@ -623,7 +623,19 @@ mod tests {
         let mut v = Params::hummingbird().vehicle;
         let mut x = PhysState::zeros();
         let mut taken = 0;
-        for max_tilt in [1e-4, 0.1, 0.5, 0.8, 1.0, 1.2, 1.4, 1.5708, 2.0, 3.1, 3.2] {
+        for max_tilt in [
+            1e-4,
+            0.1,
+            0.5,
+            0.8,
+            1.0,
+            1.2,
+            1.4,
+            std::f64::consts::FRAC_PI_2,
+            2.0,
+            3.1,
+            3.2,
+        ] {
             v.max_tilt = max_tilt;
             let env = Envelope::of(&v);
             let bound = env.sq_inside.max(0.0).sqrt();
