@@ -252,8 +252,13 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
         // MAV_CMD_DO_ORBIT: radius (signed, NaN keep), tangential speed (NaN
         // keep), yaw behaviour (NaN: MC_ORBIT_YAW_MOD), orbits (PX4 ignores
         // it on multicopters), centre lat/lon/alt (NaN: the vehicle's).
+        // The altitude is AMSL whatever the frame: PX4's
+        // FlightTaskOrbit::applyCommandParameters takes `alt0 - param7`, and
+        // MAVSDK's do_orbit sends COMMAND_INT's default frame,
+        // GLOBAL_RELATIVE_ALT, with an AMSL altitude.
         34 => {
-            let centre = match global_target(a, ctx) {
+            let amsl = CommandArgs { frame: None, ..*a };
+            let centre = match global_target(&amsl, ctx) {
                 Ok(c) => c,
                 Err(e) => return Action::Denied(format!("DO_ORBIT: {e}")),
             };
@@ -483,6 +488,43 @@ mod tests {
                 assert!((p - Vec3::new(10.0, -5.0, 4.0)).norm() < 0.02, "{p:?}")
             }
             other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn orbit_altitude_is_amsl_in_any_frame_as_px4_reads_it() {
+        // MAVSDK's do_orbit: COMMAND_INT, frame GLOBAL_RELATIVE_ALT (the
+        // struct's default), z = AMSL altitude 10 m above the origin.
+        let c = Context {
+            home: Vec3::new(0.0, 0.0, 2.0),
+            ..ctx()
+        };
+        let (lat, lon, _) = c.origin.to_global(&Vec3::new(-40.0, 30.0, 0.0));
+        for frame in [
+            None,
+            Some(MavFrame::MAV_FRAME_GLOBAL),
+            Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT),
+            Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT),
+        ] {
+            let a = CommandArgs {
+                command: 34,
+                p: [10.0, 2.0, 0.0, f32::NAN],
+                x: lat,
+                y: lon,
+                z: (c.origin.alt_m + 10.0) as f32,
+                frame,
+            };
+            match decode(&a, &c) {
+                Action::Autopilot(Command::Orbit(o)) => {
+                    assert!(
+                        (o.center - Vec3::new(-40.0, 30.0, 10.0)).norm() < 0.05,
+                        "{frame:?}: {:?}",
+                        o.center
+                    );
+                    assert_eq!(o.radius, Some(10.0));
+                }
+                other => panic!("{frame:?}: {other:?}"),
+            }
         }
     }
 }
