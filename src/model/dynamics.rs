@@ -182,12 +182,7 @@ mod tests {
     use crate::model::Params;
 
     /// The formula as it was before the held constants were factored out.
-    fn reference(
-        p: &VehicleParams,
-        x: &PhysState,
-        u: &Input,
-        ext: Option<&External>,
-    ) -> PhysState {
+    fn reference(p: &VehicleParams, x: &PhysState, u: &Input, ext: Option<&External>) -> PhysState {
         let (phi, theta, psi) = (x[3], x[4], x[5]);
         let (dphi, dtheta, dpsi) = (x[9], x[10], x[11]);
         let (sf, cf) = phi.sin_cos();
@@ -256,7 +251,9 @@ mod tests {
         let p = Params::hummingbird().vehicle;
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
         let mut next = move |scale: f64| {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             scale * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
         };
         let bits = |d: &PhysState| d.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
@@ -276,7 +273,11 @@ mod tests {
                 force: Vec3::new(next(3.0), next(3.0), next(3.0)),
                 torque: Vec3::new(next(0.1), next(0.1), next(0.1)),
             };
-            assert_eq!(bits(&derivative(&p, &x, &u)), bits(&reference(&p, &x, &u, None)), "{x}");
+            assert_eq!(
+                bits(&derivative(&p, &x, &u)),
+                bits(&reference(&p, &x, &u, None)),
+                "{x}"
+            );
             assert_eq!(
                 bits(&derivative_with(&p, &x, &u, &ext)),
                 bits(&reference(&p, &x, &u, Some(&ext))),
