@@ -89,6 +89,10 @@ impl Autopilot {
             Command::SetMode(FlightMode::Mission) => self.start_mission(None),
             Command::MissionStart { first_item } => self.start_mission(first_item),
             Command::SetMode(FlightMode::Offboard) => self.enter_offboard(t),
+            Command::SetMode(m @ (FlightMode::Position | FlightMode::Altitude)) => {
+                self.enter_manual(t, m)
+            }
+            Command::ManualControl(input) => self.take_manual(t, input),
             Command::SetCurrentItem(seq) => self.set_current_item(seq),
             Command::SetHome(h) => {
                 if !finite3(&h) {

@@ -92,6 +92,7 @@ impl Autopilot {
                 descending: true,
                 ..
             } | Task::Offboard
+                | Task::Manual
         );
         let blocked = descending && self.motion.carrot.pos.z < pos.z - TOUCHDOWN_BLOCKED;
         let still = vel.z.abs() < TOUCHDOWN_VZ && vel.xy().norm() < TOUCHDOWN_VXY;

@@ -114,6 +114,11 @@ impl Autopilot {
         if self.mode == FlightMode::Offboard && !self.offboard_fresh(t) {
             self.offboard_lost();
         }
+        // Stick input stopped in a manual mode.
+        if matches!(self.mode, FlightMode::Position | FlightMode::Altitude) && !self.manual_fresh(t)
+        {
+            self.manual_lost();
+        }
     }
 
     /// Data link: armed once any ground station has sent a heartbeat.

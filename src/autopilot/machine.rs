@@ -232,6 +232,7 @@ impl Autopilot {
             },
             FlightMode::Offboard => Task::Offboard,
             FlightMode::Orbit => Task::Orbit,
+            FlightMode::Position | FlightMode::Altitude => Task::Manual,
         };
         self.motion.leg_start = self.motion.carrot.pos;
     }
@@ -241,6 +242,7 @@ impl Autopilot {
         match (self.mode, self.motion.task) {
             (FlightMode::Offboard, Task::Offboard) => self.offboard_yaw(),
             (FlightMode::Orbit, Task::Orbit) => self.orbit_yaw(),
+            (FlightMode::Position | FlightMode::Altitude, Task::Manual) => self.manual_yaw(),
             _ => YawDemand::Hold,
         }
     }

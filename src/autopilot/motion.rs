@@ -35,6 +35,8 @@ pub(super) enum Task {
     },
     /// Follow the offboard setpoint.
     Offboard,
+    /// Follow the sticks (POSITION, ALTITUDE: [`super::manual`]).
+    Manual,
     /// Circle the orbit's centre ([`super::orbit`]).
     Orbit,
     /// Follow the planned trajectory segment (`TrajectoryMode::run`).
@@ -51,8 +53,10 @@ pub(super) struct Motion {
     /// Horizontal speed set by DO_CHANGE_SPEED, m/s (None: `MPC_XY_CRUISE`).
     pub speed: Option<f64>,
     pub offboard: Option<Setpoint>,
-    /// The reference's acceleration toward an offboard velocity setpoint,
-    /// m/s^2 (the feed-forward; zero otherwise).
+    /// The last stick input (MANUAL_CONTROL).
+    pub sticks: Option<super::manual::Sticks>,
+    /// The reference's acceleration toward an offboard velocity setpoint or
+    /// the sticks' demand, m/s^2 (the feed-forward; zero otherwise).
     pub offboard_accel: Vec3,
     /// The heading reference ([`super::yaw`]).
     pub yaw: YawReference,
@@ -76,6 +80,7 @@ impl Motion {
             leg_start: p,
             speed: None,
             offboard: None,
+            sticks: None,
             offboard_accel: Vec3::zeros(),
             yaw: YawReference::default(),
             orbit: None,
@@ -140,6 +145,9 @@ impl Autopilot {
             waypoint: self.mission.cur,
             rate_ref: None,
         };
+        if self.motion.task == Task::Manual && flying {
+            reference.acceleration = self.motion.offboard_accel;
+        }
         if self.mode == FlightMode::Offboard && flying {
             if let Some(Setpoint { sp, .. }) = self.motion.offboard {
                 match (sp.position, sp.velocity) {
@@ -169,6 +177,9 @@ impl Autopilot {
         }
         if self.mode == FlightMode::Offboard && self.armed {
             self.step_offboard(pos);
+        }
+        if matches!(self.mode, FlightMode::Position | FlightMode::Altitude) && self.armed {
+            self.step_manual(pos);
         }
         if self.move_carrot(dt, pos) {
             // The primitive finished.
@@ -214,6 +225,10 @@ impl Autopilot {
             }
             Task::Orbit => {
                 self.move_orbit(dt, pos);
+                false
+            }
+            Task::Manual => {
+                self.move_manual(dt, pos);
                 false
             }
             Task::Trajectory => {

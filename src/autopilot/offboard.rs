@@ -129,7 +129,7 @@ impl Autopilot {
 
     /// The reference velocity moves to `v` (clamped to the speed limits) at
     /// the acceleration limits; the point moves with it within the lead.
-    fn follow_velocity(&mut self, v: Vec3, dt: f64, pos: &Vec3) {
+    pub(super) fn follow_velocity(&mut self, v: Vec3, dt: f64, pos: &Vec3) {
         if !(dt > 0.0 && dt.is_finite()) {
             return;
         }

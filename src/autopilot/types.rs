@@ -24,6 +24,11 @@ pub enum FlightMode {
     Offboard,
     /// PX4 ORBIT (MAV_CMD_DO_ORBIT): circle a point.
     Orbit,
+    /// PX4 POSCTL: sticks (MANUAL_CONTROL) ask velocities; centred, hold.
+    Position,
+    /// PX4 ALTCTL: sticks ask accelerations, throttle a climb rate; centred,
+    /// the altitude holds and the vehicle drifts.
+    Altitude,
 }
 
 impl FlightMode {
@@ -37,6 +42,8 @@ impl FlightMode {
             FlightMode::Rtl => "RTL",
             FlightMode::Offboard => "OFFBOARD",
             FlightMode::Orbit => "ORBIT",
+            FlightMode::Position => "POSCTL",
+            FlightMode::Altitude => "ALTCTL",
         }
     }
 }
@@ -164,6 +171,8 @@ pub enum Command {
     Offboard(OffboardSetpoint),
     /// A HEARTBEAT from a ground station on link `0`.
     GroundStationHeartbeat(u8),
+    /// MANUAL_CONTROL: the sticks of POSITION and ALTITUDE.
+    ManualControl(crate::autopilot::ManualInput),
 }
 
 /// One offboard setpoint, already in the local ENU frame (the MAVLink
@@ -278,6 +287,7 @@ pub enum Failsafe {
     Geofence,
     Crash,
     OffboardLost,
+    ManualControlLost,
 }
 
 /// Something the daemon should announce (STATUSTEXT, Rerun text log) or act

@@ -17,7 +17,7 @@
 
 use super::commands::Context;
 use super::dialect::*;
-use crate::autopilot::OffboardSetpoint;
+use crate::autopilot::{ManualInput, OffboardSetpoint};
 use crate::model::Vec3;
 
 const POSITION_IGNORE: u16 = 0b111;
@@ -132,6 +132,31 @@ pub fn global_int(
         yaw,
         yaw_rate,
     })
+}
+
+/// MANUAL_CONTROL as PX4's mavlink receiver reads it into
+/// `manual_control_setpoint`: x (forward), y (right) and r (clockwise yaw)
+/// over 1000; z, the throttle, 0..1000 mapped to -1..1 (`z / 1000 * 2 - 1`,
+/// PX4's reading for compatibility with joysticks that send 0..1000). An
+/// axis at INT16_MAX is unused (MAVLink: invalid) and reads as centred.
+pub fn manual_control(d: &MANUAL_CONTROL_DATA) -> ManualInput {
+    let axis = |v: i16| {
+        if v == i16::MAX {
+            0.0
+        } else {
+            f64::from(v) / 1000.0
+        }
+    };
+    ManualInput {
+        pitch: axis(d.x),
+        roll: axis(d.y),
+        throttle: if d.z == i16::MAX {
+            0.0
+        } else {
+            f64::from(d.z) / 1000.0 * 2.0 - 1.0
+        },
+        yaw: axis(d.r),
+    }
 }
 
 #[cfg(test)]
@@ -249,5 +274,30 @@ mod tests {
         let q = sp.position.unwrap();
         assert!((q - Vec3::new(10.0, -5.0, 7.0)).norm() < 0.02, "{q}");
         assert_eq!((sp.velocity, sp.yaw), (None, None));
+    }
+
+    #[test]
+    fn manual_control_reads_as_px4_scales_it() {
+        // MAVSDK's set_manual_control_input(0.5, -1, 0.75, 0.2) sends
+        // x 500, y -1000, z 750, r 200.
+        let d = MANUAL_CONTROL_DATA {
+            target: 1,
+            x: 500,
+            y: -1000,
+            z: 750,
+            r: 200,
+            ..Default::default()
+        };
+        let m = manual_control(&d);
+        assert_eq!((m.pitch, m.roll, m.yaw), (0.5, -1.0, 0.2));
+        assert!((m.throttle - 0.5).abs() < 1e-12, "{}", m.throttle);
+        // Half throttle is hover (zero), unused axes centre.
+        let d = MANUAL_CONTROL_DATA {
+            x: i16::MAX,
+            z: 500,
+            ..d
+        };
+        let m = manual_control(&d);
+        assert_eq!((m.pitch, m.throttle), (0.0, 0.0));
     }
 }

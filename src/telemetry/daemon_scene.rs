@@ -18,13 +18,18 @@ pub(crate) struct DaemonScene {
     styled: bool,
 }
 
-const MODES: [FlightMode; 6] = [
+/// Every mode, in the order of the plotted mode code (new ones at the end,
+/// so older recordings keep their codes).
+const MODES: [FlightMode; 9] = [
     FlightMode::Hold,
     FlightMode::Mission,
     FlightMode::Takeoff,
     FlightMode::Land,
     FlightMode::Rtl,
     FlightMode::Offboard,
+    FlightMode::Orbit,
+    FlightMode::Position,
+    FlightMode::Altitude,
 ];
 
 fn mode_code(m: FlightMode) -> f64 {

@@ -26,12 +26,13 @@ from mavsdk.asyncio.plugins.action import ActionAsync, OrbitYawBehavior  # noqa:
 from mavsdk.asyncio.plugins.geofence import (  # noqa: E402
     FenceType, GeofenceAsync, GeofenceData, Point, Polygon)
 from mavsdk.asyncio.plugins.info import InfoAsync  # noqa: E402
+from mavsdk.asyncio.plugins.manual_control import ManualControlAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mission import (  # noqa: E402
     MissionAsync, MissionItem, MissionPlan)
 from mavsdk.asyncio.plugins.offboard import (  # noqa: E402
     OffboardAsync, PositionNedYaw, VelocityBodyYawspeed, VelocityNedYaw)
 from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
-from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
+from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync  # noqa: E402
 
 
 async def connect(port: int):
@@ -219,8 +220,6 @@ async def orbit(port):
     assert radii and all(7.0 < r < 13.0 for r in radii), radii[:5]
 
 
-@pytest.mark.xfail(strict=True, reason="DO_ORBIT is accepted and the vehicle enters ORBIT, "
-                   "but from ~44 m out it does not reach the circle (under investigation)")
 def test_orbit(serve):
     d = serve(43, speed=2.0)
     run(orbit, 120, d.api_port)
@@ -546,3 +545,82 @@ async def autopilot_version(port):
 def test_info_version_and_identification(serve):
     d = serve(53, speed=4.0)
     run(autopilot_version, 60, d.api_port)
+
+
+# -------------------------------------------------------------- manual_control
+
+# The official example's test set: [roll, pitch, throttle, yaw].
+MANUAL_INPUTS = [
+    [0, 0, 0.5, 0], [-1, 0, 0.5, 0], [1, 0, 0.5, 0], [0, -1, 0.5, 0], [0, 1, 0.5, 0],
+    [0, 0, 0.5, -1], [0, 0, 0.5, 1], [0, 0, 1, 0], [0, 0, 0, 0],
+]
+
+
+async def manual_control(port):
+    import random
+
+    random.seed(7)
+    mavsdk, drone, telemetry = await connect(port)
+    action = ActionAsync(drone)
+    manual = ManualControlAsync(drone)
+    track = Track(telemetry).start()
+    modes = []
+
+    async def _modes():
+        async for m in telemetry.subscribe_flight_mode():
+            modes.append(m)
+    mode_task = asyncio.ensure_future(_modes())
+    await manual.set_manual_control_input(0.0, 0.0, 0.5, 0.0)
+    print("-- Arming")
+    await action.arm()
+    print("-- Taking off")
+    await action.takeoff()
+    await asyncio.sleep(5)
+    await manual.set_manual_control_input(0.0, 0.0, 0.5, 0.0)
+    print("-- Starting manual control")
+    await manual.start_position_control()
+    # The example's loop, for 10 s: a random input of the set every 0.1 s.
+    end = time.time() + 10
+    while time.time() < end:
+        roll, pitch, throttle, yaw = (float(v) for v in random.choice(MANUAL_INPUTS))
+        await manual.set_manual_control_input(roll, pitch, throttle, yaw)
+        await asyncio.sleep(0.1)
+    in_position = modes[-1]
+    # Then full forward stick for 3 s (the vehicle faces north) and centred for 3 s.
+    n0 = track.last_ned()[0]
+    for _ in range(30):
+        await manual.set_manual_control_input(1.0, 0.0, 0.5, 0.0)
+        await asyncio.sleep(0.1)
+    moved_north = track.last_ned()[0] - n0
+    # Centred: it brakes at MPC_ACC_HOR (from about 5 m/s), then holds.
+    for _ in range(50):
+        await manual.set_manual_control_input(0.0, 0.0, 0.5, 0.0)
+        await asyncio.sleep(0.1)
+    held = track.last_ned()
+    for _ in range(10):
+        await manual.set_manual_control_input(0.0, 0.0, 0.5, 0.0)
+        await asyncio.sleep(0.1)
+    drift = math.dist(held[:2], track.last_ned()[:2])
+    print("-- Altitude control")
+    await manual.start_altitude_control()
+    for _ in range(10):
+        await manual.set_manual_control_input(0.0, 0.0, 0.5, 0.0)
+        await asyncio.sleep(0.1)
+    in_altitude = modes[-1]
+    # Sticks stop: NAV_RCL_ACT 2 (PX4's default) returns to launch.
+    await asyncio.sleep(2)
+    after_loss = modes[-1]
+    mode_task.cancel()
+    track.stop()
+    assert in_position == FlightMode.POSCTL, in_position
+    assert in_altitude == FlightMode.ALTCTL, in_altitude
+    assert after_loss == FlightMode.RETURN_TO_LAUNCH, after_loss
+    assert moved_north > 3.0, f"full forward stick for 3 s moved {moved_north:.1f} m north"
+    assert drift < 0.5, f"centred sticks drifted {drift:.2f} m in 1 s"
+    assert track.max_tilt() < 35.0, f"tilted {track.max_tilt():.0f} deg"
+    assert all(a for w, a in track.armed if w > track.armed[0][0] + 1.0), "disarmed in flight"
+
+
+def test_manual_control_position_and_altitude(serve):
+    d = serve(54, speed=1.0)
+    run(manual_control, 90, d.api_port)

@@ -7,6 +7,7 @@
 
 mod actions;
 mod rows;
+mod rows_manual;
 pub mod table;
 
 pub use actions::{FenceAction, LinkLossAction, MissionExecution, OffboardLossAction};
@@ -60,6 +61,24 @@ pub struct AutopilotParams {
     /// `COM_OBL_RC_ACT` as PX4 numbers it (0..=7), and the action it stands
     /// for ([`OffboardLossAction::from_px4`]).
     pub com_obl_rc_act: i32,
+    /// `COM_RC_LOSS_T`, s: POSITION and ALTITUDE need stick input
+    /// (MANUAL_CONTROL) younger than this, and take `NAV_RCL_ACT` when it
+    /// stops.
+    pub com_rc_loss_t: f64,
+    /// `NAV_RCL_ACT`: what the loss of stick input does in a manual mode.
+    pub nav_rcl_act: LinkLossAction,
+    /// `MPC_VEL_MANUAL`, m/s: horizontal speed at full stick in POSITION.
+    pub mpc_vel_manual: f64,
+    /// `MPC_MAN_Y_MAX`, deg/s: yaw rate at full yaw stick.
+    pub mpc_man_y_max: f64,
+    /// `MPC_HOLD_DZ`, fraction of full stick: the sticks' deadzone.
+    pub mpc_hold_dz: f64,
+    /// `MPC_XY_MAN_EXPO`: the pitch/roll curve (0 linear, 1 cubic).
+    pub mpc_xy_man_expo: f64,
+    /// `MPC_Z_MAN_EXPO`: the throttle curve.
+    pub mpc_z_man_expo: f64,
+    /// `MPC_YAW_EXPO`: the yaw stick curve.
+    pub mpc_yaw_expo: f64,
     /// `MPC_ACC_HOR`, m/s^2: horizontal acceleration toward an offboard
     /// velocity setpoint.
     pub mpc_acc_hor: f64,
@@ -158,6 +177,9 @@ impl AutopilotParams {
             ("MPC_YAWRAUTO_MAX", self.mpc_yawrauto_max),
             ("MC_YAWRATE_MAX", self.mc_yawrate_max),
             ("MC_ORBIT_RAD_MAX", self.mc_orbit_rad_max),
+            ("COM_RC_LOSS_T", self.com_rc_loss_t),
+            ("MPC_VEL_MANUAL", self.mpc_vel_manual),
+            ("MPC_MAN_Y_MAX", self.mpc_man_y_max),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -177,6 +199,23 @@ impl AutopilotParams {
             if !v.is_finite() {
                 return Err(format!("{name} = {v}: must be finite"));
             }
+        }
+        let fractions = [
+            ("MPC_XY_MAN_EXPO", self.mpc_xy_man_expo),
+            ("MPC_Z_MAN_EXPO", self.mpc_z_man_expo),
+            ("MPC_YAW_EXPO", self.mpc_yaw_expo),
+        ];
+        for (name, v) in fractions {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("{name} = {v}: must lie in [0, 1]"));
+            }
+        }
+        // The deadzone divides by `1 - dz` (`expo_deadzone`).
+        if !(0.0..1.0).contains(&self.mpc_hold_dz) {
+            return Err(format!(
+                "MPC_HOLD_DZ = {}: must lie in [0, 1)",
+                self.mpc_hold_dz
+            ));
         }
         if OffboardLossAction::from_px4(self.com_obl_rc_act).is_none() {
             return Err(format!(

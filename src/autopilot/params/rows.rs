@@ -6,6 +6,7 @@
 use super::table::MAV_SYS_ID;
 use super::table::{ap, Binding, ParamDef, ParamType};
 use super::{FenceAction, LinkLossAction, MissionExecution};
+use std::sync::LazyLock;
 const REAL: ParamType = ParamType::Real32;
 const INT: ParamType = ParamType::Int32;
 const NO_VALUES: &[(i32, &str)] = &[];
@@ -25,8 +26,13 @@ const TURBULENCE_LEVELS: &[(i32, &str)] =
     &[(0, "none"), (1, "light"), (2, "moderate"), (3, "severe")];
 
 /// Every parameter, in index order (the order is the protocol's stable
-/// `param_index`; append new rows at the end).
-pub static PARAMS: &[ParamDef] = &[
+/// `param_index`: new rows go at the end of [`super::rows_manual`]'s, the
+/// last group).
+pub static PARAMS: LazyLock<Vec<ParamDef>> =
+    LazyLock::new(|| [BASE_ROWS, super::rows_manual::MANUAL_ROWS].concat());
+
+/// The first rows: mission, navigation, failsafes, co-regulation, wind.
+static BASE_ROWS: &[ParamDef] = &[
     ParamDef {
         name: "MIS_TAKEOFF_ALT",
         ty: REAL,
@@ -399,8 +405,16 @@ pub static PARAMS: &[ParamDef] = &[
         max: 6.0,
         unit: "",
         values: LOSS_ACTIONS,
-        description: "RC loss action. PX4: 2. Not simulated: the vehicle has no RC.",
-        bind: Binding::Stored,
+        description: "Loss of stick input (MANUAL_CONTROL) for COM_RC_LOSS_T in POSITION or ALTITUDE: the action (0 holds, as PX4 has no 'disabled' in manual modes; 5 terminate acts as 6 disarm). PX4: 2.",
+        bind: ap!(
+            nav_rcl_act,
+            |p| f64::from(p.nav_rcl_act.px4()),
+            |p, v| {
+                if let Some(a) = LinkLossAction::from_px4(v as i32) {
+                    p.nav_rcl_act = a;
+                }
+            }
+        ),
     },
     ParamDef {
         name: "COM_RCL_EXCEPT",

@@ -188,6 +188,14 @@ impl AutopilotParams {
             nav_dll_act: LinkLossAction::Disabled,
             com_of_loss_t: 0.0,
             com_obl_rc_act: 0,
+            com_rc_loss_t: 0.0,
+            nav_rcl_act: LinkLossAction::Disabled,
+            mpc_vel_manual: 0.0,
+            mpc_man_y_max: 0.0,
+            mpc_hold_dz: 0.0,
+            mpc_xy_man_expo: 0.0,
+            mpc_z_man_expo: 0.0,
+            mpc_yaw_expo: 0.0,
             mpc_acc_hor: 0.0,
             mpc_acc_up_max: 0.0,
             mpc_acc_down_max: 0.0,
@@ -214,7 +222,7 @@ impl Default for AutopilotParams {
     /// Every field at its row's default.
     fn default() -> Self {
         let mut p = Self::unset();
-        for d in PARAMS {
+        for d in PARAMS.iter() {
             if let Binding::Autopilot { set, .. } = d.bind {
                 set(&mut p, d.default);
             }

@@ -34,7 +34,7 @@ fn every_field_has_exactly_one_row_and_every_row_one_field() {
         .cloned()
         .collect();
     let mut bound = BTreeSet::new();
-    for d in PARAMS {
+    for d in PARAMS.iter() {
         if let Binding::Autopilot { field, .. } = d.bind {
             assert!(bound.insert(field.to_string()), "{field} bound twice");
             assert!(all.contains(field), "{}: no field {field}", d.name);
@@ -47,7 +47,7 @@ fn every_field_has_exactly_one_row_and_every_row_one_field() {
 fn each_row_sets_its_own_field_and_reads_it_back() {
     let base = AutopilotParams::default();
     let before = fields(&base);
-    for d in PARAMS {
+    for d in PARAMS.iter() {
         let Binding::Autopilot { field, get, set } = d.bind else {
             continue;
         };
@@ -75,7 +75,7 @@ fn each_row_sets_its_own_field_and_reads_it_back() {
 #[test]
 fn rows_are_valid() {
     let mut names = BTreeSet::new();
-    for d in PARAMS {
+    for d in PARAMS.iter() {
         assert!(
             !d.name.is_empty()
                 && d.name.len() <= 16

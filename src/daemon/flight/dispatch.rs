@@ -122,6 +122,7 @@ impl Vehicle {
             {
                 self.links[link].last_gcs_heartbeat = Some(Instant::now());
                 let x = *self.sim.state();
+                // Only refreshes the link-loss timer: never refused.
                 let _ = self.ap.handle(
                     self.sim.time(),
                     &x,
@@ -183,6 +184,20 @@ impl Vehicle {
             {
                 let sp = setpoints::global_int(d, &self.pose());
                 self.offboard_setpoint(sp);
+            }
+            // Sticks for POSITION / ALTITUDE; streamed, so no ACK: a bad
+            // one is announced once in a row, as offboard setpoints are.
+            MavMessage::MANUAL_CONTROL(d) if self.for_us(d.target, 1) => {
+                let x = *self.sim.state();
+                let input = setpoints::manual_control(d);
+                if let Err(r) = self
+                    .ap
+                    .handle(self.sim.time(), &x, Command::ManualControl(input))
+                {
+                    if self.ap.setpoint_unusable(&r.reason) {
+                        self.text(MavSeverity::MAV_SEVERITY_WARNING, &r.reason);
+                    }
+                }
             }
             _ => {}
         }

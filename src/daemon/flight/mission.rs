@@ -273,6 +273,8 @@ impl Vehicle {
     pub(super) fn sync_mission_current(&mut self, force: bool) {
         let st = self.ap.mission_status();
         if !self.store.is_empty() {
+            // The autopilot may still fly a longer plan than a new upload
+            // holds; its seq is then refused and the store keeps its own.
             let _ = self.store.set_current_seq(st.current_seq);
         }
         let mode = match st.mode {

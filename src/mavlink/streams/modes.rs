@@ -15,6 +15,8 @@ pub fn px4_custom_mode(mode: FlightMode) -> u32 {
         FlightMode::Land => (4, 6),
         FlightMode::Offboard => (6, 0),
         FlightMode::Orbit => (3, 1),
+        FlightMode::Position => (3, 0),
+        FlightMode::Altitude => (2, 0),
     };
     main << 16 | sub << 24
 }
@@ -29,6 +31,8 @@ pub fn mode_from_px4(main: u32, sub: u32) -> Option<FlightMode> {
         (4, 6) => Some(FlightMode::Land),
         (6, _) => Some(FlightMode::Offboard),
         (3, 1) => Some(FlightMode::Orbit),
+        (3, 0) => Some(FlightMode::Position),
+        (2, _) => Some(FlightMode::Altitude),
         _ => None,
     }
 }
@@ -83,6 +87,8 @@ mod tests {
             FlightMode::Takeoff,
             FlightMode::Offboard,
             FlightMode::Orbit,
+            FlightMode::Position,
+            FlightMode::Altitude,
         ] {
             let c = px4_custom_mode(m);
             assert_eq!(mode_from_px4((c >> 16) & 0xff, c >> 24), Some(m));
