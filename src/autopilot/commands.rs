@@ -61,6 +61,9 @@ impl Autopilot {
             self.motion.carrot = Carrot::at(position(x));
         }
         let same = Ok(Accepted { changed: false });
+        if let Some(r) = self.refused_after_termination(&cmd) {
+            return Err(r);
+        }
         match cmd {
             Command::Arm => self.arm(t, x),
             Command::Disarm { force } => {
@@ -104,7 +107,8 @@ impl Autopilot {
                 Ok(Accepted { changed: true })
             }
             Command::ChangeSpeed(v) => self.change_speed(v),
-            Command::Reposition(target) => self.reposition(target),
+            Command::Reposition(r) => self.reposition(r),
+            Command::FlightTermination => self.terminate(t),
             Command::SetRateReference { hz, fixed_rate } => {
                 if let Err(e) = self.check_rate(hz) {
                     return self
@@ -297,26 +301,6 @@ impl Autopilot {
             Severity::Info,
             format!("Speed set to {v} m/s{when}"),
         );
-        Ok(Accepted { changed: true })
-    }
-
-    fn reposition(&mut self, target: Vec3) -> Result<Accepted, Refusal> {
-        use RefusalKind::*;
-        if !finite3(&target) {
-            return self.refused(Denied, "Reposition denied: target not finite");
-        }
-        if let Some(why) = self.outside_fence(&target) {
-            return self.refused(Denied, format!("Reposition denied: target {why}"));
-        }
-        if !self.armed || !self.in_air() {
-            return self.refused(
-                TemporarilyRejected,
-                "Reposition rejected: vehicle not flying",
-            );
-        }
-        self.set_mode(FlightMode::Hold);
-        self.motion.leg_start = self.motion.carrot.pos;
-        self.motion.task = Task::Fly { target };
         Ok(Accepted { changed: true })
     }
 }

@@ -194,8 +194,13 @@ impl Autopilot {
     }
 
     /// A failsafe mode change: Land and RTL are not re-entered (already the
-    /// safe action), and a landing is never turned into a hold.
+    /// safe action), a landing is never turned into a hold, and a terminated
+    /// flight stays terminated (PX4's failsafe state machine keeps
+    /// TERMINATION, `Commander.cpp` `handleModeIntentionAndFailsafe`).
     pub(super) fn failsafe_mode(&mut self, to: FlightMode) {
+        if self.terminated() {
+            return;
+        }
         if self.mode == FlightMode::Land || (self.mode == FlightMode::Rtl && to != FlightMode::Land)
         {
             return;

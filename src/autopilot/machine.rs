@@ -49,6 +49,9 @@ pub struct Autopilot {
     pub(super) motion: Motion,
     pub(super) detect: Detectors,
     pub(super) failsafe: FailsafeState,
+    /// Sim time of a flight termination, s ([`super::termination`]): the
+    /// motors stay off until the autopilot is rebuilt (a reboot).
+    pub(super) terminated_at: Option<f64>,
 }
 
 /// Whether every component of `v` is finite.
@@ -76,6 +79,7 @@ impl Autopilot {
             motion: Motion::at(home),
             detect: Detectors::default(),
             failsafe: FailsafeState::default(),
+            terminated_at: None,
             t: 0.0,
             events: Vec::new(),
         })
@@ -184,6 +188,9 @@ impl Autopilot {
     /// an armed TAKEOFF, whose climb the caller sets).
     pub(super) fn set_mode(&mut self, to: FlightMode) {
         let from = self.mode;
+        // A reposition's speed and heading last until the next mode change.
+        self.motion.leg_speed = None;
+        self.motion.hold_yaw = None;
         if from == FlightMode::Mission && to != FlightMode::Mission {
             self.mission.begun = None;
             self.mission.takeoff = false;
@@ -241,6 +248,10 @@ impl Autopilot {
         match (self.mode, self.motion.task) {
             (FlightMode::Offboard, Task::Offboard) => self.offboard_yaw(),
             (FlightMode::Orbit, Task::Orbit) => self.orbit_yaw(),
+            (FlightMode::Hold, _) => self
+                .motion
+                .hold_yaw
+                .map_or(YawDemand::Hold, YawDemand::Angle),
             _ => YawDemand::Hold,
         }
     }
@@ -303,9 +314,10 @@ impl Autopilot {
             self.detect_touchdown(t, &pos, &vel);
             self.disarm_timers(t);
         }
+        self.termination_disarm(t);
         self.detect.last = Some((t, vel.z));
 
-        let motors = if self.armed && self.in_air() {
+        let motors = if self.armed && self.in_air() && !self.terminated() {
             MotorCommand::Flying
         } else {
             MotorCommand::Off

@@ -65,6 +65,9 @@
 //!   act only while armed in the air.
 //! - A disarm switches the mode to HOLD (so that a re-arm starts clean),
 //!   except in OFFBOARD.
+//! - Flight termination (`termination.rs`): motors off at once, disarm
+//!   `COM_KILL_DISARM` later (or at the ground impact); arming and mode
+//!   changes are refused until the autopilot is rebuilt (a reboot).
 //!
 //! # Commands
 //! Duplicates are idempotent: a command already in effect (arm when armed,
@@ -77,7 +80,10 @@
 //! mission or from a missing item (Denied); a rate reference outside
 //! `[CPS_RATE_MIN, CPS_RATE_MAX]` (Denied); OFFBOARD without a fresh setpoint
 //! (TemporarilyRejected); reposition outside the geofence or non-finite
-//! (Denied) or while landed (TemporarilyRejected); speeds outside
+//! (Denied), while landed or, without the CHANGE_MODE flag, outside HOLD
+//! (TemporarilyRejected, `reposition.rs`); flight termination disarmed
+//! (Denied); after a termination arming and mode changes
+//! (TemporarilyRejected); speeds outside
 //! `(0, MPC_XY_VEL_MAX]` and non-finite homes/setpoints (Denied).
 //!
 //! # For the flight thread
@@ -101,6 +107,8 @@ mod motion;
 mod offboard;
 mod orbit;
 pub mod params;
+mod reposition;
+mod termination;
 mod trajectory_mode;
 pub mod types;
 pub mod yaw;

@@ -50,6 +50,12 @@ pub(super) struct Motion {
     pub leg_start: Vec3,
     /// Horizontal speed set by DO_CHANGE_SPEED, m/s (None: `MPC_XY_CRUISE`).
     pub speed: Option<f64>,
+    /// Horizontal speed of the HOLD leg a DO_REPOSITION started, m/s: it
+    /// overrides `speed` until the next mode change (PX4's reposition
+    /// setpoint carries its own cruising speed, `navigator_main.cpp`).
+    pub leg_speed: Option<f64>,
+    /// Heading a DO_REPOSITION asked HOLD to turn to, rad ENU (None: keep).
+    pub hold_yaw: Option<f64>,
     pub offboard: Option<Setpoint>,
     /// The reference's acceleration toward an offboard velocity setpoint,
     /// m/s^2 (the feed-forward; zero otherwise).
@@ -75,6 +81,8 @@ impl Motion {
             carrot: Carrot::at(p),
             leg_start: p,
             speed: None,
+            leg_speed: None,
+            hold_yaw: None,
             offboard: None,
             offboard_accel: Vec3::zeros(),
             yaw: YawReference::default(),
@@ -96,7 +104,11 @@ impl Autopilot {
     /// The moving reference's limits with descent speed `down`, m/s.
     pub(super) fn limits(&self, down: f64) -> Limits {
         Limits {
-            horizontal: self.motion.speed.unwrap_or(self.p.mpc_xy_cruise),
+            horizontal: self
+                .motion
+                .leg_speed
+                .or(self.motion.speed)
+                .unwrap_or(self.p.mpc_xy_cruise),
             up: self.p.mpc_z_vel_max_up,
             down,
             accel: self.p.carrot_accel,
@@ -160,9 +172,12 @@ impl Autopilot {
 
     /// One instant of motion: the mission step, offboard lift-off, then the
     /// task's move of the reference point and what follows when it ends.
+    /// Disarmed or terminated nothing moves: the reference follows the vehicle.
     pub(super) fn step_tasks(&mut self, t: f64, dt: f64, pos: &Vec3) {
-        if !self.armed {
+        if !self.armed || self.terminated() {
             self.motion.task = Task::Idle;
+            self.move_carrot(dt, pos);
+            return;
         }
         if self.mode == FlightMode::Mission && self.armed {
             self.step_mission(t, pos);

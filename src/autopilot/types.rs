@@ -145,8 +145,11 @@ pub enum Command {
     SetHome(Vec3),
     /// MAV_CMD_DO_CHANGE_SPEED, m/s (ground speed).
     ChangeSpeed(f64),
-    /// MAV_CMD_DO_REPOSITION to a local target: Hold there.
-    Reposition(Vec3),
+    /// MAV_CMD_DO_REPOSITION to a local target: hold there ([`Reposition`]).
+    Reposition(Reposition),
+    /// MAV_CMD_DO_FLIGHTTERMINATION with param1 > 0.5: motors off until a
+    /// reboot (PX4 `Commander.cpp`, `VEHICLE_CMD_DO_FLIGHTTERMINATION`).
+    FlightTermination,
     /// MAV_CMD_USER_1 (31010): control-rate reference, Hz, and whether to run
     /// the fixed-rate DLQR at it instead of co-regulation.
     SetRateReference { hz: f64, fixed_rate: bool },
@@ -164,6 +167,40 @@ pub enum Command {
     Offboard(OffboardSetpoint),
     /// A HEARTBEAT from a ground station on link `0`.
     GroundStationHeartbeat(u8),
+}
+
+/// A MAV_CMD_DO_REPOSITION in the local frame. PX4 splits it in two:
+/// `Commander.cpp` (`VEHICLE_CMD_DO_REPOSITION`) switches to AUTO_LOITER
+/// (HOLD) when `change_mode` is set, `navigator_main.cpp` turns the
+/// parameters into the HOLD setpoint while armed and either the flag is set
+/// or the vehicle already holds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Reposition {
+    /// Where to hold, m (ENU); the MAVLink layer has already put the
+    /// current position in for NaN latitude / longitude / altitude.
+    pub target: Vec3,
+    /// Ground speed for the leg, m/s (param1; None for -1, NaN or <= 0:
+    /// PX4's default, `MPC_XY_CRUISE` on entering HOLD, the speed in force
+    /// when already holding).
+    pub speed: Option<f64>,
+    /// Heading to turn to, rad ENU (param4; None for NaN: keep the heading).
+    pub yaw: Option<f64>,
+    /// param2 bit 0, MAV_DO_REPOSITION_FLAGS_CHANGE_MODE: switch to HOLD.
+    /// Clear, the command only moves a vehicle that already holds.
+    pub change_mode: bool,
+}
+
+impl Reposition {
+    /// To `target` as MAVSDK's `goto_location` asks for it: switch to HOLD,
+    /// default speed, keep the heading.
+    pub fn to(target: Vec3) -> Self {
+        Reposition {
+            target,
+            speed: None,
+            yaw: None,
+            change_mode: true,
+        }
+    }
 }
 
 /// One offboard setpoint, already in the local ENU frame (the MAVLink
@@ -278,6 +315,8 @@ pub enum Failsafe {
     Geofence,
     Crash,
     OffboardLost,
+    /// MAV_CMD_DO_FLIGHTTERMINATION: motors off until a reboot.
+    Termination,
 }
 
 /// Something the daemon should announce (STATUSTEXT, Rerun text log) or act

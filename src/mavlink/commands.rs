@@ -10,7 +10,8 @@ use super::dialect::*;
 use super::frames::GeoOrigin;
 use super::mission_protocol::{parse_control_rate, ControlRateMode};
 use super::streams::mode_from_px4;
-use crate::autopilot::{Command, OrbitCommand, OrbitYaw};
+use crate::autopilot::yaw::wrap_pi;
+use crate::autopilot::{Command, OrbitCommand, OrbitYaw, Reposition};
 use crate::model::Vec3;
 
 /// MAV_CMD_USER_1 (31010): the project's control-rate reference command.
@@ -100,8 +101,27 @@ pub enum Action {
     SetMissionCurrent { p1: f32, p2: f32 },
     /// Refused before reaching the autopilot: DENIED with a reason.
     Denied(String),
+    /// Refused before reaching the autopilot with another result (an
+    /// unsupported flag or frame), and why.
+    Refused(MavResult, String),
+    /// MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN for the autopilot (param1).
+    RebootShutdown(RebootRequest),
     /// Not implemented: UNSUPPORTED.
     Unsupported,
+}
+
+/// MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1 as PX4's `Commander.cpp` reads
+/// it (`const int param1 = cmd.param1`, truncated).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RebootRequest {
+    /// 0: nothing for the autopilot (ACCEPTED).
+    Nothing,
+    /// 1: reboot (refused while armed).
+    Reboot,
+    /// 2: shut down.
+    Shutdown,
+    /// 3: reboot into the bootloader.
+    Bootloader,
 }
 
 /// What the decoder needs to know about the vehicle.
@@ -227,19 +247,8 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
             };
             Action::Autopilot(Command::MissionStart { first_item })
         }
-        // MAV_CMD_DO_SET_HOME: param1 = 1 use the current position.
-        179 => {
-            if p[0] == 1.0 {
-                let mut h = ctx.position;
-                h.z = h.z.min(ctx.position.z);
-                Action::Autopilot(Command::SetHome(h))
-            } else {
-                match global_target(a, ctx) {
-                    Ok(t) => Action::Autopilot(Command::SetHome(t)),
-                    Err(e) => Action::Denied(format!("DO_SET_HOME: {e}")),
-                }
-            }
-        }
+        // MAV_CMD_DO_SET_HOME ([`set_home`]).
+        179 => set_home(a, ctx),
         // MAV_CMD_DO_CHANGE_SPEED: param2 speed m/s (-1 / NaN: no change).
         178 => {
             let v = p[1];
@@ -276,10 +285,33 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
                 yaw,
             }))
         }
-        // MAV_CMD_DO_REPOSITION: x/y lat/lon, z altitude.
-        192 => match global_target(a, ctx) {
-            Ok(t) => Action::Autopilot(Command::Reposition(t)),
-            Err(e) => Action::Denied(format!("DO_REPOSITION: {e}")),
+        // MAV_CMD_DO_REPOSITION ([`reposition`]).
+        192 => reposition(a, ctx),
+        // MAV_CMD_DO_FLIGHTTERMINATION: param1 > 0.5 terminates; anything
+        // else is DENIED (PX4 `Commander.cpp` starts from DENIED and never
+        // undoes a termination).
+        185 => {
+            if p[0] > 0.5 {
+                Action::Autopilot(Command::FlightTermination)
+            } else {
+                Action::Denied(format!(
+                    "DO_FLIGHTTERMINATION: param1 {} does not terminate (> 0.5 does; a termination is never undone)",
+                    p[0]
+                ))
+            }
+        }
+        // MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: param1 for the autopilot,
+        // truncated to an integer as PX4 does; the companion and component
+        // parameters are for other components.
+        246 => match (p[0].is_finite(), p[0] as i64) {
+            (true, 0) => Action::RebootShutdown(RebootRequest::Nothing),
+            (true, 1) => Action::RebootShutdown(RebootRequest::Reboot),
+            (true, 2) => Action::RebootShutdown(RebootRequest::Shutdown),
+            (true, 3) => Action::RebootShutdown(RebootRequest::Bootloader),
+            _ => Action::Denied(format!(
+                "REBOOT_SHUTDOWN: param1 {} is not 0, 1, 2 or 3",
+                p[0]
+            )),
         },
         // MAV_CMD_DO_SET_MISSION_CURRENT
         224 => Action::SetMissionCurrent { p1: p[0], p2: p[1] },
@@ -318,6 +350,89 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
     }
 }
 
+/// MAV_CMD_DO_SET_HOME. param1 > 0.5: the current position (PX4
+/// `Commander.cpp`, `use_current = cmd.param1 > 0.5f`). Otherwise latitude,
+/// longitude and altitude, all finite (else DENIED, as PX4), the altitude
+/// AMSL in every global frame: PX4 v1.15/1.16 read param7 as AMSL whatever
+/// the frame (`mavlink_receiver.cpp` drops the COMMAND_INT frame,
+/// `HomePosition::setManually` takes it as AMSL), and MAVSDK's
+/// `Action::set_home` relies on it: it sends its `absolute_altitude_m` in a
+/// COMMAND_INT left at `MavlinkCommandSender::CommandInt`'s default frame,
+/// MAV_FRAME_GLOBAL_RELATIVE_ALT (`mavlink_command_sender.h`). Reading that
+/// altitude as relative to home put home one origin altitude (some 488 m)
+/// too high. Local and other frames are refused with
+/// MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME, as PX4 answers a COMMAND_INT
+/// frame it cannot honour since pull request 26408.
+#[allow(deprecated)]
+fn set_home(a: &CommandArgs, ctx: &Context) -> Action {
+    use MavFrame::*;
+    if a.p[0] > 0.5 {
+        return Action::Autopilot(Command::SetHome(ctx.position));
+    }
+    match a.frame {
+        None
+        | Some(MAV_FRAME_GLOBAL)
+        | Some(MAV_FRAME_GLOBAL_INT)
+        | Some(MAV_FRAME_GLOBAL_RELATIVE_ALT)
+        | Some(MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) => {}
+        Some(f) => {
+            return Action::Refused(
+                MavResult::MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME,
+                format!(
+                    "DO_SET_HOME: frame {f:?} not supported (global frames only, altitude AMSL)"
+                ),
+            )
+        }
+    }
+    let (lat, lon, alt) = (a.x, a.y, a.z as f64);
+    if !(lat.is_finite() && lon.is_finite() && alt.is_finite()) {
+        return Action::Denied(format!(
+            "DO_SET_HOME: latitude, longitude and altitude must be finite (got {lat}, {lon}, {alt})"
+        ));
+    }
+    if !(lat.abs() <= 90.0 && lon.abs() <= 180.0) {
+        return Action::Denied(format!(
+            "DO_SET_HOME: latitude/longitude {lat}, {lon} out of range"
+        ));
+    }
+    Action::Autopilot(Command::SetHome(ctx.origin.to_local(lat, lon, alt)))
+}
+
+/// MAV_CMD_DO_REPOSITION: param1 ground speed (<= 0 or NaN: default),
+/// param2 MAV_DO_REPOSITION_FLAGS (bit 0 CHANGE_MODE; any other bit is
+/// UNSUPPORTED, as PX4 `Commander.cpp` answers), param4 yaw in radians as
+/// PX4's `navigator_main.cpp` reads it and MAVSDK's `goto_location` sends it
+/// (NaN: keep), x/y/z the target (NaN: the current position / altitude).
+fn reposition(a: &CommandArgs, ctx: &Context) -> Action {
+    let p = a.p;
+    let flags = if p[1].is_finite() && p[1] >= 0.0 {
+        p[1] as u32
+    } else {
+        0
+    };
+    if flags & !1 != 0 {
+        return Action::Refused(
+            MavResult::MAV_RESULT_UNSUPPORTED,
+            format!("DO_REPOSITION: flags {flags:#x} not supported (only CHANGE_MODE, 1)"),
+        );
+    }
+    let target = match global_target(a, ctx) {
+        Ok(t) => t,
+        Err(e) => return Action::Denied(format!("DO_REPOSITION: {e}")),
+    };
+    let speed = (p[0].is_finite() && p[0] > 0.0).then_some(f64::from(p[0]));
+    // NED heading (clockwise from north) to ENU yaw (counter-clockwise from east).
+    let yaw = p[3]
+        .is_finite()
+        .then(|| wrap_pi(std::f64::consts::FRAC_PI_2 - f64::from(p[3])));
+    Action::Autopilot(Command::Reposition(Reposition {
+        target,
+        speed,
+        yaw,
+        change_mode: flags & 1 == 1,
+    }))
+}
+
 /// COMMAND_ACK from the vehicle for `command`, targeted to the sender.
 pub fn ack(command: MavCmd, result: MavResult, to: super::MavId) -> MavMessage {
     MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
@@ -331,158 +446,5 @@ pub fn ack(command: MavCmd, result: MavResult, to: super::MavId) -> MavMessage {
 }
 
 #[cfg(test)]
-#[allow(deprecated)]
-mod tests {
-    use super::*;
-    use crate::autopilot::FlightMode;
-
-    fn ctx() -> Context {
-        Context {
-            origin: GeoOrigin::PX4_DEFAULT,
-            home: Vec3::zeros(),
-            position: Vec3::new(1.0, 2.0, 3.0),
-            rate_ref: (30.0, false),
-        }
-    }
-
-    fn long(command: u32, p: [f32; 7]) -> CommandArgs {
-        CommandArgs {
-            command,
-            p: [p[0], p[1], p[2], p[3]],
-            x: p[4] as f64,
-            y: p[5] as f64,
-            z: p[6],
-            frame: None,
-        }
-    }
-
-    #[test]
-    fn mavsdk_style_nan_params_mean_defaults() {
-        let n = f32::NAN;
-        assert_eq!(
-            decode(&long(22, [n; 7]), &ctx()),
-            Action::Autopilot(Command::Takeoff { altitude: None })
-        );
-        assert_eq!(
-            decode(&long(400, [1.0, n, n, n, n, n, n]), &ctx()),
-            Action::Autopilot(Command::Arm)
-        );
-        assert_eq!(
-            decode(&long(400, [0.0, 21196.0, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
-            Action::Autopilot(Command::Disarm { force: true })
-        );
-        // Reposition with NaN lat/lon keeps the horizontal position.
-        assert_eq!(
-            decode(&long(192, [n; 7]), &ctx()),
-            Action::Autopilot(Command::Reposition(Vec3::new(1.0, 2.0, 3.0)))
-        );
-    }
-
-    #[test]
-    fn takeoff_altitude_amsl_or_relative() {
-        let c = ctx();
-        let amsl = (c.origin.alt_m + 10.0) as f32;
-        assert_eq!(
-            decode(&long(22, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, amsl]), &c),
-            Action::Autopilot(Command::Takeoff {
-                altitude: Some(10.0)
-            })
-        );
-        assert_eq!(
-            decode(&long(22, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 5.0]), &c),
-            Action::Autopilot(Command::Takeoff {
-                altitude: Some(5.0)
-            })
-        );
-    }
-
-    #[test]
-    fn set_mode_px4_and_refusals() {
-        assert_eq!(
-            decode(&long(176, [1.0, 4.0, 4.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
-            Action::Autopilot(Command::SetMode(FlightMode::Mission))
-        );
-        assert_eq!(
-            decode(&long(176, [29.0, 4.0, 5.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
-            Action::Autopilot(Command::SetMode(FlightMode::Rtl))
-        );
-        assert!(matches!(
-            decode(&long(176, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
-            Action::Denied(_)
-        ));
-        assert_eq!(decode(&long(12345, [0.0; 7]), &ctx()), Action::Unsupported);
-    }
-
-    #[test]
-    #[allow(deprecated)]
-    fn set_mode_message_is_do_set_mode_with_px4_main_and_sub_mode() {
-        // QGC "Mission": base mode CUSTOM_MODE_ENABLED, main AUTO (4), sub MISSION (4).
-        let d = SET_MODE_DATA {
-            custom_mode: (4 << 16) | (4 << 24),
-            target_system: 1,
-            base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-        };
-        let a = CommandArgs::from_set_mode(&d);
-        assert_eq!(a.command, 176);
-        assert_eq!(a.p[..3], [1.0, 4.0, 4.0]);
-        assert_eq!(
-            decode(&a, &ctx()),
-            Action::Autopilot(Command::SetMode(FlightMode::Mission))
-        );
-        // OFFBOARD is main mode 6 with no sub mode.
-        let d = SET_MODE_DATA {
-            custom_mode: 6 << 16,
-            ..d
-        };
-        assert_eq!(
-            decode(&CommandArgs::from_set_mode(&d), &ctx()),
-            Action::Autopilot(Command::SetMode(FlightMode::Offboard))
-        );
-    }
-
-    #[test]
-    fn user_1_rate_reference() {
-        assert_eq!(
-            decode(&long(31010, [100.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
-            Action::Autopilot(Command::SetRateReference {
-                hz: 100.0,
-                fixed_rate: true
-            })
-        );
-        // NaN mode keeps the current one.
-        assert_eq!(
-            decode(
-                &long(31010, [50.0, f32::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]),
-                &ctx()
-            ),
-            Action::Autopilot(Command::SetRateReference {
-                hz: 50.0,
-                fixed_rate: false
-            })
-        );
-        assert!(matches!(
-            decode(&long(31010, [5000.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
-            Action::Denied(r) if r.contains("outside")
-        ));
-    }
-
-    #[test]
-    fn reposition_global_int() {
-        let c = ctx();
-        let (lat, lon, _) = c.origin.to_global(&Vec3::new(10.0, -5.0, 0.0));
-        let a = CommandArgs {
-            command: 192,
-            p: [-1.0, 1.0, 0.0, f32::NAN],
-            x: (lat * 1e7).round() * 1e-7,
-            y: (lon * 1e7).round() * 1e-7,
-            z: 4.0,
-            frame: Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT),
-        };
-        match decode(&a, &c) {
-            Action::Autopilot(Command::Reposition(p)) => {
-                assert!((p - Vec3::new(10.0, -5.0, 4.0)).norm() < 0.02, "{p:?}")
-            }
-            other => panic!("{other:?}"),
-        }
-    }
-}
+#[path = "commands_tests.rs"]
+mod tests;

@@ -135,12 +135,20 @@ fn every_refusal_says_why() {
         );
     }
     denied(
-        a.handle(0.0, &g, Command::Reposition(Vec3::new(1.0, 0.0, 2.0))),
+        a.handle(
+            0.0,
+            &g,
+            Command::Reposition(Reposition::to(Vec3::new(1.0, 0.0, 2.0))),
+        ),
         RefusalKind::TemporarilyRejected,
         "not flying",
     );
     denied(
-        a.handle(0.0, &g, Command::Reposition(Vec3::new(f64::NAN, 0.0, 2.0))),
+        a.handle(
+            0.0,
+            &g,
+            Command::Reposition(Reposition::to(Vec3::new(f64::NAN, 0.0, 2.0))),
+        ),
         RefusalKind::Denied,
         "not finite",
     );

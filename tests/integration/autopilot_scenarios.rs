@@ -323,8 +323,10 @@ fn take_off(rig: &mut Rig) {
 fn rtl_from_8_m_away_climbs_returns_and_lands_at_home() {
     let mut rig = Rig::new(scenario_params());
     take_off(&mut rig);
-    rig.cmd(Command::Reposition(Vec3::new(8.0, 0.0, 2.5)))
-        .unwrap();
+    rig.cmd(Command::Reposition(Reposition::to(Vec3::new(
+        8.0, 0.0, 2.5,
+    ))))
+    .unwrap();
     assert!(rig.run_until(20.0, |r| (r.pos() - Vec3::new(8.0, 0.0, 2.5)).norm() < 0.2));
     rig.cmd(Command::ReturnToLaunch).unwrap();
     let mut z_max: f64 = 0.0;
@@ -430,7 +432,9 @@ fn horizontal_fence_breach_holds_near_the_fence() {
     let mut rig = Rig::new(params);
     take_off(&mut rig);
     // A reposition outside the fence is refused up front.
-    let r = rig.cmd(Command::Reposition(Vec3::new(7.0, 0.0, 2.5)));
+    let r = rig.cmd(Command::Reposition(Reposition::to(Vec3::new(
+        7.0, 0.0, 2.5,
+    ))));
     assert_eq!(r.unwrap_err().kind, RefusalKind::Denied);
     // A mission leg through the fence trips it.
     rig.ap
@@ -461,8 +465,10 @@ fn horizontal_fence_breach_holds_near_the_fence() {
         .count();
     assert_eq!(breaches, 2);
     // Holding inside the fence again clears it.
-    rig.cmd(Command::Reposition(Vec3::new(3.0, 0.0, 2.5)))
-        .unwrap();
+    rig.cmd(Command::Reposition(Reposition::to(Vec3::new(
+        3.0, 0.0, 2.5,
+    ))))
+    .unwrap();
     assert!(rig.run_until(10.0, |r| r
         .saw(|k| *k == EventKind::Recovered(Failsafe::Geofence))
         .is_some()));

@@ -266,8 +266,10 @@ fn takeoff_reposition_land_matches_its_baseline() {
     rig.cmd(Command::Takeoff { altitude: None }).unwrap();
     tr.run_until(&mut rig, 15.0, |r| r.ap.mode() == FlightMode::Hold);
     tr.run_for(&mut rig, 2.0);
-    rig.cmd(Command::Reposition(Vec3::new(4.0, -3.0, 4.0)))
-        .unwrap();
+    rig.cmd(Command::Reposition(Reposition::to(Vec3::new(
+        4.0, -3.0, 4.0,
+    ))))
+    .unwrap();
     tr.run_for(&mut rig, 10.0);
     rig.cmd(Command::Land).unwrap();
     tr.run_until(&mut rig, 20.0, disarmed);

@@ -13,6 +13,7 @@ mod cli_bad_input;
 mod control_fixtures;
 mod coregulation;
 mod coregulation_claims;
+mod daemon_commands;
 mod daemon_scenarios;
 mod disturbances;
 mod engine;

@@ -17,6 +17,7 @@ mod dispatch;
 mod mission;
 mod observe;
 mod params;
+mod reboot;
 
 use super::observer::{DaemonObserver, EngineTap};
 use super::pacing::{spin_until, CpuClock, CpuUse, Pacer, Pacing, Percentiles, Ring, SPIN};
@@ -284,7 +285,8 @@ impl Vehicle {
             armed: self.ap.armed(),
             mode: self.ap.mode(),
             landed: self.ap.landed_state(),
-            failsafe: self.ap.data_link_lost(),
+            // A terminated flight is a failsafe too (system_status CRITICAL).
+            failsafe: self.ap.data_link_lost() || self.ap.terminated(),
             battery: self.battery,
             rate_hz: self.rate_hz,
             rate_ref_hz: self.rate_ref.0,

@@ -1,5 +1,7 @@
 //! Shared set-up of the integration tests.
 
+pub mod gcs;
+
 use coreg::experiments::runner::Context;
 use coreg::model::Params;
 use std::path::Path;

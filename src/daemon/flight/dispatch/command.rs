@@ -4,7 +4,7 @@
 //! HEARTBEAT so the mode change shows at once.
 
 use crate::autopilot::{Command, RefusalKind};
-use crate::mavlink::commands::{self, Action, CommandArgs};
+use crate::mavlink::commands::{self, Action, CommandArgs, RebootRequest};
 use crate::mavlink::dialect::*;
 use crate::mavlink::mission_protocol::{self as mp};
 use crate::mavlink::streams::{self};
@@ -29,6 +29,8 @@ impl Vehicle {
         let (result, reason) = match action {
             Action::Unsupported => (MavResult::MAV_RESULT_UNSUPPORTED, None),
             Action::Denied(r) => (MavResult::MAV_RESULT_DENIED, Some(r)),
+            Action::Refused(result, r) => (result, Some(r)),
+            Action::RebootShutdown(req) => self.reboot_shutdown(req),
             Action::RequestMessage(id) => match self.requested_message(id) {
                 Some(msgs) => {
                     // ACK first, then the message (MAVSDK accepts either order).
@@ -101,6 +103,36 @@ impl Vehicle {
         // Mode changes show in the next HEARTBEAT; pymavlink scripts poll it.
         let snap = self.snapshot();
         self.send_link(link, streams::heartbeat(&snap));
+    }
+
+    /// MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN for the autopilot, answered as PX4
+    /// v1.15/1.16 SITL's `Commander.cpp` does: 0 ACCEPTED (nothing to do);
+    /// 1 reboot, refused (DENIED) while armed, else ACCEPTED and the
+    /// simulation restarts ([`Vehicle::reboot`]); 2 shutdown and 3
+    /// bootloader DENIED (SITL has no `BOARD_HAS_POWER_CONTROL` and no
+    /// bootloader). The ACK follows the restart on the same link, so the
+    /// HEARTBEAT after it already shows the rebooted vehicle.
+    fn reboot_shutdown(&mut self, req: RebootRequest) -> (MavResult, Option<String>) {
+        let denied = |why: &str| (MavResult::MAV_RESULT_DENIED, Some(why.to_string()));
+        match req {
+            RebootRequest::Nothing => (MavResult::MAV_RESULT_ACCEPTED, None),
+            RebootRequest::Reboot if self.ap.armed() => {
+                denied("Reboot denied: vehicle armed, disarm first")
+            }
+            RebootRequest::Reboot => match self.reboot() {
+                Ok(()) => (MavResult::MAV_RESULT_ACCEPTED, None),
+                Err(e) => (
+                    MavResult::MAV_RESULT_FAILED,
+                    Some(format!("Reboot failed: {e}")),
+                ),
+            },
+            RebootRequest::Shutdown => denied(
+                "Shutdown denied: the simulated autopilot has no power control; reboot instead",
+            ),
+            RebootRequest::Bootloader => {
+                denied("Reboot to bootloader denied: the simulated autopilot has no bootloader")
+            }
+        }
     }
 
     /// The message(s) REQUEST_MESSAGE asks for, if this vehicle has them.
