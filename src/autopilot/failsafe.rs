@@ -108,6 +108,11 @@ impl Autopilot {
                 return;
             }
         }
+        // Terminated, no failsafe can act (the mode is locked): checking
+        // them would announce the same loss at every step.
+        if self.terminated() {
+            return;
+        }
         self.link_loss(t, airborne);
         self.geofence(pos, airborne);
         // Offboard setpoints stopped.
@@ -199,8 +204,13 @@ impl Autopilot {
     }
 
     /// A failsafe mode change: Land and RTL are not re-entered (already the
-    /// safe action), and a landing is never turned into a hold.
+    /// safe action), a landing is never turned into a hold, and a terminated
+    /// flight stays terminated (PX4's failsafe state machine keeps
+    /// TERMINATION, `Commander.cpp` `handleModeIntentionAndFailsafe`).
     pub(super) fn failsafe_mode(&mut self, to: FlightMode) {
+        if self.terminated() {
+            return;
+        }
         if self.mode == FlightMode::Land || (self.mode == FlightMode::Rtl && to != FlightMode::Land)
         {
             return;
