@@ -107,6 +107,13 @@ impl Kalman {
         }
     }
 
+    /// The same filter starting at time `t0` instead of 0 (an estimator
+    /// made mid-flight, whose first prediction is from `t0`).
+    pub fn started_at(mut self, t0: f64) -> Self {
+        self.t = t0;
+        self
+    }
+
     /// The current estimate.
     pub fn estimate(&self) -> &PhysState {
         &self.x

@@ -29,7 +29,10 @@
 //! stationary linear system, no approximation in `dt`). The field advances at
 //! [`WIND_DT`] on the integer tick grid `k * WIND_DT`, independent of the
 //! integrator's adaptive steps, and is held over each tick. The filters start
-//! in their stationary distribution.
+//! in their stationary distribution at the tick the field is made (tick 0 for
+//! a flight's own wind, the current tick for a wind set mid-flight), so a
+//! field made late costs no more than one made at the start: no history is
+//! replayed.
 //!
 //! **Discrete gusts** (1-cosine, the shape of FAR/CS 25.341(a) and the
 //! MIL-F-8785C discrete gust): `w_g(t) = A/2 (1 - cos(2 pi (t - t_0) / D))`
@@ -336,12 +339,25 @@ pub struct WindField {
     /// u, v, w filters and the unit vectors they blow along.
     turbulence: Vec<(Dryden, Vec3)>,
     tick: u64,
+    /// Dryden steps taken since the field was made (one steps every axis;
+    /// none without turbulence).
+    steps: u64,
 }
 
 impl WindField {
-    /// The field of `spec`, its turbulence drawn from `seed`'s turbulence
-    /// streams. `spec` must be valid ([`WindSpec::validate`]).
+    /// The field of `spec` from tick 0, its turbulence drawn from `seed`'s
+    /// turbulence streams. `spec` must be valid ([`WindSpec::validate`]).
     pub fn new(spec: &WindSpec, seed: u64) -> Result<Self, WindError> {
+        Self::starting_at(spec, seed, 0)
+    }
+
+    /// The field of `spec` standing at `tick`, its filters drawn afresh
+    /// from their stationary distribution there. Same seed, same field from
+    /// that tick on: the turbulence at `tick + j` is, bit for bit, that of
+    /// [`WindField::new`] with the same spec and seed at tick `j` (the
+    /// streams restart at the field's first tick); gusts keep their
+    /// absolute times.
+    pub fn starting_at(spec: &WindSpec, seed: u64, tick: u64) -> Result<Self, WindError> {
         spec.validate()?;
         let steady = Vec3::from(spec.steady);
         let mut turbulence = Vec::new();
@@ -363,8 +379,16 @@ impl WindField {
             steady,
             gusts: spec.gusts.clone(),
             turbulence,
-            tick: 0,
+            tick,
+            steps: 0,
         })
+    }
+
+    /// Dryden steps taken since the field was made: the work the turbulence
+    /// has cost so far (one step per tick advanced, whatever the start; 0
+    /// without turbulence).
+    pub fn steps(&self) -> u64 {
+        self.steps
     }
 
     /// The tick the field stands at (its value holds on
@@ -373,13 +397,19 @@ impl WindField {
         self.tick
     }
 
-    /// Advance the turbulence to `tick` (never backwards).
+    /// Advance the turbulence to `tick` (never backwards); without
+    /// turbulence the field only moves its tick.
     pub fn advance_to(&mut self, tick: u64) {
+        if self.turbulence.is_empty() {
+            self.tick = self.tick.max(tick);
+            return;
+        }
         while self.tick < tick {
             for (f, _) in &mut self.turbulence {
                 f.step();
             }
             self.tick += 1;
+            self.steps += 1;
         }
     }
 

@@ -230,9 +230,10 @@ impl Simulation {
     }
 
     /// Replace the environment mid-flight (the daemon's live wind); an
-    /// inactive one, or `None`, returns the plant to still air. The new
-    /// environment catches up its tick grid from 0 to the current time at
-    /// the next step.
+    /// inactive one, or `None`, returns the plant to still air. Make it
+    /// with [`Environment::starting_at`] the current time, so that its tick
+    /// grid starts now rather than replaying every tick from 0 at the next
+    /// step.
     pub fn set_environment(&mut self, env: Option<Environment>) {
         self.env = env.filter(|e| e.spec().is_active());
     }

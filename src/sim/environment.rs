@@ -10,6 +10,12 @@
 //!
 //! One seed per flight: turbulence and each sensor channel draw from their
 //! own streams of it ([`crate::stochastic::stream`]).
+//!
+//! An environment made mid-flight (the daemon's live wind,
+//! [`Environment::starting_at`]) starts its grid at the first tick at or
+//! after that instant: its turbulence is drawn there from the stationary
+//! distribution and nothing before it is replayed, so its first hold costs
+//! what any other hold costs.
 
 use crate::estimation::{Kalman, ProcessNoise};
 use crate::model::disturbance::DisturbanceSpec;
@@ -84,6 +90,8 @@ pub struct Environment {
     sensing: Option<(Sensors, Kalman)>,
     mocap_every: u64,
     imu_every: u64,
+    /// The first tick of the grid (0 for a flight's own environment).
+    first_tick: u64,
     /// The next tick to process.
     next_tick: u64,
     /// The input applied since the last control instant.
@@ -98,11 +106,40 @@ impl Environment {
         vehicle: &VehicleParams,
         x0: &PhysState,
     ) -> Result<Self, String> {
+        Self::starting_at(spec, vehicle, x0, 0.0)
+    }
+
+    /// The environment of `spec` from time `t0` (s), the plant being at `x`
+    /// then: its tick grid starts at the first tick at or after `t0`
+    /// (within [`TICK_TOLERANCE`]), its turbulence drawn there from the
+    /// stationary distribution, the estimator starting at `x` at `t0`.
+    ///
+    /// Same seed, same environment from that instant: the turbulence at
+    /// `j` ticks after the first is, bit for bit, that of [`Environment::new`]
+    /// with the same spec at tick `j`, and the sensor noise streams restart
+    /// likewise; gusts and kicks keep their absolute times, and the sensors
+    /// sample on the absolute grid (every `k` divisible by their period).
+    pub fn starting_at(
+        spec: &EnvironmentSpec,
+        vehicle: &VehicleParams,
+        x: &PhysState,
+        t0: f64,
+    ) -> Result<Self, String> {
+        if !(t0.is_finite() && t0 >= 0.0) {
+            return Err(format!(
+                "environment start time {t0} s: must be finite, >= 0"
+            ));
+        }
         spec.disturbance.validate()?;
+        let first_tick = Self::first_tick_from(t0);
         let wind = if spec.disturbance.wind.is_calm() {
             None
         } else {
-            Some(WindField::new(&spec.disturbance.wind, spec.seed)?)
+            Some(WindField::starting_at(
+                &spec.disturbance.wind,
+                spec.seed,
+                first_tick,
+            )?)
         };
         let (mut mocap_every, mut imu_every) = (1, 1);
         let sensing = match spec.sensors {
@@ -114,12 +151,13 @@ impl Environment {
                 let sensors = Sensors::new(params, noise, spec.seed);
                 let kf = Kalman::new(
                     vehicle,
-                    *x0,
+                    *x,
                     imu_every as f64 * WIND_DT,
                     sensors.mocap_sigma(),
                     sensors.gyro_sigma(),
                     ProcessNoise::default(),
-                );
+                )
+                .started_at(t0);
                 Some((sensors, kf))
             }
         };
@@ -130,7 +168,8 @@ impl Environment {
             sensing,
             mocap_every,
             imu_every,
-            next_tick: 0,
+            first_tick,
+            next_tick: first_tick,
             input: Input::zeros(),
             sums: Sums::default(),
         })
@@ -138,6 +177,11 @@ impl Environment {
 
     pub fn spec(&self) -> &EnvironmentSpec {
         &self.spec
+    }
+
+    /// The wind field, if the air moves.
+    pub fn wind(&self) -> Option<&WindField> {
+        self.wind.as_ref()
     }
 
     /// Whether the controller reads an estimate instead of the true state.
@@ -164,6 +208,20 @@ impl Environment {
     /// Time of tick `k`, s.
     pub fn tick_time(k: u64) -> f64 {
         k as f64 * WIND_DT
+    }
+
+    /// The first tick `k` with `tick_time(k) >= t - TICK_TOLERANCE` (the
+    /// division's guess corrected on the grid's own times).
+    fn first_tick_from(t: f64) -> u64 {
+        let from = t - TICK_TOLERANCE;
+        let mut k = (from / WIND_DT).ceil().max(0.0) as u64;
+        while Self::tick_time(k) < from {
+            k += 1;
+        }
+        while k > 0 && Self::tick_time(k - 1) >= from {
+            k -= 1;
+        }
+        k
     }
 
     /// The next tick not yet processed.
@@ -211,7 +269,7 @@ impl Environment {
         if let Some((sensors, kf)) = self.sensing.as_mut() {
             if k % self.imu_every == 0 {
                 kf.predict_to(tk, &u);
-                if k > 0 {
+                if k > self.first_tick {
                     kf.propagate_covariance();
                 }
                 let imu = sensors.imu(&self.vehicle, x, &u, &ext);

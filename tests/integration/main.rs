@@ -18,6 +18,7 @@ mod disturbances;
 mod engine;
 #[cfg(feature = "telemetry")]
 mod experiment_rrd;
+mod live_wind;
 mod lspb_properties;
 mod mavlink_mission_proptest;
 mod mavlink_params_proptest;

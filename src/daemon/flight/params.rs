@@ -322,7 +322,7 @@ impl Vehicle {
                 ""
             },
         );
-        match Environment::new(&spec, &self.params.vehicle, self.sim.state()) {
+        match Environment::starting_at(&spec, &self.params.vehicle, self.sim.state(), t) {
             Ok(env) => {
                 self.sim.set_environment(Some(env));
                 self.text(MavSeverity::MAV_SEVERITY_INFO, &text);
