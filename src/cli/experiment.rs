@@ -3,6 +3,7 @@
 use anyhow::Result;
 use clap::Args;
 use coreg::control::gains::GainSourceKind;
+use coreg::experiments::pareto::ParetoConfig;
 use coreg::experiments::{self, runner::Context};
 use coreg::model::rotors::SaturationMode;
 use coreg::model::Params;
@@ -31,6 +32,11 @@ pub struct ExperimentArgs {
     /// Skip the PNG figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// `pareto` only (also under `all`): fly each point of a random
+    /// scenario (turbulence, sensor noise) with seeds 1..=N instead of the
+    /// study's 5, to narrow its intervals; N from 1 to 1000.
+    #[arg(long, value_name = "N", value_parser = super::values::seed_count())]
+    pub seeds: Option<u64>,
     /// Telemetry: `--rrd FILE` records every flight of the comparison into
     /// one recording, each under `flights/<mission>_<controller>`, so that
     /// their paths overlay in one 3D view (no telemetry unless a sink is given).
@@ -40,17 +46,25 @@ pub struct ExperimentArgs {
 }
 
 pub fn run(args: ExperimentArgs) -> Result<()> {
+    let names: Vec<&str> = if args.name == "all" {
+        experiments::EXPERIMENTS.to_vec()
+    } else {
+        vec![args.name.as_str()]
+    };
+    if let Some(n) = args.seeds {
+        if !names.contains(&"pareto") {
+            anyhow::bail!(
+                "--seeds {n}: only `coreg experiment pareto` (or `all`) takes a number of seeds; {} has its own",
+                args.name
+            );
+        }
+    }
     let params = Params::load(&args.params)?;
     let mut ctx = Context::new(params, &args.missions, &args.out);
     ctx.saturation = args.saturation;
     ctx.figures = !args.no_figures;
     ctx.gains = args.gain_source;
     ctx.progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let names: Vec<&str> = if args.name == "all" {
-        experiments::EXPERIMENTS.to_vec()
-    } else {
-        vec![args.name.as_str()]
-    };
     #[cfg(feature = "telemetry")]
     let logger = coreg::telemetry::start_for_experiment(
         &args.telemetry,
@@ -68,7 +82,12 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
             l.set_tag((names.len() > 1).then_some(*name));
         }
         let started = std::time::Instant::now();
-        let report = experiments::run(name, &ctx)?;
+        let report = match args.seeds {
+            Some(n) if *name == "pareto" => {
+                experiments::pareto::run(&ctx, &ParetoConfig::default().with_seeds(n))?
+            }
+            _ => experiments::run(name, &ctx)?,
+        };
         print!("{}", report.text);
         for f in &report.files {
             println!("wrote {}", f.display());

@@ -1,6 +1,6 @@
-//! Command-line spellings of the core's enums. The core stays free of
-//! `clap`; each flag parses its text here into the core type, with the same
-//! lower-case names the enums' serde form uses.
+//! Command-line spellings of the core's enums and bounded counts. The core
+//! stays free of `clap`; each flag parses its text here into the core type,
+//! with the same lower-case names the enums' serde form uses.
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use coreg::control::gains::GainSourceKind;
@@ -77,6 +77,17 @@ pub fn gain_source() -> impl TypedValueParser<Value = GainSourceKind> {
     ])
 }
 
+/// Most seeds `--seeds` takes: each seed is one more flight of every point
+/// of a random scenario, and 1000 already puts the intervals' width at
+/// 1 / sqrt(1000) = 3 % of one seed's spread.
+pub const MAX_SEEDS: u64 = 1000;
+
+/// `--seeds N`: a number of seeds, 1 to [`MAX_SEEDS`] (clap's refusal names
+/// the flag, the value and the range).
+pub fn seed_count() -> impl TypedValueParser<Value = u64> {
+    clap::value_parser!(u64).range(1..=MAX_SEEDS)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -88,6 +99,24 @@ mod tests {
         saturation: SaturationMode,
         #[arg(long, value_parser = gain_source(), default_value = "schedule")]
         gain_source: GainSourceKind,
+        #[arg(long, value_name = "N", value_parser = seed_count())]
+        seeds: Option<u64>,
+    }
+
+    #[test]
+    fn seed_counts_from_1_to_the_most_parse_and_others_are_refused_by_name() {
+        assert_eq!(T::try_parse_from(["t"]).unwrap().seeds, None);
+        for n in ["1", "12", "1000"] {
+            let t = T::try_parse_from(["t", "--seeds", n]).unwrap();
+            assert_eq!(t.seeds, Some(n.parse().unwrap()));
+        }
+        for bad in ["0", "1001", "-3", "abc", "2.5"] {
+            let flag = format!("--seeds={bad}");
+            let err = T::try_parse_from(["t", flag.as_str()]).err().unwrap();
+            let text = err.to_string();
+            assert!(text.contains("--seeds"), "{bad:?}: {text}");
+            assert!(text.contains(&format!("'{bad}'")), "{bad:?}: {text}");
+        }
     }
 
     #[test]

@@ -23,6 +23,7 @@ mod lspb_properties;
 mod mavlink_mission_proptest;
 mod mavlink_params_proptest;
 mod pareto;
+mod pareto_seeds;
 mod runs_anywhere;
 mod serve_pacing;
 mod thesis_claims;

@@ -170,3 +170,13 @@ impl Default for ParetoConfig {
         }
     }
 }
+
+impl ParetoConfig {
+    /// The same study with `seeds` seeds per point of a random scenario
+    /// (seeds 1..=`seeds`; a deterministic scenario is still flown once).
+    /// More seeds narrow the 95 % intervals of the verdicts, roughly as
+    /// 1 / sqrt(seeds), and multiply the random scenarios' flights.
+    pub fn with_seeds(self, seeds: u64) -> Self {
+        ParetoConfig { seeds, ..self }
+    }
+}

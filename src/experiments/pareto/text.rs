@@ -87,13 +87,18 @@ pub fn format_study(s: &Study) -> String {
                 cmp_text(&sv.te)
             );
         }
+        let sample = match (v.seeds, v.random) {
+            (_, false) => "deterministic, 1 flight per point".to_string(),
+            (1, true) => "1 seed".to_string(),
+            (n, true) => format!("{n} seeds"),
+        };
         for (metric, all, tuned, mean) in [
             ("PSE", &v.pse_all, &v.pse_tuned, v.pse_tuned_mean_percent),
             ("TE", &v.te_all, &v.te_tuned, v.te_tuned_mean_percent),
         ] {
             let _ = writeln!(
                 t,
-                "  VERDICT {} / {}: at equal CR co-regulation's {metric} is {} over all settings; tuned gains: {}, mean {mean:+.1} %",
+                "  VERDICT {} / {} ({sample}): at equal CR co-regulation's {metric} is {} over all settings; tuned gains: {}, mean {mean:+.1} %",
                 v.mission,
                 v.disturbance,
                 tally_text(all),

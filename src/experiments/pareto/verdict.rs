@@ -63,6 +63,12 @@ impl Tally {
 pub struct Verdict {
     pub mission: String,
     pub disturbance: String,
+    /// Whether the scenario draws random numbers (turbulence, noise), so
+    /// that its points are flown over several seeds.
+    pub random: bool,
+    /// Seeds flown per point (1 for a deterministic scenario): the sample
+    /// the intervals are taken over.
+    pub seeds: usize,
     pub settings: Vec<SettingVerdict>,
     /// Over every co-regulated setting.
     pub pse_all: Tally,
@@ -98,6 +104,8 @@ pub(super) fn verdict(sc: &Scenario, dlqr: &[Record], coreg: &[Record], rate_max
     let mut v = Verdict {
         mission: sc.mission.clone(),
         disturbance: sc.disturbance.clone(),
+        random: sc.is_random(),
+        seeds: n_seeds,
         settings: Vec::new(),
         pse_all: Tally::default(),
         te_all: Tally::default(),
