@@ -54,7 +54,7 @@ pub fn run(args: ExperimentArgs) -> Result<()> {
     if let Some(n) = args.seeds {
         if !names.contains(&"pareto") {
             anyhow::bail!(
-                "--seeds {n}: only `coreg experiment pareto` (or `all`) takes a number of seeds; {} has its own",
+                "--seeds {n}: only `coreg experiment pareto` (or `all`) takes a number of seeds, not {}",
                 args.name
             );
         }
