@@ -251,3 +251,26 @@ fn an_environment_cannot_start_at_a_bad_time() {
         assert!(err.contains("start time"), "{err}");
     }
 }
+
+#[test]
+fn a_sensed_environment_set_late_estimates_a_moving_vehicle_from_that_instant() {
+    // The vehicle passes at 1 m/s east when the sensors are set at 500 s:
+    // the estimator starts at its state then, so the first estimate is the
+    // true state (a filter coasting from time 0 would be hundreds of metres
+    // off, and would take 500 000 prediction steps to get there).
+    let p = Params::hummingbird();
+    let mut x = PhysState::zeros();
+    x[6] = 1.0;
+    let spec = EnvironmentSpec {
+        seed: 5,
+        disturbance: DisturbanceSpec::default(),
+        sensors: SensorSpec::Mocap {
+            noise: NoiseKind::Gaussian,
+            params: p.sensors.unwrap(),
+        },
+    };
+    let mut env = Environment::starting_at(&spec, &p.vehicle, &x, 500.0).unwrap();
+    env.catch_up(500.0, &x);
+    let estimate = env.observe(500.0, &x);
+    assert!((estimate - x).norm() < 0.05, "{estimate} vs {x}");
+}
