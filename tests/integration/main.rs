@@ -19,10 +19,12 @@ mod disturbances;
 mod engine;
 #[cfg(feature = "telemetry")]
 mod experiment_rrd;
+mod live_wind;
 mod lspb_properties;
 mod mavlink_mission_proptest;
 mod mavlink_params_proptest;
 mod pareto;
+mod pareto_seeds;
 mod runs_anywhere;
 mod serve_pacing;
 mod thesis_claims;
