@@ -93,6 +93,47 @@ impl Autopilot {
         self.motion.carrot.pos + self.motion.carrot.vel * (v / (2.0 * self.p.carrot_accel))
     }
 
+    /// Where the active motion primitive is headed, local ENU: what PX4's
+    /// navigator publishes as `position_setpoint_triplet.current` and
+    /// POSITION_TARGET_GLOBAL_INT / NAV_CONTROLLER_OUTPUT report (PX4
+    /// `mavlink/streams/POSITION_TARGET_GLOBAL_INT.hpp`), while the moving
+    /// reference point approaches it. The climb's or flight's target; the
+    /// landing point on the ground at home's height; the top of RTL's climb,
+    /// then the return point (chosen from the reference point); the offboard
+    /// position setpoint (the reference point without one); the orbit's
+    /// reference point; the current waypoint of a trajectory run. `None`
+    /// while idle.
+    pub fn target(&self) -> Option<Vec3> {
+        let c = self.motion.carrot.pos;
+        match self.motion.task {
+            Task::Idle => None,
+            Task::Climb { target } | Task::Fly { target } => Some(target),
+            Task::Land { xy, .. } => {
+                let (x, y) = xy.unwrap_or((c.x, c.y));
+                Some(Vec3::new(x, y, self.home.z))
+            }
+            Task::RtlClimb { z } => Some(Vec3::new(c.x, c.y, z)),
+            Task::RtlReturn { z } => {
+                let (_, to) = self.rtl_destination(&c);
+                Some(Vec3::new(to.x, to.y, z))
+            }
+            Task::Offboard => Some(
+                self.motion
+                    .offboard
+                    .and_then(|s| s.sp.position)
+                    .unwrap_or(c),
+            ),
+            Task::Trajectory => match self.mission.items.get(self.mission.cur) {
+                Some(MissionItem {
+                    item: NavItem::Waypoint { position, .. },
+                    ..
+                }) => Some(*position),
+                _ => Some(c),
+            },
+            Task::Orbit => Some(c),
+        }
+    }
+
     /// The moving reference's limits with descent speed `down`, m/s.
     pub(super) fn limits(&self, down: f64) -> Limits {
         Limits {
@@ -305,6 +346,25 @@ pub(super) mod tests {
         a.motion.carrot.vel = Vec3::new(2.0, 0.0, 0.0);
         let d = 2.0 * 2.0 / (2.0 * a.p.carrot_accel);
         assert!((a.stop_point() - Vec3::new(1.0 + d, 0.0, 2.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_target_is_where_the_task_ends_not_the_moving_point() {
+        let mut a = flying_at(Vec3::new(1.0, 2.0, 3.0));
+        a.motion.task = Task::Idle;
+        assert_eq!(a.target(), None);
+        let goal = Vec3::new(8.0, -4.0, 5.0);
+        a.motion.task = Task::Fly { target: goal };
+        assert_eq!(a.target(), Some(goal));
+        // Landing where it is: straight down to home's height.
+        a.motion.task = Task::Land {
+            xy: None,
+            descending: true,
+        };
+        assert_eq!(a.target(), Some(Vec3::new(1.0, 2.0, 0.0)));
+        // RTL's return leg: home at the return height.
+        a.motion.task = Task::RtlReturn { z: 30.0 };
+        assert_eq!(a.target(), Some(Vec3::new(0.0, 0.0, 30.0)));
     }
 
     #[test]
