@@ -23,6 +23,7 @@ use super::pacing::{spin_until, CpuClock, CpuUse, Pacer, Pacing, Percentiles, Ri
 use super::ServeConfig;
 use crate::autopilot::gate::MotorGate;
 use crate::autopilot::{Autopilot, AutopilotParams, Command, MotorCommand, Reference};
+use crate::control::physical::HoverFeedforward;
 use crate::mavlink::commands::Context;
 use crate::mavlink::dialect::*;
 use crate::mavlink::frames::GeoOrigin;
@@ -115,6 +116,10 @@ pub(super) struct Vehicle {
     utilisation: f64,
     throttle: f64,
     rate_ref: (f64, bool),
+    /// The reference handed to the controller at the last control instant.
+    reference: Reference,
+    /// Collective thrust the controller commanded then, N.
+    commanded_thrust: f64,
     exec: Ring,
     stats: FlightStats,
     /// Telemetry, if any. A RefCell so that the `&self` senders
@@ -204,6 +209,8 @@ impl Vehicle {
             utilisation: 0.0,
             throttle: 0.0,
             rate_ref,
+            reference: Reference::hold(Vec3::zeros()),
+            commanded_thrust: 0.0,
             exec: Ring::default(),
             stats: FlightStats::default(),
             observer: None,
@@ -291,7 +298,43 @@ impl Vehicle {
             utilisation: self.utilisation,
             throttle: self.throttle,
             sysid: self.sysid,
+            setpoint: self.setpoint(),
         }
+    }
+
+    /// What the controller tracks over this hold, `None` while the motors
+    /// are off: the last reference and heading it was handed, the attitude
+    /// of its reference state (the acceleration feed-forward's roll and
+    /// pitch as the law computes them in the heading frame of
+    /// [`MotorGate`], where the acceleration is turned by `-psi`; the angles
+    /// depend on the acceleration alone), the commanded collective thrust
+    /// over the four rotors' largest, and the autopilot's target.
+    fn setpoint(&self) -> Option<streams::Setpoint> {
+        if self.ctl.motors != MotorCommand::Flying {
+            return None;
+        }
+        let r = &self.reference;
+        let yaw = self.ctl.yaw();
+        let (s, c) = yaw.psi.sin_cos();
+        let a = r.acceleration;
+        let in_heading_frame = Reference {
+            acceleration: Vec3::new(c * a.x + s * a.y, -s * a.x + c * a.y, a.z),
+            ..*r
+        };
+        let [roll, pitch, _] = HoverFeedforward::from_vehicle(&self.params.vehicle)
+            .attitude_reference(&in_heading_frame, self.sim.state());
+        let max_thrust = 4.0 * self.params.vehicle.rotor_thrust_max;
+        Some(streams::Setpoint {
+            position: r.position,
+            velocity: r.velocity,
+            acceleration: r.acceleration,
+            leg_start: r.leg_start,
+            yaw: yaw.psi,
+            yaw_rate: yaw.rate,
+            attitude: (roll, pitch, yaw.psi),
+            thrust: (self.commanded_thrust / max_thrust).clamp(0.0, 1.0),
+            target: self.ap.target(),
+        })
     }
 
     fn context(&self) -> Context {
@@ -377,6 +420,7 @@ impl Vehicle {
         self.ctl.set_yaw(out.yaw);
         let mut reference = out.reference;
         reference.rate_ref = Some(self.rate_ref.0);
+        self.reference = reference;
         let mut clock = Clock(Instant::now());
         let report = {
             let mut observer = self.observer.as_ref().map(|o| o.borrow_mut());
@@ -393,6 +437,7 @@ impl Vehicle {
             Some(r) => {
                 let period = r.hold.period;
                 self.exec.push(r.hold.exec_time);
+                self.commanded_thrust = self.ctl.hover_thrust + r.hold.commanded[3];
                 self.rate_hz = 1.0 / period;
                 self.utilisation = r.hold.exec_time / period;
                 let flying = out.motors == MotorCommand::Flying;

@@ -1,6 +1,6 @@
 //! What the streams report: a [`Snapshot`] of the vehicle copied out of the
-//! flight state once per service pass, and the [`Battery`] drained by the
-//! rotors' power.
+//! flight state once per service pass, with the [`Setpoint`] its controller
+//! tracks, and the [`Battery`] drained by the rotors' power.
 
 use super::super::frames::{self, GeoOrigin};
 use crate::autopilot::{FlightMode, LandedState};
@@ -50,6 +50,38 @@ impl Battery {
     }
 }
 
+/// What the flight controller tracks over the current hold, in the core's
+/// frames (local ENU, FLU body, ZYX Euler angles): the setpoint messages'
+/// source (PX4's `vehicle_local_position_setpoint`, `vehicle_attitude_setpoint`
+/// and `position_setpoint_triplet.current`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setpoint {
+    /// Reference position the controller regulates to, m (the moving
+    /// reference point, thesis eq. 3.3's `p_ref`).
+    pub position: Vec3,
+    /// Reference velocity, m/s.
+    pub velocity: Vec3,
+    /// Acceleration feed-forward, m/s^2 (zero outside trajectory runs and
+    /// offboard velocity setpoints).
+    pub acceleration: Vec3,
+    /// Start of the current leg, m: the cross-track error's line runs from
+    /// here to [`Self::target`].
+    pub leg_start: Vec3,
+    /// Heading held, rad (ENU: counter-clockwise from east).
+    pub yaw: f64,
+    /// Yaw rate of the heading held, rad/s (counter-clockwise).
+    pub yaw_rate: f64,
+    /// Attitude of the controller's reference state: roll, pitch (the
+    /// acceleration feed-forward's, level without one) and the heading
+    /// held, rad (ENU/FLU ZYX).
+    pub attitude: (f64, f64, f64),
+    /// Commanded collective thrust over the rotors' largest, 0..1.
+    pub thrust: f64,
+    /// Where the autopilot is headed (its current target), m; `None`
+    /// without one.
+    pub target: Option<Vec3>,
+}
+
 /// Everything the streams report, in the core's frames (local ENU, FLU
 /// body, ZYX Euler angles), copied out of the flight state once per tick.
 #[derive(Clone, Debug)]
@@ -84,6 +116,9 @@ pub struct Snapshot {
     pub throttle: f64,
     /// The vehicle's system id.
     pub sysid: u8,
+    /// What the controller tracks; `None` while the motors are off (the
+    /// motor gate then applies zero thrust: nothing is tracked).
+    pub setpoint: Option<Setpoint>,
 }
 
 impl Snapshot {
