@@ -2,8 +2,9 @@
 //! [`Snapshot`] of the vehicle (local ENU, converted to NED / WGS84 here via
 //! [`super::frames`]), and ONE rate table ([`RATES`]) with PX4 SITL's rates
 //! per link mode (PX4 `mavlink_main.cpp configure_streams`: normal mode for
-//! the GCS link, with the 50 Hz attitude / position boosts of PX4 SITL's
-//! `px4-rc.mavlink`; onboard mode for the API link).
+//! the GCS link, with the 50 Hz attitude / position / position-target /
+//! attitude-target boosts of PX4 SITL's `px4-rc.mavlink`; onboard mode for
+//! the API link).
 //!
 //! Rates are in sim time (the daemon's `--speed` scales them). The default
 //! rates are capped at [`MAX_WALL_RATE_HZ`] of wall time so that a fast run
@@ -13,7 +14,7 @@
 //! whatever the speed (MAVSDK drops a system after 3 s of silence).
 //!
 //! The data flow: [`Snapshot`] (what the flight state is) -> the message
-//! builders ([`state`], [`sensors`], [`modes`], [`version`]) -> [`messages`]
+//! builders ([`state`], [`sensors`], [`targets`], [`modes`], [`version`]) -> [`messages`]
 //! per [`Stream`] -> [`Schedule`] (which streams are due, per link).
 
 mod modes;
@@ -21,13 +22,15 @@ mod schedule;
 mod sensors;
 mod snapshot;
 mod state;
+mod targets;
 mod version;
 
 pub use modes::*;
 pub use schedule::Schedule;
 pub use sensors::*;
-pub use snapshot::{Battery, Snapshot};
+pub use snapshot::{Battery, Setpoint, Snapshot};
 pub use state::*;
+pub use targets::*;
 pub use version::*;
 
 use super::dialect::*;
@@ -70,11 +73,17 @@ pub enum Stream {
     Odometry,
     HighresImu,
     SystemTime,
+    /// The trajectory setpoint, local NED.
+    PositionTargetLocalNed,
+    /// The target, WGS84.
+    PositionTargetGlobalInt,
+    AttitudeTarget,
+    NavControllerOutput,
 }
 
 /// The rate table: stream, message id, default rate in normal mode and in
 /// onboard mode, Hz (0 = off by default).
-pub const RATES: [(Stream, u32, f64, f64); 18] = [
+pub const RATES: [(Stream, u32, f64, f64); 22] = [
     (Stream::Heartbeat, 0, 1.0, 1.0),
     (Stream::SysStatus, 1, 1.0, 5.0),
     (Stream::ExtendedSysState, 245, 1.0, 5.0),
@@ -94,6 +103,12 @@ pub const RATES: [(Stream, u32, f64, f64); 18] = [
     (Stream::Odometry, 331, 0.0, 30.0),
     (Stream::HighresImu, 105, 0.0, 50.0),
     (Stream::SystemTime, 2, 1.0, 1.0),
+    // PX4 normal mode: 1.5 Hz and 2 Hz, boosted to 50 Hz on the GCS link by
+    // PX4 SITL's px4-rc.mavlink; onboard mode 10 Hz.
+    (Stream::PositionTargetLocalNed, 85, 50.0, 10.0),
+    (Stream::AttitudeTarget, 83, 50.0, 10.0),
+    (Stream::PositionTargetGlobalInt, 87, 1.0, 10.0),
+    (Stream::NavControllerOutput, 62, 1.0, 10.0),
 ];
 
 /// Default rate of `stream` in `mode`, Hz.
@@ -138,5 +153,9 @@ pub fn messages(stream: Stream, s: &Snapshot, mission_current: &MavMessage) -> V
         Stream::Odometry => vec![odometry(s)],
         Stream::HighresImu => vec![highres_imu(s)],
         Stream::SystemTime => vec![system_time(s)],
+        Stream::PositionTargetLocalNed => vec![position_target_local_ned(s)],
+        Stream::PositionTargetGlobalInt => position_target_global_int(s).into_iter().collect(),
+        Stream::AttitudeTarget => vec![attitude_target(s)],
+        Stream::NavControllerOutput => nav_controller_output(s).into_iter().collect(),
     }
 }

@@ -200,6 +200,27 @@ mod tests {
     }
 
     #[test]
+    fn setpoint_streams_have_px4_sitl_intervals_and_take_set_message_interval() {
+        // PX4 mavlink_main.cpp: normal mode POSITION_TARGET_GLOBAL_INT and
+        // NAV_CONTROLLER_OUTPUT 1 Hz; px4-rc.mavlink raises
+        // POSITION_TARGET_LOCAL_NED and ATTITUDE_TARGET to 50 Hz on the GCS
+        // link; onboard mode 10 Hz for all four.
+        let normal = Schedule::new(LinkMode::Normal);
+        let onboard = Schedule::new(LinkMode::Onboard);
+        for (id, us) in [(85, 20_000), (83, 20_000), (87, 1_000_000), (62, 1_000_000)] {
+            assert_eq!(normal.interval_us(id), us, "normal {id}");
+            assert_eq!(onboard.interval_us(id), 100_000, "onboard {id}");
+        }
+        let mut s = normal;
+        assert!(s.set_interval(87, 200_000.0, LinkMode::Normal));
+        assert_eq!(s.interval_us(87), 200_000);
+        assert!(s.set_interval(62, -1.0, LinkMode::Normal));
+        assert_eq!(s.interval_us(62), -1);
+        assert!(s.set_interval(62, 0.0, LinkMode::Normal));
+        assert_eq!(s.interval_us(62), 1_000_000);
+    }
+
+    #[test]
     fn heartbeat_leaves_every_wall_second_even_when_sim_stalls() {
         let mut s = Schedule::new(LinkMode::Normal);
         let mut n = 0;
