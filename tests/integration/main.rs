@@ -24,5 +24,6 @@ mod mavlink_params_proptest;
 mod pareto;
 mod runs_anywhere;
 mod serve_pacing;
+mod serve_targets;
 mod thesis_claims;
 mod tracking;
