@@ -86,7 +86,7 @@ impl Schedule {
         match stream_of(msg_id).and_then(|s| self.entries.iter().find(|e| e.stream == s)) {
             Some(Entry {
                 interval: Some(i), ..
-            }) => (i * 1e6) as i32,
+            }) => (i * 1e6).round() as i32,
             Some(_) => -1,
             None => 0,
         }
