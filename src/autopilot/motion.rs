@@ -105,9 +105,9 @@ impl Autopilot {
     /// reference point approaches it. The climb's or flight's target; the
     /// landing point on the ground at home's height; the top of RTL's climb,
     /// then the return point (chosen from the reference point); the offboard
-    /// position setpoint (the reference point without one); the orbit's
-    /// reference point; the current waypoint of a trajectory run. `None`
-    /// while idle.
+    /// position setpoint (the reference point without one); the orbit's and
+    /// the sticks' reference point; the current waypoint of a trajectory
+    /// run. `None` while idle.
     pub fn target(&self) -> Option<Vec3> {
         let c = self.motion.carrot.pos;
         match self.motion.task {
@@ -135,7 +135,7 @@ impl Autopilot {
                 }) => Some(*position),
                 _ => Some(c),
             },
-            Task::Orbit => Some(c),
+            Task::Orbit | Task::Manual => Some(c),
         }
     }
 
