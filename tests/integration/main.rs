@@ -27,5 +27,6 @@ mod pareto;
 mod pareto_seeds;
 mod runs_anywhere;
 mod serve_pacing;
+mod serve_targets;
 mod thesis_claims;
 mod tracking;

@@ -86,7 +86,7 @@ impl Schedule {
         match stream_of(msg_id).and_then(|s| self.entries.iter().find(|e| e.stream == s)) {
             Some(Entry {
                 interval: Some(i), ..
-            }) => (i * 1e6) as i32,
+            }) => (i * 1e6).round() as i32,
             Some(_) => -1,
             None => 0,
         }
@@ -197,6 +197,27 @@ mod tests {
         s.due(0.1, 0.1);
         let next = s.next_due(0.1).unwrap();
         assert!((next - (0.1 + 0.9 * 0.005)).abs() < 1e-12, "{next}");
+    }
+
+    #[test]
+    fn setpoint_streams_have_px4_sitl_intervals_and_take_set_message_interval() {
+        // PX4 mavlink_main.cpp: normal mode POSITION_TARGET_GLOBAL_INT and
+        // NAV_CONTROLLER_OUTPUT 1 Hz; px4-rc.mavlink raises
+        // POSITION_TARGET_LOCAL_NED and ATTITUDE_TARGET to 50 Hz on the GCS
+        // link; onboard mode 10 Hz for all four.
+        let normal = Schedule::new(LinkMode::Normal);
+        let onboard = Schedule::new(LinkMode::Onboard);
+        for (id, us) in [(85, 20_000), (83, 20_000), (87, 1_000_000), (62, 1_000_000)] {
+            assert_eq!(normal.interval_us(id), us, "normal {id}");
+            assert_eq!(onboard.interval_us(id), 100_000, "onboard {id}");
+        }
+        let mut s = normal;
+        assert!(s.set_interval(87, 200_000.0, LinkMode::Normal));
+        assert_eq!(s.interval_us(87), 200_000);
+        assert!(s.set_interval(62, -1.0, LinkMode::Normal));
+        assert_eq!(s.interval_us(62), -1);
+        assert!(s.set_interval(62, 0.0, LinkMode::Normal));
+        assert_eq!(s.interval_us(62), 1_000_000);
     }
 
     #[test]
