@@ -9,7 +9,7 @@
 use super::dialect::*;
 use super::frames::GeoOrigin;
 use super::mission_protocol::{parse_control_rate, ControlRateMode};
-use super::streams::mode_from_px4;
+use super::streams::{mode_from_px4, mode_of_standard};
 use crate::autopilot::yaw::wrap_pi;
 use crate::autopilot::{Command, OrbitCommand, OrbitYaw, Reposition};
 use crate::model::Vec3;
@@ -94,7 +94,9 @@ pub enum Action {
     /// Pass to the autopilot.
     Autopilot(Command),
     /// REQUEST_MESSAGE / REQUEST_AUTOPILOT_CAPABILITIES: send this message id.
-    RequestMessage(u32),
+    /// MAV_CMD_REQUEST_MESSAGE: the message id and param2 (AVAILABLE_MODES
+    /// reads it as the mode index, 0 for all).
+    RequestMessage(u32, f32),
     /// SET_MESSAGE_INTERVAL on the link the command came from.
     SetMessageInterval { msg_id: u32, interval_us: f32 },
     /// DO_SET_MISSION_CURRENT (param1, param2 as received).
@@ -335,10 +337,23 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
             if !(p[0].is_finite() && p[0] >= 0.0) {
                 return Action::Denied("REQUEST_MESSAGE: bad message id".into());
             }
-            Action::RequestMessage(p[0] as u32)
+            Action::RequestMessage(p[0] as u32, p[1])
         }
         // MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES
-        520 => Action::RequestMessage(148),
+        520 => Action::RequestMessage(148, 0.0),
+        // MAV_CMD_DO_SET_STANDARD_MODE: param1 the MAV_STANDARD_MODE.
+        262 => {
+            let offered = (p[0].is_finite() && p[0] >= 0.0)
+                .then(|| mode_of_standard(p[0] as u32))
+                .flatten();
+            match offered {
+                Some(m) => Action::Autopilot(Command::SetMode(m)),
+                None => Action::Denied(format!(
+                    "DO_SET_STANDARD_MODE: standard mode {} is not offered",
+                    p[0]
+                )),
+            }
+        }
         CMD_USER_1_CONTROL_RATE => match parse_control_rate(p[0], p[1]) {
             Ok(req) => {
                 let hz = req.rate_ref_hz.map(f64::from).unwrap_or(ctx.rate_ref.0);

@@ -370,3 +370,26 @@ fn orbit_altitude_is_amsl_in_any_frame_as_px4_reads_it() {
         }
     }
 }
+
+#[test]
+fn standard_mode_requests_and_the_modes_list() {
+    // MAV_CMD_DO_SET_STANDARD_MODE: POSITION_HOLD (1) is POSCTL, SAFE_RECOVERY
+    // (5) is RTL; CRUISE (3), a fixed-wing mode, is refused with the reason.
+    assert_eq!(
+        decode(&long(262, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
+        Action::Autopilot(Command::SetMode(FlightMode::Position))
+    );
+    assert_eq!(
+        decode(&long(262, [5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
+        Action::Autopilot(Command::SetMode(FlightMode::Rtl))
+    );
+    assert!(matches!(
+        decode(&long(262, [3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
+        Action::Denied(r) if r.contains("not offered")
+    ));
+    // REQUEST_MESSAGE carries param2 (AVAILABLE_MODES' index).
+    assert_eq!(
+        decode(&long(512, [435.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]), &ctx()),
+        Action::RequestMessage(435, 2.0)
+    );
+}

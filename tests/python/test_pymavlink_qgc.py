@@ -3,7 +3,7 @@ the AUTOPILOT_VERSION it checks (PX4 >= 1.4.1), its take-off order (NAV_TAKEOFF
 while disarmed, arm after ACCEPTED), its mode changes with SET_MODE (msg 11),
 and the stream services it relies on: MESSAGE_INTERVAL, TIMESYNC,
 SYSTEM_TIME, MAVLink FTP (refused at once so parameters load the classic
-way)."""
+way), and the standard modes protocol its mode menu is built from."""
 
 import time
 
@@ -118,3 +118,48 @@ def test_qgc_set_mode_message(serve):
     g.m.mav.set_mode_send(g.m.target_system, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom)
     g.wait(["HEARTBEAT"], lambda h: h.get_srcSystem() == d.sysid and
            h.custom_mode == custom, timeout=5)
+
+
+def test_qgc_available_modes_sequence(serve):
+    """QGC's StandardModes.cc: REQUEST_MESSAGE AVAILABLE_MODES with param2 =
+    1, then the next index until mode_index reaches number_modes; the menu
+    lists the modes by custom_mode, named by standard mode or mode_name.
+    CURRENT_MODE streams the mode in force; DO_SET_STANDARD_MODE switches.
+    pymavlink 2.4.50 has these messages in its development dialect only."""
+    from pymavlink import mavutil
+
+    d = serve(60, speed=4.0)
+    try:
+        mavutil.set_dialect("development")
+        g = Ground(d)
+        ml = mavutil.mavlink
+        modes, index = {}, 1
+        while True:
+            assert g.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AVAILABLE_MODES,
+                             index) == ml.MAV_RESULT_ACCEPTED
+            m = g.wait(["AVAILABLE_MODES"], lambda x: x.mode_index == index, timeout=5)
+            name = m.mode_name.rstrip("\x00") if isinstance(m.mode_name, str) else \
+                bytes(m.mode_name).rstrip(b"\x00").decode()
+            modes[m.custom_mode] = (m.standard_mode, name)
+            if m.mode_index >= m.number_modes:
+                break
+            index += 1
+        assert len(modes) == 9, modes
+        px4 = lambda main, sub=0: main << 16 | sub << 24
+        assert modes[px4(3)] == (ml.MAV_STANDARD_MODE_POSITION_HOLD, "")
+        assert modes[px4(2)] == (ml.MAV_STANDARD_MODE_ALTITUDE_HOLD, "")
+        assert modes[px4(4, 5)] == (ml.MAV_STANDARD_MODE_SAFE_RECOVERY, "")
+        assert modes[px4(4, 3)] == (ml.MAV_STANDARD_MODE_NON_STANDARD, "Hold")
+        assert modes[px4(6)] == (ml.MAV_STANDARD_MODE_NON_STANDARD, "Offboard")
+        # The HEARTBEAT's custom mode is one of the listed ones, and
+        # CURRENT_MODE says the same.
+        cur = g.wait(["CURRENT_MODE"], timeout=10)
+        assert cur.custom_mode == px4(4, 3) and cur.custom_mode in modes
+        # DO_SET_STANDARD_MODE: SAFE_RECOVERY is RTL; CRUISE is not offered.
+        assert g.command(ml.MAV_CMD_DO_SET_STANDARD_MODE,
+                         ml.MAV_STANDARD_MODE_CRUISE) == ml.MAV_RESULT_DENIED
+        assert g.command(ml.MAV_CMD_DO_SET_STANDARD_MODE,
+                         ml.MAV_STANDARD_MODE_SAFE_RECOVERY) == ml.MAV_RESULT_ACCEPTED
+        g.wait(["CURRENT_MODE"], lambda c: c.custom_mode == px4(4, 5), timeout=10)
+    finally:
+        mavutil.set_dialect("ardupilotmega")

@@ -17,6 +17,7 @@
 //! builders ([`state`], [`sensors`], [`targets`], [`modes`], [`version`]) -> [`messages`]
 //! per [`Stream`] -> [`Schedule`] (which streams are due, per link).
 
+mod available_modes;
 mod modes;
 mod schedule;
 mod sensors;
@@ -25,6 +26,7 @@ mod state;
 mod targets;
 mod version;
 
+pub use available_modes::*;
 pub use modes::*;
 pub use schedule::Schedule;
 pub use sensors::*;
@@ -78,12 +80,14 @@ pub enum Stream {
     /// The target, WGS84.
     PositionTargetGlobalInt,
     AttitudeTarget,
+    /// CURRENT_MODE (the standard modes protocol).
+    CurrentMode,
     NavControllerOutput,
 }
 
 /// The rate table: stream, message id, default rate in normal mode and in
 /// onboard mode, Hz (0 = off by default).
-pub const RATES: [(Stream, u32, f64, f64); 22] = [
+pub const RATES: [(Stream, u32, f64, f64); 23] = [
     (Stream::Heartbeat, 0, 1.0, 1.0),
     (Stream::SysStatus, 1, 1.0, 5.0),
     (Stream::ExtendedSysState, 245, 1.0, 5.0),
@@ -109,6 +113,8 @@ pub const RATES: [(Stream, u32, f64, f64); 22] = [
     (Stream::AttitudeTarget, 83, 50.0, 10.0),
     (Stream::PositionTargetGlobalInt, 87, 1.0, 10.0),
     (Stream::NavControllerOutput, 62, 1.0, 10.0),
+    // PX4 configure_streams_to_default: CURRENT_MODE at 0.5 Hz on both.
+    (Stream::CurrentMode, 436, 0.5, 0.5),
 ];
 
 /// Default rate of `stream` in `mode`, Hz.
@@ -157,5 +163,6 @@ pub fn messages(stream: Stream, s: &Snapshot, mission_current: &MavMessage) -> V
         Stream::PositionTargetGlobalInt => position_target_global_int(s).into_iter().collect(),
         Stream::AttitudeTarget => vec![attitude_target(s)],
         Stream::NavControllerOutput => nav_controller_output(s).into_iter().collect(),
+        Stream::CurrentMode => vec![current_mode(s)],
     }
 }

@@ -31,7 +31,7 @@ impl Vehicle {
             Action::Denied(r) => (MavResult::MAV_RESULT_DENIED, Some(r)),
             Action::Refused(result, r) => (result, Some(r)),
             Action::RebootShutdown(req) => self.reboot_shutdown(req),
-            Action::RequestMessage(id) => match self.requested_message(id) {
+            Action::RequestMessage(id, p2) => match self.requested_message(id, p2) {
                 Some(msgs) => {
                     // ACK first, then the message (MAVSDK accepts either order).
                     self.send_link(
@@ -136,9 +136,19 @@ impl Vehicle {
     }
 
     /// The message(s) REQUEST_MESSAGE asks for, if this vehicle has them.
-    pub(super) fn requested_message(&self, id: u32) -> Option<Vec<MavMessage>> {
+    pub(super) fn requested_message(&self, id: u32, param2: f32) -> Option<Vec<MavMessage>> {
         if id == 148 {
             return Some(vec![streams::autopilot_version(self.sysid)]);
+        }
+        // AVAILABLE_MODES: param2 the 1-based index, 0 all (PX4
+        // AVAILABLE_MODES.hpp); an index past the last is not answered.
+        if id == 435 {
+            let index = param2.round();
+            let modes = (0.0..=255.0)
+                .contains(&index)
+                .then(|| streams::available_modes(index as u8))
+                .filter(|m| !m.is_empty());
+            return modes;
         }
         let stream = streams::stream_of(id)?;
         let snap = self.snapshot();
