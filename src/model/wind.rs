@@ -384,6 +384,13 @@ impl WindField {
         })
     }
 
+    /// Replace the gusts (a gust set mid-flight), keeping the turbulence
+    /// filters where they stand. `gusts` must be valid
+    /// ([`WindSpec::validate`]).
+    pub fn set_gusts(&mut self, gusts: Vec<Gust>) {
+        self.gusts = gusts;
+    }
+
     /// Dryden steps taken since the field was made: the work the turbulence
     /// has cost so far (one step per tick advanced, whatever the start; 0
     /// without turbulence).

@@ -243,6 +243,11 @@ impl Simulation {
         self.env.as_ref()
     }
 
+    /// The environment flown in, to change in flight (a gust set live).
+    pub fn environment_mut(&mut self) -> Option<&mut Environment> {
+        self.env.as_mut()
+    }
+
     /// Current state.
     pub fn state(&self) -> &PhysState {
         &self.x

@@ -20,7 +20,7 @@
 use crate::estimation::{Kalman, ProcessNoise};
 use crate::model::disturbance::DisturbanceSpec;
 use crate::model::dynamics::External;
-use crate::model::wind::{WindField, WIND_DT};
+use crate::model::wind::{Gust, WindField, WIND_DT};
 use crate::model::{Input, PhysState, Vec3, VehicleParams};
 use crate::sensors::{SensorParams, SensorSpec, Sensors};
 use serde::{Deserialize, Serialize};
@@ -177,6 +177,28 @@ impl Environment {
 
     pub fn spec(&self) -> &EnvironmentSpec {
         &self.spec
+    }
+
+    /// Take a new gust list (a 1-cosine gust started mid-flight) without
+    /// restarting anything else: the turbulence filters, the sensor noise
+    /// and the estimator go on from where they stand, so setting a gust
+    /// does not redraw the turbulence. Refused, changing nothing, if the
+    /// gusts are invalid.
+    pub fn set_gusts(&mut self, gusts: Vec<Gust>) -> Result<(), String> {
+        let mut spec = self.spec.clone();
+        spec.disturbance.wind.gusts = gusts;
+        spec.disturbance.validate()?;
+        let wind = &spec.disturbance.wind;
+        match self.wind.as_mut() {
+            Some(field) => field.set_gusts(wind.gusts.clone()),
+            // Calm until now: a field without turbulence, on the same grid.
+            None if !wind.is_calm() => {
+                self.wind = Some(WindField::starting_at(wind, spec.seed, self.next_tick)?);
+            }
+            None => {}
+        }
+        self.spec = spec;
+        Ok(())
     }
 
     /// The wind field, if the air moves.

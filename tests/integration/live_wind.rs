@@ -7,7 +7,7 @@
 use coreg::control::physical::FixedRateDlqr;
 use coreg::guidance::{Reference, ReferenceSource};
 use coreg::model::disturbance::DisturbanceSpec;
-use coreg::model::wind::{TurbulenceLevel, TurbulenceSpec, WindSpec, WIND_DT};
+use coreg::model::wind::{Gust, TurbulenceLevel, TurbulenceSpec, WindSpec, WIND_DT};
 use coreg::model::{Params, PhysState, Vec3};
 use coreg::sensors::{NoiseKind, SensorSpec};
 use coreg::sim::engine::{EngineConfig, Simulation};
@@ -273,4 +273,51 @@ fn a_sensed_environment_set_late_estimates_a_moving_vehicle_from_that_instant() 
     env.catch_up(500.0, &x);
     let estimate = env.observe(500.0, &x);
     assert!((estimate - x).norm() < 0.05, "{estimate} vs {x}");
+}
+
+#[test]
+fn a_gust_set_in_turbulence_adds_to_it_without_redrawing_it() {
+    // The daemon sets a CPS_GUST_* gust on the running environment: from
+    // then on the wind is the same turbulence plus the gust, tick for tick,
+    // not a freshly drawn turbulence (a jump of about one sigma).
+    let p = Params::hummingbird();
+    let x = PhysState::zeros();
+    let spec = turbulent(7, [3.0, 0.0, 0.0], 10.0);
+    let mut plain = Environment::starting_at(&spec, &p.vehicle, &x, 100.0).unwrap();
+    let mut gusty = Environment::starting_at(&spec, &p.vehicle, &x, 100.0).unwrap();
+    let first = plain.next_tick();
+    for j in 0..2000 {
+        let t = Environment::tick_time(first + j);
+        plain.catch_up(t, &x);
+        gusty.catch_up(t, &x);
+    }
+    let t_set = Environment::tick_time(first + 2000);
+    let gust = Gust {
+        t: t_set,
+        amplitude: [0.0, 4.0, 0.0],
+        duration: 2.0,
+    };
+    gusty.set_gusts(vec![gust]).unwrap();
+    assert_eq!(gusty.spec().disturbance.wind.gusts, vec![gust]);
+    let mut peak: f64 = 0.0;
+    for j in 2000..5000 {
+        let t = Environment::tick_time(first + j);
+        plain.catch_up(t, &x);
+        gusty.catch_up(t, &x);
+        let extra = gusty.external(t).wind - plain.external(t).wind;
+        let expected = gust.at(t + 0.5 * WIND_DT);
+        assert!(
+            (extra - expected).norm() < 1e-12,
+            "tick {j}: {extra} vs {expected}"
+        );
+        peak = peak.max(extra.y);
+    }
+    assert!(peak > 3.9, "{peak}");
+    // An invalid gust is refused and changes nothing.
+    let bad = Gust {
+        duration: -1.0,
+        ..gust
+    };
+    assert!(gusty.set_gusts(vec![bad]).is_err());
+    assert_eq!(gusty.spec().disturbance.wind.gusts, vec![gust]);
 }

@@ -322,6 +322,23 @@ impl Vehicle {
                 ""
             },
         );
+        // Only the gusts changed: the running environment takes them, and
+        // its turbulence, sensor noise and estimator go on undisturbed.
+        let gusts_only = self.sim.environment_mut().and_then(|env| {
+            let mut same = env.spec().clone();
+            same.disturbance.wind.gusts = spec.disturbance.wind.gusts.clone();
+            (same == spec).then(|| env.set_gusts(spec.disturbance.wind.gusts.clone()))
+        });
+        match gusts_only {
+            Some(Ok(())) => return self.text(MavSeverity::MAV_SEVERITY_INFO, &text),
+            Some(Err(e)) => {
+                return self.text(
+                    MavSeverity::MAV_SEVERITY_WARNING,
+                    &format!("Wind not applied: {e}"),
+                )
+            }
+            None => {}
+        }
         match Environment::starting_at(&spec, &self.params.vehicle, self.sim.state(), t) {
             Ok(env) => {
                 self.sim.set_environment(Some(env));
