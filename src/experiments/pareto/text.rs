@@ -37,6 +37,7 @@ fn cmp_text(c: &Comparison) -> String {
 /// The study as text: per scenario, the front, the settings against it, and
 /// the verdict.
 pub fn format_study(s: &Study) -> String {
+    // Every `let _ = writeln!` below writes into a String, which cannot fail.
     let mut t = String::new();
     let _ = writeln!(
         t,

@@ -66,6 +66,8 @@ impl Vehicle {
                 if result == MavResult::MAV_RESULT_ACCEPTED {
                     let seq = self.store.current_seq();
                     let x = *self.sim.state();
+                    // The store and the autopilot hold the same plan, so a
+                    // seq the store took exists there; the ACK is the store's.
                     let _ = self
                         .ap
                         .handle(self.sim.time(), &x, Command::SetCurrentItem(seq));
