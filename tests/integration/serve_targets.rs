@@ -8,142 +8,27 @@
 //! sent, the flat-earth conversion written out here and the vehicle's own
 //! ATTITUDE, not the code under test.
 
+use super::common::gcs::{Gcs, EARTH_RADIUS_M};
 use coreg::daemon::{self, Daemon, ServeConfig};
 use coreg::mavlink::dialect::*;
-use coreg::mavlink::link::{decode_datagram, Inbound, LinkCounters};
 use coreg::model::Params;
-use mavlink::{MavHeader, Message};
+use mavlink::Message;
 use std::collections::HashMap;
-use std::net::{SocketAddr, UdpSocket};
+use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
 /// PX4 SITL's home (47.397742 N, 8.545594 E, 488 m AMSL).
 const HOME: (f64, f64, f64) = (47.397742, 8.545594, 488.0);
-/// WGS84 equatorial radius of the flat-earth conversion, m.
-const R: f64 = 6_378_137.0;
-
-/// One ground socket and the vehicle port that talks to it.
-struct Ground {
-    sock: UdpSocket,
-    vehicle: SocketAddr,
-    seq: u8,
-}
-
-impl Ground {
-    fn bind() -> UdpSocket {
-        let sock = UdpSocket::bind("127.0.0.1:0").expect("udp");
-        sock.set_nonblocking(true).expect("nonblocking");
-        sock
-    }
-
-    fn send(&mut self, msg: &MavMessage) {
-        let mut buf = Vec::new();
-        let h = MavHeader {
-            system_id: 255,
-            component_id: 190,
-            sequence: self.seq,
-        };
-        self.seq = self.seq.wrapping_add(1);
-        mavlink::write_v2_msg(&mut buf, h, msg).expect("encode");
-        self.sock.send_to(&buf, self.vehicle).expect("send");
-    }
-
-    /// Everything waiting on the socket now.
-    fn drain(&mut self) -> Vec<MavMessage> {
-        let mut out = Vec::new();
-        let mut buf = [0u8; 65536];
-        while let Ok((n, _)) = self.sock.recv_from(&mut buf) {
-            for i in decode_datagram(0, &buf[..n], &LinkCounters::default()) {
-                if let Inbound::Msg { msg, .. } = i {
-                    out.push(msg);
-                }
-            }
-        }
-        out
-    }
-
-    /// Wait up to `secs` wall seconds for a message matching `f`.
-    fn wait(&mut self, secs: f64, mut f: impl FnMut(&MavMessage) -> bool) -> Option<MavMessage> {
-        let end = Instant::now() + Duration::from_secs_f64(secs);
-        while Instant::now() < end {
-            for m in self.drain() {
-                if f(&m) {
-                    return Some(m);
-                }
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
-        None
-    }
-
-    /// COMMAND_LONG; the ACK's result.
-    fn command(&mut self, cmd: MavCmd, p: [f32; 7]) -> MavResult {
-        self.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command: cmd,
-            target_system: 1,
-            target_component: 1,
-            confirmation: 0,
-        }));
-        self.ack(cmd)
-    }
-
-    fn ack(&mut self, cmd: MavCmd) -> MavResult {
-        match self.wait(
-            5.0,
-            |m| matches!(m, MavMessage::COMMAND_ACK(a) if a.command == cmd),
-        ) {
-            Some(MavMessage::COMMAND_ACK(a)) => a.result,
-            _ => panic!("no COMMAND_ACK for {cmd:?}"),
-        }
-    }
-
-    fn accept(&mut self, cmd: MavCmd, p: [f32; 7]) {
-        assert_eq!(
-            self.command(cmd, p),
-            MavResult::MAV_RESULT_ACCEPTED,
-            "{cmd:?}"
-        );
-    }
-
-    /// Arm and take off to 3 m above home; back once the climb is done.
-    fn take_off(&mut self) {
-        let n = f32::NAN;
-        self.accept(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n],
-        );
-        self.accept(MavCmd::MAV_CMD_NAV_TAKEOFF, [n, n, n, n, n, n, 3.0]);
-        let in_air = self.wait(30.0, |m| {
-            matches!(m, MavMessage::EXTENDED_SYS_STATE(e) if e.landed_state == MavLandedState::MAV_LANDED_STATE_IN_AIR)
-        });
-        assert!(in_air.is_some(), "take-off did not finish");
-    }
-}
 
 /// A daemon at `speed` with a ground socket on each link: (GCS, API).
-fn start(speed: f64) -> (Ground, Ground, Daemon) {
-    let (gcs, api) = (Ground::bind(), Ground::bind());
+fn start(speed: f64) -> (Gcs, Gcs, Daemon) {
+    let (gcs, api) = (Gcs::bind(), Gcs::bind());
     let port = |s: &UdpSocket| s.local_addr().expect("addr").port();
     let mut cfg = ServeConfig::loopback(Params::hummingbird(), port(&gcs), port(&api));
     cfg.speed = speed;
     let d = daemon::spawn(cfg).expect("daemon starts");
-    let mut gcs = Ground {
-        sock: gcs,
-        vehicle: d.local_addrs[0],
-        seq: 0,
-    };
-    let api = Ground {
-        sock: api,
-        vehicle: d.local_addrs[1],
-        seq: 0,
-    };
+    let mut gcs = Gcs::on(gcs, d.local_addrs[0]);
+    let api = Gcs::on(api, d.local_addrs[1]);
     assert!(gcs
         .wait(5.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
         .is_some());
@@ -161,7 +46,7 @@ fn sim_time(m: &MavMessage) -> Option<f64> {
 /// Messages per sim second, by message id, heard on each ground socket
 /// over `wall` seconds (sim time from the ATTITUDE stamps between the
 /// first and last heard).
-fn rates(links: &mut [&mut Ground], wall: f64) -> Vec<HashMap<u32, f64>> {
+fn rates(links: &mut [&mut Gcs], wall: f64) -> Vec<HashMap<u32, f64>> {
     let mut counts = vec![HashMap::new(); links.len()];
     let mut spans = vec![(f64::INFINITY, f64::NEG_INFINITY); links.len()];
     for g in links.iter_mut() {
@@ -247,8 +132,8 @@ fn setpoint_streams_leave_at_px4_sitl_rates_on_both_links() {
 /// WGS84 of a point `north`, `east` m from home (the flat-earth tangent
 /// plane), degrees.
 fn lat_lon(north: f64, east: f64) -> (f64, f64) {
-    let lat = HOME.0 + (north / R).to_degrees();
-    let lon = HOME.1 + (east / (R * HOME.0.to_radians().cos())).to_degrees();
+    let lat = HOME.0 + (north / EARTH_RADIUS_M).to_degrees();
+    let lon = HOME.1 + (east / (EARTH_RADIUS_M * HOME.0.to_radians().cos())).to_degrees();
     (lat, lon)
 }
 

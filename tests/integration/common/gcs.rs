@@ -27,7 +27,8 @@ pub struct Gcs {
     sock: UdpSocket,
     vehicle: std::net::SocketAddr,
     seq: u8,
-    _daemon: Daemon,
+    /// The daemon this station started, if it did (stopped when dropped).
+    _daemon: Option<Daemon>,
 }
 
 /// Where a ground station says a point is: latitude, longitude (degrees)
@@ -53,23 +54,50 @@ impl Geo {
 impl Gcs {
     /// A daemon at `speed` times real time, and its first HEARTBEAT.
     pub fn start(speed: f64) -> Gcs {
-        let sock = UdpSocket::bind("127.0.0.1:0").expect("a loopback port");
-        sock.set_read_timeout(Some(Duration::from_millis(50)))
-            .expect("a read timeout");
+        let sock = Gcs::bind();
         let port = sock.local_addr().expect("a local address").port();
         let mut cfg = ServeConfig::loopback(Params::hummingbird(), port, 1);
         cfg.speed = speed;
         let d = daemon::spawn(cfg).expect("the daemon starts");
-        let vehicle = d.local_addrs[0];
-        let mut g = Gcs {
-            sock,
-            vehicle,
-            seq: 0,
-            _daemon: d,
-        };
+        let mut g = Gcs::on(sock, d.local_addrs[0]);
+        g._daemon = Some(d);
         g.wait(5.0, |m| matches!(m, MavMessage::HEARTBEAT(_)))
             .expect("heartbeat");
         g
+    }
+
+    /// A loopback socket for [`Gcs::on`], its port for the daemon's config.
+    pub fn bind() -> UdpSocket {
+        let sock = UdpSocket::bind("127.0.0.1:0").expect("a loopback port");
+        sock.set_read_timeout(Some(Duration::from_millis(50)))
+            .expect("a read timeout");
+        sock
+    }
+
+    /// A station on `sock` talking to a vehicle port of a daemon someone
+    /// else started (a test with a station on each link).
+    pub fn on(sock: UdpSocket, vehicle: std::net::SocketAddr) -> Gcs {
+        Gcs {
+            sock,
+            vehicle,
+            seq: 0,
+            _daemon: None,
+        }
+    }
+
+    /// Everything waiting on the socket now, without waiting for more.
+    pub fn drain(&mut self) -> Vec<MavMessage> {
+        self.sock.set_nonblocking(true).expect("nonblocking");
+        let mut out = Vec::new();
+        loop {
+            let got = self.recv();
+            if got.is_empty() {
+                break;
+            }
+            out.extend(got);
+        }
+        self.sock.set_nonblocking(false).expect("blocking again");
+        out
     }
 
     pub fn send(&mut self, msg: &MavMessage) {
@@ -119,7 +147,7 @@ impl Gcs {
     }
 
     /// The COMMAND_ACK result for `cmd` (sent just before).
-    fn ack(&mut self, cmd: MavCmd) -> MavResult {
+    pub fn ack(&mut self, cmd: MavCmd) -> MavResult {
         match self.wait(
             3.0,
             |m| matches!(m, MavMessage::COMMAND_ACK(a) if a.command == cmd),
