@@ -126,14 +126,14 @@ impl Autopilot {
             }
             Command::OffboardSetpoint { position, velocity } => self.take_setpoint(
                 t,
+                x,
                 OffboardSetpoint {
                     position: Some(position),
                     velocity,
-                    yaw: None,
-                    yaw_rate: None,
+                    ..OffboardSetpoint::default()
                 },
             ),
-            Command::Offboard(sp) => self.take_setpoint(t, sp),
+            Command::Offboard(sp) => self.take_setpoint(t, x, sp),
             Command::Orbit(o) => self.start_orbit(o),
             // A switch to ORBIT circles the current position (PX4 starts
             // its orbit there too).

@@ -183,8 +183,9 @@ impl Autopilot {
 
     /// The reference while flying: the moving point, the trajectory's
     /// feed-forward acceleration in trajectory mode, and in OFFBOARD
-    /// (`flying`) the setpoint's velocity as feed-forward once close to a
-    /// position setpoint, or the acceleration toward a velocity setpoint.
+    /// (`flying`) the setpoint's feed-forward (`offboard_feedforward`: its
+    /// velocity and acceleration once close to a position setpoint, else
+    /// the reference's acceleration and the setpoint's).
     pub(super) fn motion_reference(&self, flying: bool) -> Reference {
         let mut reference = Reference {
             position: self.motion.carrot.pos,
@@ -202,19 +203,7 @@ impl Autopilot {
             reference.acceleration = self.motion.offboard_accel;
         }
         if self.mode == FlightMode::Offboard && flying {
-            if let Some(Setpoint { sp, .. }) = self.motion.offboard {
-                match (sp.position, sp.velocity) {
-                    (Some(p), Some(v))
-                        if (self.motion.carrot.pos - p).norm() < 0.5 * self.p.carrot_lead =>
-                    {
-                        reference.velocity = v;
-                    }
-                    (None, _) if self.motion.task == Task::Offboard => {
-                        reference.acceleration = self.motion.offboard_accel;
-                    }
-                    _ => {}
-                }
-            }
+            self.offboard_feedforward(&mut reference);
         }
         reference
     }
@@ -446,9 +435,9 @@ pub(super) mod tests {
             sp: OffboardSetpoint {
                 position: Some(Vec3::new(0.0, 0.0, 2.0)),
                 velocity: Some(v),
-                yaw: None,
-                yaw_rate: None,
+                ..OffboardSetpoint::default()
             },
+            held: None,
         });
         assert_eq!(a.motion_reference(true).velocity, v);
         assert_eq!(a.motion_reference(false).velocity, Vec3::zeros());

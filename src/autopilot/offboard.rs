@@ -1,24 +1,37 @@
-//! OFFBOARD as PX4 flies it (its FlightTaskOffboard and the multicopter
-//! position controller): the ground streams setpoints, the vehicle follows
-//! the latest one.
+//! OFFBOARD as PX4 flies it (its FlightTaskOffboard, the multicopter
+//! position controller `PositionControl` and `MulticopterPositionControl`):
+//! the ground streams setpoints, the vehicle follows the latest one.
 //!
 //! - A position setpoint is flown through the moving reference (speed- and
-//!   lead-limited, as every motion here), with the setpoint's velocity as
-//!   feed-forward once close to it.
+//!   lead-limited, as every motion here), with the setpoint's velocity and
+//!   acceleration as feed-forward once close to it.
 //! - A velocity setpoint without a position: the reference velocity moves
 //!   to it at PX4's acceleration limits (`MPC_ACC_HOR`, `MPC_ACC_UP_MAX`,
 //!   `MPC_ACC_DOWN_MAX`), within the speed limits (`MPC_XY_VEL_MAX`,
 //!   `MPC_Z_VEL_MAX_UP` / `_DN`), its acceleration changing at most at
 //!   `MPC_JERK_MAX`, and the reference point moves with it, never further
 //!   than `CPS_REF_LEAD` from the vehicle. The reference's acceleration is
-//!   the feed-forward.
+//!   the feed-forward, plus the setpoint's acceleration if it has one
+//!   (PX4's `PositionControl` adds the acceleration setpoint to the
+//!   velocity loop's output).
+//! - An acceleration alone is the demand ([`acceleration`]): the reference
+//!   velocity integrates it, within the same limits.
+//! - SET_ATTITUDE_TARGET's attitude or body rates are flown as the
+//!   acceleration their thrust gives ([`attitude`]).
 //! - Neither: hold (a zero velocity).
 //! - Lift-off from the ground, as PX4's `FlightTask::_checkTakeoff`: a
 //!   position setpoint more than 0.2 m above the vehicle, or a velocity
-//!   setpoint climbing faster than 0.3 m/s.
+//!   setpoint climbing faster than 0.3 m/s; and, as PX4's offboard take-off
+//!   in `MulticopterPositionControl.cpp`, any upward acceleration setpoint
+//!   (`acceleration[2] < 0` in NED), here also the one an attitude demand
+//!   gives.
 //! - Yaw: an angle, else a rate, else the heading holds ([`super::yaw`]).
 //! - Entry needs a setpoint younger than `COM_OF_LOSS_T`; when setpoints
-//!   stop for that long, `COM_OBL_RC_ACT` acts.
+//!   stop for that long, `COM_OBL_RC_ACT` acts. Both hold for every kind
+//!   of setpoint above.
+
+mod acceleration;
+mod attitude;
 
 use super::carrot::Carrot;
 use super::machine::{finite3, Autopilot};
@@ -26,7 +39,8 @@ use super::motion::Task;
 use super::params::OffboardLossAction;
 use super::types::*;
 use super::yaw::YawDemand;
-use crate::model::Vec3;
+use crate::model::{PhysState, Vec3};
+use attitude::Tilt;
 
 /// Lift-off once a position setpoint is this far above the vehicle, m
 /// (PX4's `_checkTakeoff` minimum altitude).
@@ -42,18 +56,24 @@ const IN_AIR_HEIGHT: f64 = 0.5;
 pub(super) struct Setpoint {
     pub t: f64,
     pub sp: OffboardSetpoint,
+    /// The attitude a body-rate setpoint holds, integrated from its rates
+    /// ([`attitude`]); `None` for every other setpoint.
+    pub held: Option<Tilt>,
 }
 
 impl Autopilot {
-    /// Take an offboard setpoint; refused (Denied) if a part it uses is not
-    /// finite.
+    /// Take an offboard setpoint, the vehicle in state `x`; refused
+    /// (Denied) if a part it uses is not finite.
     pub(super) fn take_setpoint(
         &mut self,
         t: f64,
+        x: &PhysState,
         sp: OffboardSetpoint,
     ) -> Result<Accepted, Refusal> {
         let finite = sp.position.is_none_or(|p| finite3(&p))
             && sp.velocity.is_none_or(|v| finite3(&v))
+            && sp.acceleration.is_none_or(|a| finite3(&a))
+            && sp.attitude.is_none_or(|a| attitude::finite(&a))
             && sp.yaw.is_none_or(f64::is_finite)
             && sp.yaw_rate.is_none_or(f64::is_finite);
         if !finite {
@@ -64,8 +84,12 @@ impl Autopilot {
                 reason: "Offboard setpoint not finite".into(),
             });
         }
+        let held = match sp.attitude {
+            Some(AttitudeDemand::Rates { .. }) => Some(self.held_tilt_from(x)),
+            _ => None,
+        };
         self.motion.setpoint_refusal = None;
-        self.motion.offboard = Some(Setpoint { t, sp });
+        self.motion.offboard = Some(Setpoint { t, sp, held });
         Ok(Accepted { changed: true })
     }
 
@@ -90,14 +114,17 @@ impl Autopilot {
 
     /// Lift-off and the in-air transition in OFFBOARD, armed (module docs).
     pub(super) fn step_offboard(&mut self, pos: &Vec3) {
-        let Some(Setpoint { sp, .. }) = self.motion.offboard else {
+        let Some(setpoint) = self.motion.offboard else {
             return;
         };
+        let sp = setpoint.sp;
         let wants_up = match (sp.position, sp.velocity) {
             (Some(p), _) => p.z > pos.z + LIFTOFF_HEIGHT,
             (None, Some(v)) => v.z > LIFTOFF_SPEED,
             (None, None) => false,
-        };
+        } || self
+            .demanded_acceleration(&setpoint)
+            .is_some_and(|a| a.z > 0.0);
         if self.landed == LandedState::OnGround && wants_up {
             self.motion.liftoff_z = pos.z;
             self.set_landed(LandedState::Takeoff);
@@ -113,18 +140,33 @@ impl Autopilot {
 
     /// Move the reference toward the setpoint over `dt` (module docs).
     pub(super) fn move_offboard(&mut self, dt: f64, pos: &Vec3) {
-        let Some(Setpoint { sp, .. }) = self.motion.offboard else {
+        self.advance_held_tilt(dt);
+        let Some(setpoint) = self.motion.offboard else {
             self.motion.offboard_accel = Vec3::zeros();
             return;
         };
-        match sp.position {
-            Some(target) => {
+        let sp = setpoint.sp;
+        match (sp.position, sp.velocity) {
+            (Some(target), _) => {
                 self.motion.offboard_accel = Vec3::zeros();
                 let lim = self.limits(self.p.mpc_z_vel_max_dn);
                 self.motion.carrot.advance(&target, dt, &lim, pos);
             }
-            None => self.follow_velocity(sp.velocity.unwrap_or_else(Vec3::zeros), dt, pos),
+            (None, Some(v)) => self.follow_velocity(v, dt, pos),
+            (None, None) => match self.demanded_acceleration(&setpoint) {
+                Some(a) => self.follow_acceleration(a, dt, pos),
+                None => self.follow_velocity(Vec3::zeros(), dt, pos),
+            },
         }
+    }
+
+    /// The acceleration a setpoint asks for, m/s^2 (ENU): its acceleration
+    /// part, or the one its attitude demand gives ([`attitude`]).
+    fn demanded_acceleration(&self, s: &Setpoint) -> Option<Vec3> {
+        s.sp.acceleration.or_else(|| {
+            s.sp.attitude
+                .map(|demand| self.attitude_acceleration(&demand, s.held))
+        })
     }
 
     /// The reference velocity moves to `v` (clamped to the speed limits) at
@@ -177,11 +219,19 @@ impl Autopilot {
         }
         c.vel += dv_step;
         c.pos += c.vel * dt;
-        let lead = c.pos - pos;
-        if lead.norm() > p.carrot_lead {
-            c.pos = pos + lead * (p.carrot_lead / lead.norm());
-        }
+        self.keep_within_lead(pos);
         self.motion.offboard_accel = a;
+    }
+
+    /// Pull the reference point back to within `CPS_REF_LEAD` of the
+    /// vehicle at `pos`.
+    fn keep_within_lead(&mut self, pos: &Vec3) {
+        let lead_max = self.p.carrot_lead;
+        let c = &mut self.motion.carrot;
+        let lead = c.pos - pos;
+        if lead.norm() > lead_max {
+            c.pos = pos + lead * (lead_max / lead.norm());
+        }
     }
 
     /// What the setpoint asks of the heading.
@@ -255,17 +305,20 @@ mod tests {
 
     fn velocity(v: Vec3) -> OffboardSetpoint {
         OffboardSetpoint {
-            position: None,
             velocity: Some(v),
-            yaw: None,
-            yaw_rate: None,
+            ..OffboardSetpoint::default()
         }
+    }
+
+    /// The vehicle level at rest at the origin.
+    fn level() -> PhysState {
+        PhysState::zeros()
     }
 
     #[test]
     fn a_velocity_setpoint_is_reached_at_the_acceleration_limit() {
         let mut a = flying_at(Vec3::new(0.0, 0.0, 5.0));
-        a.take_setpoint(0.0, velocity(Vec3::new(2.0, 0.0, 0.0)))
+        a.take_setpoint(0.0, &level(), velocity(Vec3::new(2.0, 0.0, 0.0)))
             .unwrap();
         let dt = 0.01;
         let mut pos = a.motion.carrot.pos;
@@ -297,7 +350,7 @@ mod tests {
     #[test]
     fn velocity_is_clamped_to_the_speed_limits_and_the_point_to_the_lead() {
         let mut a = flying_at(Vec3::new(0.0, 0.0, 5.0));
-        a.take_setpoint(0.0, velocity(Vec3::new(0.0, 50.0, -50.0)))
+        a.take_setpoint(0.0, &level(), velocity(Vec3::new(0.0, 50.0, -50.0)))
             .unwrap();
         let still = Vec3::new(0.0, 0.0, 5.0);
         for _ in 0..1000 {
@@ -313,11 +366,11 @@ mod tests {
     fn a_climbing_velocity_lifts_off_a_slow_one_does_not() {
         let mut a = flying_at(Vec3::zeros());
         a.landed = LandedState::OnGround;
-        a.take_setpoint(0.0, velocity(Vec3::new(0.0, 0.0, 0.2)))
+        a.take_setpoint(0.0, &level(), velocity(Vec3::new(0.0, 0.0, 0.2)))
             .unwrap();
         a.step_offboard(&Vec3::zeros());
         assert_eq!(a.landed, LandedState::OnGround);
-        a.take_setpoint(0.0, velocity(Vec3::new(0.0, 0.0, 2.0)))
+        a.take_setpoint(0.0, &level(), velocity(Vec3::new(0.0, 0.0, 2.0)))
             .unwrap();
         a.step_offboard(&Vec3::zeros());
         assert_eq!(a.landed, LandedState::Takeoff);
@@ -331,20 +384,49 @@ mod tests {
         let mut a = flying_at(Vec3::zeros());
         let mut sp = velocity(Vec3::zeros());
         sp.yaw_rate = Some(0.5);
-        a.take_setpoint(0.0, sp).unwrap();
+        a.take_setpoint(0.0, &level(), sp).unwrap();
         assert_eq!(a.offboard_yaw(), YawDemand::Rate(0.5));
         sp.yaw = Some(1.0);
-        a.take_setpoint(0.0, sp).unwrap();
+        a.take_setpoint(0.0, &level(), sp).unwrap();
         assert_eq!(a.offboard_yaw(), YawDemand::Angle(1.0));
         sp.yaw = Some(f64::NAN);
-        let r = a.take_setpoint(0.1, sp).unwrap_err();
+        let r = a.take_setpoint(0.1, &level(), sp).unwrap_err();
         assert_eq!(r.kind, RefusalKind::Denied);
         // The last good setpoint stays; the reason is new once in a row.
         assert_eq!(a.motion.offboard.unwrap().t, 0.0);
         assert!(a.setpoint_unusable(&r.reason));
         assert!(!a.setpoint_unusable(&r.reason));
-        a.take_setpoint(0.3, velocity(Vec3::zeros())).unwrap();
+        a.take_setpoint(0.3, &level(), velocity(Vec3::zeros()))
+            .unwrap();
         assert!(a.setpoint_unusable(&r.reason));
+    }
+
+    #[test]
+    fn non_finite_accelerations_and_attitudes_are_refused() {
+        let mut a = flying_at(Vec3::zeros());
+        let nan = Vec3::new(0.0, f64::NAN, 0.0);
+        for sp in [
+            OffboardSetpoint {
+                acceleration: Some(nan),
+                ..OffboardSetpoint::default()
+            },
+            OffboardSetpoint {
+                attitude: Some(AttitudeDemand::Thrust(nan)),
+                ..OffboardSetpoint::default()
+            },
+            OffboardSetpoint {
+                attitude: Some(AttitudeDemand::Rates {
+                    roll: 0.0,
+                    pitch: f64::INFINITY,
+                    thrust: 0.5,
+                }),
+                ..OffboardSetpoint::default()
+            },
+        ] {
+            let r = a.take_setpoint(0.0, &level(), sp).unwrap_err();
+            assert_eq!(r.kind, RefusalKind::Denied, "{sp:?}");
+        }
+        assert_eq!(a.motion.offboard, None);
     }
 
     #[test]

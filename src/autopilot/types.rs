@@ -216,22 +216,52 @@ impl Reposition {
 /// layer resolves the frame: body-relative vectors rotated by the current
 /// heading, offsets added to the current position). Each part is `None`
 /// when the type mask says to ignore it. What is flown (PX4's
-/// FlightTaskOffboard): a position, through the moving reference, with the
-/// velocity as feed-forward once close; without a position, the velocity,
-/// reached at the `MPC_ACC_*` limits; with neither, hold. The yaw angle is
-/// approached at `MPC_YAWRAUTO_MAX`; without it the yaw rate is flown (at
-/// most `MC_YAWRATE_MAX`); with neither the heading holds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+/// FlightTaskOffboard and `PositionControl`, details in the autopilot's
+/// `offboard` module): a position, through the moving reference, with the
+/// velocity and acceleration as feed-forward once close; without a
+/// position, the velocity, reached at the `MPC_ACC_*` limits, with the
+/// acceleration added as feed-forward; with only an acceleration (or an
+/// [`AttitudeDemand`], flown as the acceleration it produces), the
+/// reference velocity integrates it within the speed limits; with none,
+/// hold. The yaw angle is approached at `MPC_YAWRAUTO_MAX`; without it the
+/// yaw rate is flown (at most `MC_YAWRATE_MAX`); with neither the heading
+/// holds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct OffboardSetpoint {
     /// Where to be, m (ENU).
     pub position: Option<Vec3>,
     /// Velocity, m/s (ENU).
     pub velocity: Option<Vec3>,
+    /// Acceleration, m/s^2 (ENU): a feed-forward beside a position or a
+    /// velocity, the demand on its own (SET_POSITION_TARGET_* `afx..afz`).
+    pub acceleration: Option<Vec3>,
     /// Yaw, rad, ENU convention (counter-clockwise from east; the MAVLink
     /// layer converts PX4's NED heading).
     pub yaw: Option<f64>,
     /// Yaw rate, rad/s, counter-clockwise positive.
     pub yaw_rate: Option<f64>,
+    /// SET_ATTITUDE_TARGET's attitude or body rates with their thrust; the
+    /// position, velocity and acceleration are then `None` (the heading
+    /// part is in `yaw` / `yaw_rate`).
+    pub attitude: Option<AttitudeDemand>,
+}
+
+/// What SET_ATTITUDE_TARGET asks (PX4 `mavlink_receiver.cpp`,
+/// `handle_message_set_attitude_target`), in the autopilot's frames. The
+/// vehicle's controller is a full-state LQR, not an attitude loop: the
+/// autopilot flies the acceleration this thrust vector produces (module
+/// `offboard::attitude`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum AttitudeDemand {
+    /// An attitude and its thrust: the thrust vector in ENU, in normalised
+    /// thrust units (the attitude's body up axis times the collective
+    /// thrust 0..1; `MPC_THR_HOVER` of it hovers).
+    Thrust(Vec3),
+    /// Body rates, rad/s, about the body's forward (roll) and left (pitch)
+    /// axes (x forward, y left, z up: MAVLink's FRD pitch rate negated),
+    /// with the collective thrust 0..1. The yaw rate is the setpoint's
+    /// `yaw_rate`.
+    Rates { roll: f64, pitch: f64, thrust: f64 },
 }
 
 /// How the heading turns while orbiting (MAV_CMD_DO_ORBIT param3,

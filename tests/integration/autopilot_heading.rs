@@ -20,6 +20,7 @@ fn velocity(v: Vec3, yaw: Option<f64>, yaw_rate: Option<f64>) -> Command {
         velocity: Some(v),
         yaw,
         yaw_rate,
+        ..OffboardSetpoint::default()
     })
 }
 

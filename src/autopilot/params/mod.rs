@@ -91,6 +91,10 @@ pub struct AutopilotParams {
     /// `MPC_JERK_MAX`, m/s^3: how fast the acceleration toward an offboard
     /// velocity setpoint may change.
     pub mpc_jerk_max: f64,
+    /// `MPC_THR_HOVER`, normalised thrust 0..1: the collective thrust that
+    /// hovers, by which SET_ATTITUDE_TARGET's thrust is scaled to a specific
+    /// thrust (`thrust / MPC_THR_HOVER * g`).
+    pub mpc_thr_hover: f64,
     /// `MPC_YAWRAUTO_MAX`, deg/s: how fast the heading turns to a commanded yaw.
     pub mpc_yawrauto_max: f64,
     /// `MC_YAWRATE_MAX`, deg/s: largest commanded yaw rate flown.
@@ -174,6 +178,7 @@ impl AutopilotParams {
             ("MPC_ACC_UP_MAX", self.mpc_acc_up_max),
             ("MPC_ACC_DOWN_MAX", self.mpc_acc_down_max),
             ("MPC_JERK_MAX", self.mpc_jerk_max),
+            ("MPC_THR_HOVER", self.mpc_thr_hover),
             ("MPC_YAWRAUTO_MAX", self.mpc_yawrauto_max),
             ("MC_YAWRATE_MAX", self.mc_yawrate_max),
             ("MC_ORBIT_RAD_MAX", self.mc_orbit_rad_max),

@@ -1,7 +1,9 @@
 //! The rows of POSITION and ALTITUDE ([`crate::autopilot`]'s manual modes):
 //! how stick input (MANUAL_CONTROL) is timed out and scaled, with PX4's
 //! names and defaults (PX4 `mc_pos_control_params.c`, `commander_params.c`).
-//! The last group of [`super::rows::PARAMS`].
+//! The last group of [`super::rows::PARAMS`]; rows added since (the hover
+//! thrust of offboard attitude setpoints) follow them, so that earlier
+//! indices stay.
 
 use super::table::{ap, Binding, ParamDef, ParamType};
 
@@ -86,5 +88,16 @@ pub(super) static MANUAL_ROWS: &[ParamDef] = &[
         values: NO_VALUES,
         description: "Yaw stick curve. PX4: 0.6.",
         bind: ap!(mpc_yaw_expo),
+    },
+    ParamDef {
+        name: "MPC_THR_HOVER",
+        ty: REAL,
+        default: 0.5,
+        min: 0.1,
+        max: 0.8,
+        unit: "norm",
+        values: NO_VALUES,
+        description: "Collective thrust that hovers: an offboard SET_ATTITUDE_TARGET thrust over it, times g, is the specific thrust flown (attitude and body-rate setpoints). PX4: 0.5 (range 0.1-0.8). Nothing else uses it: the LQR finds the plant's hover thrust itself.",
+        bind: ap!(mpc_thr_hover),
     },
 ];

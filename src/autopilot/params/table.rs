@@ -200,6 +200,7 @@ impl AutopilotParams {
             mpc_acc_up_max: 0.0,
             mpc_acc_down_max: 0.0,
             mpc_jerk_max: 0.0,
+            mpc_thr_hover: 0.0,
             mpc_yawrauto_max: 0.0,
             mc_yawrate_max: 0.0,
             mc_orbit_rad_max: 0.0,

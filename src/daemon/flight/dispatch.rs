@@ -185,6 +185,11 @@ impl Vehicle {
                 let sp = setpoints::global_int(d, &self.pose());
                 self.offboard_setpoint(sp);
             }
+            MavMessage::SET_ATTITUDE_TARGET(d)
+                if self.for_us(d.target_system, d.target_component) =>
+            {
+                self.offboard_setpoint(setpoints::attitude_target(d));
+            }
             // Sticks for POSITION / ALTITUDE; streamed, so no ACK: a bad
             // one is announced once in a row, as offboard setpoints are.
             MavMessage::MANUAL_CONTROL(d) if self.for_us(d.target, 1) => {
