@@ -23,6 +23,7 @@ mod live_wind;
 mod lspb_properties;
 mod mavlink_mission_proptest;
 mod mavlink_params_proptest;
+mod offboard_attitude;
 mod pareto;
 mod pareto_seeds;
 mod runs_anywhere;
