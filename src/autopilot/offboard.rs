@@ -4,7 +4,12 @@
 //!
 //! - A position setpoint is flown through the moving reference (speed- and
 //!   lead-limited, as every motion here), with the setpoint's velocity and
-//!   acceleration as feed-forward once close to it.
+//!   acceleration as feed-forward once close to it. A setpoint with a
+//!   velocity is a moving one (a streamed trajectory, MAVSDK's
+//!   `set_position_velocity_acceleration_ned`): the reference point moves
+//!   with that velocity and chases the rest, so that it keeps up with the
+//!   setpoint, as PX4's position loop with the velocity feed-forward does,
+//!   instead of trailing it by its braking distance.
 //! - A velocity setpoint without a position: the reference velocity moves
 //!   to it at PX4's acceleration limits (`MPC_ACC_HOR`, `MPC_ACC_UP_MAX`,
 //!   `MPC_ACC_DOWN_MAX`), within the speed limits (`MPC_XY_VEL_MAX`,
@@ -147,8 +152,17 @@ impl Autopilot {
         };
         let sp = setpoint.sp;
         match (sp.position, sp.velocity) {
-            (Some(target), _) => {
+            (Some(target), velocity) => {
                 self.motion.offboard_accel = Vec3::zeros();
+                if let Some(v) = velocity.filter(|v| *v != Vec3::zeros() && dt > 0.0) {
+                    // A moving setpoint (a streamed trajectory): the point
+                    // moves with its velocity, so that it keeps up with the
+                    // setpoint instead of trailing it by its braking
+                    // distance, and chases the rest.
+                    let step = self.clamp_velocity(v) * dt;
+                    self.motion.carrot.pos += step;
+                    self.keep_within_lead(pos);
+                }
                 let lim = self.limits(self.p.mpc_z_vel_max_dn);
                 self.motion.carrot.advance(&target, dt, &lim, pos);
             }
@@ -399,6 +413,38 @@ mod tests {
         a.take_setpoint(0.3, &level(), velocity(Vec3::zeros()))
             .unwrap();
         assert!(a.setpoint_unusable(&r.reason));
+    }
+
+    #[test]
+    fn a_moving_position_setpoint_is_kept_up_with_not_trailed() {
+        // A setpoint moving east at 1 m/s, streamed with its velocity: the
+        // reference point stays on it (and then the velocity feeds
+        // forward); without the velocity it trails by its braking distance
+        // v^2 / (2 CPS_REF_ACC).
+        let run = |with_velocity: bool| {
+            let mut a = flying_at(Vec3::new(0.0, 0.0, 5.0));
+            let dt = 0.02;
+            let mut t: f64 = 0.0;
+            while t < 10.0 {
+                let sp = OffboardSetpoint {
+                    position: Some(Vec3::new(t, 0.0, 5.0)),
+                    velocity: with_velocity.then_some(Vec3::new(1.0, 0.0, 0.0)),
+                    ..OffboardSetpoint::default()
+                };
+                a.take_setpoint(t, &level(), sp).unwrap();
+                let pos = a.motion.carrot.pos;
+                a.move_offboard(dt, &pos);
+                t += dt;
+            }
+            let gap = t - dt - a.motion.carrot.pos.x;
+            (gap, a.motion_reference(true).velocity.x)
+        };
+        let (gap, v) = run(true);
+        assert!(gap.abs() < 0.05, "trailing by {gap} m");
+        assert_eq!(v, 1.0);
+        let (gap, _) = run(false);
+        let braking = 1.0 / (2.0 * crate::autopilot::AutopilotParams::default().carrot_accel);
+        assert!((gap - braking).abs() < 0.1, "trailing by {gap} m");
     }
 
     #[test]

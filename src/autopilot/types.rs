@@ -217,8 +217,9 @@ impl Reposition {
 /// heading, offsets added to the current position). Each part is `None`
 /// when the type mask says to ignore it. What is flown (PX4's
 /// FlightTaskOffboard and `PositionControl`, details in the autopilot's
-/// `offboard` module): a position, through the moving reference, with the
-/// velocity and acceleration as feed-forward once close; without a
+/// `offboard` module): a position, through the moving reference (moving
+/// with the setpoint's velocity, if it has one), with the velocity and
+/// acceleration as feed-forward once close; without a
 /// position, the velocity, reached at the `MPC_ACC_*` limits, with the
 /// acceleration added as feed-forward; with only an acceleration (or an
 /// [`AttitudeDemand`], flown as the acceleration it produces), the

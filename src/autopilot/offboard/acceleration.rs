@@ -41,7 +41,7 @@ impl Autopilot {
 
     /// `v` within `MPC_XY_VEL_MAX` horizontally (magnitude, direction kept)
     /// and `[-MPC_Z_VEL_MAX_DN, MPC_Z_VEL_MAX_UP]` vertically.
-    fn clamp_velocity(&self, v: Vec3) -> Vec3 {
+    pub(super) fn clamp_velocity(&self, v: Vec3) -> Vec3 {
         let p = &self.p;
         let mut out = v;
         let h = out.xy().norm();

@@ -17,9 +17,9 @@
 //! MAVSDK's `set_attitude` ignores the three rates, `set_attitude_rate`
 //! the attitude (its `offboard_impl.cpp`).
 
-use crate::mavlink::dialect::*;
 use super::{ned_to_enu, yaw_to_enu};
 use crate::autopilot::{AttitudeDemand, OffboardSetpoint};
+use crate::mavlink::dialect::*;
 use crate::model::Vec3;
 
 const ROLL_RATE_IGNORE: u8 = 1;
