@@ -194,3 +194,14 @@ fn body_rates_turn_the_heading_and_hold_the_attitude_they_began_with() {
         "velocity change {dv} facing {facing}"
     );
 }
+
+#[test]
+fn autopilot_version_claims_set_attitude_target() {
+    use coreg::mavlink::dialect::{MavMessage, MavProtocolCapability};
+    let MavMessage::AUTOPILOT_VERSION(v) = coreg::mavlink::streams::autopilot_version(1) else {
+        panic!("not an AUTOPILOT_VERSION")
+    };
+    assert!(v
+        .capabilities
+        .contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET));
+}

@@ -25,7 +25,7 @@ pub fn px4_version_word() -> u32 {
 /// AUTOPILOT_VERSION with the capabilities implemented: MISSION_FLOAT,
 /// PARAM_FLOAT, PARAM_ENCODE_BYTEWISE (INT32 parameters travel as the
 /// int's bytes, as PX4 sends them), MISSION_INT, COMMAND_INT,
-/// SET_POSITION_TARGET_LOCAL_NED, MAVLINK2 and the fence and rally mission
+/// SET_POSITION_TARGET_LOCAL_NED, SET_ATTITUDE_TARGET, MAVLINK2 and the fence and rally mission
 /// types (no MAVLink FTP service: it is refused, so it is not claimed). `flight_custom_version` names
 /// coreg (PX4 puts its git hash there); `uid` and `uid2` are derived from
 /// the system id.
@@ -36,6 +36,7 @@ pub fn autopilot_version(sysid: u8) -> MavMessage {
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
