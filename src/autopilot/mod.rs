@@ -53,9 +53,11 @@
 //!   cruise speed, lands. LAND descends at `MPC_LAND_SPEED`; touchdown is the
 //!   vehicle stopped (|vz| < 0.1 m/s, horizontal < 0.3 m/s) for 0.5 s while the
 //!   reference is more than 0.3 m below it (commanded down, held up by the ground).
-//! - OFFBOARD follows the last position setpoint through the moving reference
-//!   (with the setpoint's velocity as feed-forward once close); entering it
-//!   needs a setpoint younger than `COM_OF_LOSS_T`; when they stop: HOLD.
+//! - OFFBOARD follows the last setpoint (`offboard.rs`): a position through
+//!   the moving reference (with the setpoint's velocity and acceleration as
+//!   feed-forward once close), a velocity, an acceleration, or an attitude
+//!   flown as the acceleration it gives; entering it needs a setpoint
+//!   younger than `COM_OF_LOSS_T`; when they stop: `COM_OBL_RC_ACT`.
 //! - Failsafes: data-link loss (no ground-station heartbeat for
 //!   `COM_DL_LOSS_T`, armed once any heartbeat was seen) -> `NAV_DLL_ACT`;
 //!   geofence cylinder (`GF_MAX_HOR_DIST` around home, `GF_MAX_VER_DIST` above
