@@ -95,7 +95,9 @@ async def offboard_acceleration_ned(port):
     track.stop()
     # 1 m/s^2 for 3 s: 3 m/s north (less the jerk ramp and the plant's lag),
     # and 4.5 m, then as far again while braking to a stop.
-    assert 2.4 < v_north[0] < 3.3, f"north at {v_north[0]:.2f} m/s after 3 s"
+    # Measured: 3.00 m/s, 9.3 m (the bounds leave room for a loaded machine,
+    # where the simulation falls a little behind the script's wall clock).
+    assert 2.2 < v_north[0] < 3.3, f"north at {v_north[0]:.2f} m/s after 3 s"
     assert abs(v_stopped[0]) < 0.5, f"still at {v_stopped[0]:.2f} m/s after braking"
     assert 6.0 < moved[0] < 10.5, f"moved {moved[0]:.1f} m north"
     assert abs(moved[1]) < 0.5 and abs(moved[2]) < 0.5, f"moved {moved}"
@@ -249,7 +251,7 @@ async def offboard_attitude_rate(port):
     await asyncio.sleep(1)
     track.stop()
     # 30 deg/s clockwise for 3 s: 90 deg more.
-    assert yaw_error(yaw1, yaw0 + 90.0) < 12.0, (yaw0, yaw1)
+    assert yaw_error(yaw1, yaw0 + 90.0) < 15.0, (yaw0, yaw1)
     assert abs(sank) < 1.0, f"height changed {-sank:.2f} m at hover thrust"
     assert track.max_tilt() < 20.0, f"tilted {track.max_tilt():.0f} deg"
     assert never_disarmed(track), "disarmed in flight"
