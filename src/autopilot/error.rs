@@ -1,5 +1,6 @@
 //! Why the autopilot refused parameters, a home or a mission.
 
+use super::params::AutopilotParamsError;
 use crate::model::Vec3;
 use thiserror::Error;
 
@@ -8,8 +9,8 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum AutopilotError {
     /// A parameter set that fails [`super::AutopilotParams::validate`].
-    #[error("{0}")]
-    Params(String),
+    #[error(transparent)]
+    Params(#[from] AutopilotParamsError),
     /// A home position that is not finite.
     #[error("home {0:?} is not finite")]
     Home(Vec3),
@@ -24,8 +25,14 @@ mod tests {
 
     #[test]
     fn messages_are_the_bare_reason() {
-        let p = AutopilotError::Params("NAV_ACC_RAD = -1 must be positive".into());
-        assert_eq!(p.to_string(), "NAV_ACC_RAD = -1 must be positive");
+        let p = AutopilotError::Params(AutopilotParamsError::NotPositive {
+            name: "NAV_ACC_RAD",
+            value: -1.0,
+        });
+        assert_eq!(
+            p.to_string(),
+            "NAV_ACC_RAD = -1: must be finite and positive"
+        );
         let h = AutopilotError::Home(Vec3::new(f64::NAN, 0.0, 0.0));
         assert_eq!(
             h.to_string(),

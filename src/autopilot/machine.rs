@@ -63,7 +63,7 @@ impl Autopilot {
     /// Boot: disarmed, on the ground, in HOLD, home at `home` (local ENU; the
     /// boot home is normally the origin). Fails on invalid parameters.
     pub fn new(params: AutopilotParams, home: Vec3) -> Result<Self, AutopilotError> {
-        params.validate().map_err(AutopilotError::Params)?;
+        params.validate()?;
         if !finite3(&home) {
             return Err(AutopilotError::Home(home));
         }
@@ -146,7 +146,7 @@ impl Autopilot {
     /// `CPS_MIS_MODE` applies at the next mission start; while a mission
     /// flies, a notice says so.
     pub fn set_params(&mut self, params: AutopilotParams) -> Result<(), AutopilotError> {
-        params.validate().map_err(AutopilotError::Params)?;
+        params.validate()?;
         if params.cps_mis_mode != self.p.cps_mis_mode
             && self.mode == FlightMode::Mission
             && !self.mission.finished

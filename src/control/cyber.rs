@@ -25,12 +25,6 @@ pub enum GainError {
     Position(f64),
 }
 
-impl From<GainError> for String {
-    fn from(e: GainError) -> String {
-        e.to_string()
-    }
-}
-
 /// Rate state and gains.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CyberController {

@@ -25,12 +25,6 @@ pub enum DisturbanceError {
     },
 }
 
-impl From<DisturbanceError> for String {
-    fn from(e: DisturbanceError) -> String {
-        e.to_string()
-    }
-}
-
 /// A force and/or torque held on `[t, t + duration)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Kick {

@@ -122,12 +122,6 @@ pub enum WindError {
     },
 }
 
-impl From<WindError> for String {
-    fn from(e: WindError) -> String {
-        e.to_string()
-    }
-}
-
 impl TurbulenceSpec {
     /// MIL-F-8785C low-altitude lengths and intensities at `altitude`, with
     /// the field carried past at `speed` (m/s).

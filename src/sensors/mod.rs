@@ -99,12 +99,6 @@ pub enum SensorError {
     },
 }
 
-impl From<SensorError> for String {
-    fn from(e: SensorError) -> String {
-        e.to_string()
-    }
-}
-
 impl SensorParams {
     /// Check every value against the tick grid `dt` (s): each rate must be a
     /// whole division of `1 / dt`.

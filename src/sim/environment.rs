@@ -18,12 +18,32 @@
 //! what any other hold costs.
 
 use crate::estimation::{Kalman, ProcessNoise};
-use crate::model::disturbance::DisturbanceSpec;
+use crate::model::disturbance::{DisturbanceError, DisturbanceSpec};
 use crate::model::dynamics::External;
-use crate::model::wind::{Gust, WindField, WIND_DT};
+use crate::model::wind::{Gust, WindError, WindField, WIND_DT};
 use crate::model::{Input, PhysState, Vec3, VehicleParams};
-use crate::sensors::{SensorParams, SensorSpec, Sensors};
+use crate::sensors::{SensorError, SensorParams, SensorSpec, Sensors};
 use serde::{Deserialize, Serialize};
+
+/// An environment that cannot be built; the message names the value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvironmentError {
+    /// A start time that is negative or not finite, s.
+    #[error("environment start time {0} s: must be finite, >= 0")]
+    StartTime(f64),
+    /// The disturbances (wind, gusts, turbulence, kicks).
+    #[error(transparent)]
+    Disturbance(#[from] DisturbanceError),
+    /// The sensor rates and noise.
+    #[error(transparent)]
+    Sensors(#[from] SensorError),
+}
+
+impl From<WindError> for EnvironmentError {
+    fn from(e: WindError) -> Self {
+        EnvironmentError::Disturbance(e.into())
+    }
+}
 
 /// Ticks and kick boundaries within this much (s) of a control instant are
 /// taken at the instant: a floating-point sum of periods lands a few ulps off
@@ -105,7 +125,7 @@ impl Environment {
         spec: &EnvironmentSpec,
         vehicle: &VehicleParams,
         x0: &PhysState,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, EnvironmentError> {
         Self::starting_at(spec, vehicle, x0, 0.0)
     }
 
@@ -124,11 +144,9 @@ impl Environment {
         vehicle: &VehicleParams,
         x: &PhysState,
         t0: f64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, EnvironmentError> {
         if !(t0.is_finite() && t0 >= 0.0) {
-            return Err(format!(
-                "environment start time {t0} s: must be finite, >= 0"
-            ));
+            return Err(EnvironmentError::StartTime(t0));
         }
         spec.disturbance.validate()?;
         let first_tick = Self::first_tick_from(t0);
@@ -184,7 +202,7 @@ impl Environment {
     /// and the estimator go on from where they stand, so setting a gust
     /// does not redraw the turbulence. Refused, changing nothing, if the
     /// gusts are invalid.
-    pub fn set_gusts(&mut self, gusts: Vec<Gust>) -> Result<(), String> {
+    pub fn set_gusts(&mut self, gusts: Vec<Gust>) -> Result<(), EnvironmentError> {
         let mut spec = self.spec.clone();
         spec.disturbance.wind.gusts = gusts;
         spec.disturbance.validate()?;

@@ -11,7 +11,7 @@ use coreg::model::wind::{Gust, TurbulenceLevel, TurbulenceSpec, WindSpec, WIND_D
 use coreg::model::{Params, PhysState, Vec3};
 use coreg::sensors::{NoiseKind, SensorSpec};
 use coreg::sim::engine::{EngineConfig, Simulation};
-use coreg::sim::environment::{Environment, EnvironmentSpec};
+use coreg::sim::environment::{Environment, EnvironmentError, EnvironmentSpec};
 
 struct Hover;
 
@@ -248,7 +248,11 @@ fn an_environment_cannot_start_at_a_bad_time() {
         let err = Environment::starting_at(&spec, &p.vehicle, &PhysState::zeros(), t0)
             .err()
             .unwrap();
-        assert!(err.contains("start time"), "{err}");
+        assert!(
+            matches!(err, EnvironmentError::StartTime(t) if t.to_bits() == t0.to_bits()),
+            "{err}"
+        );
+        assert!(err.to_string().contains("start time"), "{err}");
     }
 }
 

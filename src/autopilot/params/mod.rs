@@ -11,9 +11,64 @@ mod rows_manual;
 pub mod table;
 
 pub use actions::{FenceAction, LinkLossAction, MissionExecution, OffboardLossAction};
-pub use table::{Binding, ParamDef, ParamType, PARAMS};
+pub use table::{Binding, ParamDef, ParamType, ParamValueError, PARAMS};
 
 use serde::Serialize;
+
+/// A set of autopilot parameters that cannot be flown; the message names
+/// the parameter and the bad value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AutopilotParamsError {
+    /// A speed, distance, time or limit that must be finite and positive.
+    #[error("{name} = {value}: must be finite and positive")]
+    NotPositive {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A value that must be finite.
+    #[error("{name} = {value}: must be finite")]
+    NotFinite {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A stick exponential outside [0, 1].
+    #[error("{name} = {value}: must lie in [0, 1]")]
+    NotFraction {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// `MPC_HOLD_DZ` outside [0, 1): the deadzone divides by `1 - dz`.
+    #[error("MPC_HOLD_DZ = {0}: must lie in [0, 1)")]
+    HoldDeadzone(f64),
+    /// `COM_OBL_RC_ACT` that names no PX4 offboard-loss action.
+    #[error("COM_OBL_RC_ACT = {0}: not a PX4 offboard-loss action (0..=7)")]
+    OffboardLossAction(i32),
+    /// `CPS_RATE_MAX` below `CPS_RATE_MIN`.
+    #[error("CPS_RATE_MAX = {max} is below CPS_RATE_MIN = {min}")]
+    RateLimits {
+        /// `CPS_RATE_MIN`, Hz.
+        min: f64,
+        /// `CPS_RATE_MAX`, Hz.
+        max: f64,
+    },
+    /// `CPS_RATE_REF` outside the rate limits (thesis 4.1.1 clamps the rate
+    /// to them, so the reference must lie between).
+    #[error("CPS_RATE_REF = {reference} Hz is outside [{min}, {max}] Hz")]
+    RateReference {
+        /// `CPS_RATE_REF`, Hz.
+        reference: f64,
+        /// `CPS_RATE_MIN`, Hz.
+        min: f64,
+        /// `CPS_RATE_MAX`, Hz.
+        max: f64,
+    },
+}
 
 /// Tunables of the autopilot state machine (SI units; heights relative to
 /// home). Each field is bound to one row of [`PARAMS`], which holds its
@@ -153,7 +208,7 @@ impl AutopilotParams {
     }
 
     /// Check every value; the error names the parameter and the bad value.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), AutopilotParamsError> {
         let positive = [
             ("MIS_TAKEOFF_ALT", self.mis_takeoff_alt),
             ("NAV_ACC_RAD", self.nav_acc_rad),
@@ -183,7 +238,7 @@ impl AutopilotParams {
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name} = {v}: must be finite and positive"));
+                return Err(AutopilotParamsError::NotPositive { name, value: v });
             }
         }
         let finite = [
@@ -197,7 +252,7 @@ impl AutopilotParams {
         ];
         for (name, v) in finite {
             if !v.is_finite() {
-                return Err(format!("{name} = {v}: must be finite"));
+                return Err(AutopilotParamsError::NotFinite { name, value: v });
             }
         }
         let fractions = [
@@ -207,33 +262,30 @@ impl AutopilotParams {
         ];
         for (name, v) in fractions {
             if !(0.0..=1.0).contains(&v) {
-                return Err(format!("{name} = {v}: must lie in [0, 1]"));
+                return Err(AutopilotParamsError::NotFraction { name, value: v });
             }
         }
         // The deadzone divides by `1 - dz` (`expo_deadzone`).
         if !(0.0..1.0).contains(&self.mpc_hold_dz) {
-            return Err(format!(
-                "MPC_HOLD_DZ = {}: must lie in [0, 1)",
-                self.mpc_hold_dz
-            ));
+            return Err(AutopilotParamsError::HoldDeadzone(self.mpc_hold_dz));
         }
         if OffboardLossAction::from_px4(self.com_obl_rc_act).is_none() {
-            return Err(format!(
-                "COM_OBL_RC_ACT = {}: not a PX4 offboard-loss action (0..=7)",
-                self.com_obl_rc_act
+            return Err(AutopilotParamsError::OffboardLossAction(
+                self.com_obl_rc_act,
             ));
         }
         if self.cps_rate_max < self.cps_rate_min {
-            return Err(format!(
-                "CPS_RATE_MAX = {} is below CPS_RATE_MIN = {}",
-                self.cps_rate_max, self.cps_rate_min
-            ));
+            return Err(AutopilotParamsError::RateLimits {
+                min: self.cps_rate_min,
+                max: self.cps_rate_max,
+            });
         }
         if !(self.cps_rate_min..=self.cps_rate_max).contains(&self.cps_rate_ref) {
-            return Err(format!(
-                "CPS_RATE_REF = {} Hz is outside [{}, {}] Hz",
-                self.cps_rate_ref, self.cps_rate_min, self.cps_rate_max
-            ));
+            return Err(AutopilotParamsError::RateReference {
+                reference: self.cps_rate_ref,
+                min: self.cps_rate_min,
+                max: self.cps_rate_max,
+            });
         }
         Ok(())
     }
@@ -250,12 +302,22 @@ mod tests {
             mpc_xy_cruise: f64::NAN,
             ..Default::default()
         };
-        assert!(p.validate().unwrap_err().contains("MPC_XY_CRUISE"));
+        let err = p.validate().unwrap_err();
+        assert!(
+            matches!(err, AutopilotParamsError::NotPositive { name: "MPC_XY_CRUISE", value } if value.is_nan()),
+            "{err}"
+        );
+        assert!(err.to_string().starts_with("MPC_XY_CRUISE = NaN"), "{err}");
         let p = AutopilotParams {
             cps_rate_ref: 5000.0,
             ..Default::default()
         };
-        assert!(p.validate().unwrap_err().contains("CPS_RATE_REF"));
+        let err = p.validate().unwrap_err();
+        assert!(
+            matches!(err, AutopilotParamsError::RateReference { reference, .. } if reference == 5000.0),
+            "{err}"
+        );
+        assert!(err.to_string().contains("CPS_RATE_REF = 5000 Hz"), "{err}");
     }
 
     #[test]

@@ -90,33 +90,84 @@ impl ParamDef {
     /// Why `v` is not acceptable for this parameter, if it is not: not
     /// finite, outside `[min, max]`, a fraction for an INT32, or not one of
     /// the enumerated values.
-    pub fn check(&self, v: f64) -> Result<(), String> {
+    pub fn check(&self, v: f64) -> Result<(), ParamValueError> {
+        let name = self.name;
         if !v.is_finite() {
-            return Err(format!("{}: {v} is not a finite number", self.name));
+            return Err(ParamValueError::NotFinite { name, value: v });
         }
         if v < self.min || v > self.max {
-            return Err(format!(
-                "{}: {v} is outside [{}, {}]",
-                self.name, self.min, self.max
-            ));
+            return Err(ParamValueError::OutOfRange {
+                name,
+                value: v,
+                min: self.min,
+                max: self.max,
+            });
         }
         if self.ty == ParamType::Int32 && v.fract() != 0.0 {
-            return Err(format!("{}: {v} is not a whole number", self.name));
+            return Err(ParamValueError::NotWhole { name, value: v });
         }
         if !self.values.is_empty() && !self.values.iter().any(|&(n, _)| f64::from(n) == v) {
-            let known: Vec<String> = self
-                .values
-                .iter()
-                .map(|(n, what)| format!("{n} {what}"))
-                .collect();
-            return Err(format!(
-                "{}: {v} is not one of {}",
-                self.name,
-                known.join(", ")
-            ));
+            return Err(ParamValueError::NotEnumerated {
+                name,
+                value: v,
+                values: self.values,
+            });
         }
         Ok(())
     }
+}
+
+/// A value one parameter's row refuses ([`ParamDef::check`]); the message
+/// names the parameter, the value and what was expected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamValueError {
+    /// NaN or infinite.
+    #[error("{name}: {value} is not a finite number")]
+    NotFinite {
+        /// The parameter.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// Outside the row's `[min, max]`.
+    #[error("{name}: {value} is outside [{min}, {max}]")]
+    OutOfRange {
+        /// The parameter.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The row's minimum.
+        min: f64,
+        /// The row's maximum.
+        max: f64,
+    },
+    /// A fraction for an INT32 row.
+    #[error("{name}: {value} is not a whole number")]
+    NotWhole {
+        /// The parameter.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// Not one of an enumeration's values.
+    #[error("{name}: {value} is not one of {}", enumeration(values))]
+    NotEnumerated {
+        /// The parameter.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The accepted values and their meaning.
+        values: &'static [(i32, &'static str)],
+    },
+}
+
+/// "0 Hold, 1 Land, ..." for an error message.
+fn enumeration(values: &[(i32, &str)]) -> String {
+    let known: Vec<String> = values
+        .iter()
+        .map(|(n, what)| format!("{n} {what}"))
+        .collect();
+    known.join(", ")
 }
 
 /// `name` in the table, with its index.

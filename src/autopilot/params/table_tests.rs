@@ -102,10 +102,27 @@ fn rows_are_valid() {
 #[test]
 fn checks_name_the_reason() {
     let (_, d) = find("NAV_DLL_ACT").expect("NAV_DLL_ACT has a row");
-    assert!(d.check(4.0).unwrap_err().contains("not one of"));
-    assert!(d.check(1.5).unwrap_err().contains("whole"));
-    assert!(d.check(7.0).unwrap_err().contains("outside"));
-    assert!(d.check(f64::NAN).unwrap_err().contains("finite"));
+    let not_one_of = d.check(4.0).unwrap_err();
+    assert!(
+        matches!(not_one_of, ParamValueError::NotEnumerated { name: "NAV_DLL_ACT", value, .. } if value == 4.0),
+        "{not_one_of}"
+    );
+    assert!(
+        not_one_of
+            .to_string()
+            .starts_with("NAV_DLL_ACT: 4 is not one of 0 "),
+        "{not_one_of}"
+    );
+    assert!(matches!(
+        d.check(1.5),
+        Err(ParamValueError::NotWhole { value, .. }) if value == 1.5
+    ));
+    assert!(matches!(
+        d.check(7.0),
+        Err(ParamValueError::OutOfRange { value, min, max, .. }) if value == 7.0 && min == d.min && max == d.max
+    ));
+    let nan = d.check(f64::NAN).unwrap_err();
+    assert_eq!(nan.to_string(), "NAV_DLL_ACT: NaN is not a finite number");
     assert_eq!(d.check(6.0), Ok(()));
 }
 

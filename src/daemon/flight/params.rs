@@ -4,7 +4,7 @@
 use crate::autopilot::params::table::MAV_SYS_ID;
 use crate::autopilot::params::{Binding, PARAMS};
 use crate::autopilot::{AutopilotParams, Command};
-use crate::control::cyber::CyberController;
+use crate::control::cyber::{CyberController, GainError};
 use crate::control::physical::FixedRateDlqr;
 use crate::mavlink::dialect::*;
 use crate::mavlink::params_protocol::{ParamChange, ParamTable, ParamValue};
@@ -75,7 +75,7 @@ pub(super) fn sync_cyber_gains(
     table: &ParamTable,
     file: &CyberParams,
     cyber: &mut CyberController,
-) -> Result<Vec<String>, String> {
+) -> Result<Vec<String>, GainError> {
     let mut gains = file.clone();
     gains.k_c = cyber.k_c;
     gains.k_cp = cyber.k_cp;
@@ -191,7 +191,7 @@ impl Vehicle {
                 self.text(MavSeverity::MAV_SEVERITY_INFO, &text);
             }
             Ok(_) => {}
-            Err(e) => self.text(MavSeverity::MAV_SEVERITY_WARNING, &e),
+            Err(e) => self.text(MavSeverity::MAV_SEVERITY_WARNING, &e.to_string()),
         }
     }
 

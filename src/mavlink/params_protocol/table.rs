@@ -6,7 +6,9 @@ use std::collections::BTreeSet;
 
 use super::hash::{param_hash, HASH_CHECK};
 use super::value::{wire_type, ParamValue};
-use crate::autopilot::params::{AutopilotParams, Binding, ParamDef, ParamType, PARAMS};
+use crate::autopilot::params::{
+    AutopilotParams, AutopilotParamsError, Binding, ParamDef, ParamType, ParamValueError, PARAMS,
+};
 use crate::mavlink::dialect::{MavMessage, MavParamType, PARAM_VALUE_DATA};
 use crate::mavlink::{encode_char_array, MavId};
 
@@ -61,8 +63,8 @@ pub enum ParamSetError {
         given: ParamType,
     },
     /// The row's own check (range, integer, enum value) refused it.
-    #[error("{0}")]
-    Row(String),
+    #[error(transparent)]
+    Row(#[from] ParamValueError),
     /// The value cannot be represented in the row's type.
     #[error("{name}: {value} does not fit {ty:?}")]
     DoesNotFit {
@@ -86,9 +88,9 @@ pub enum ParamSetError {
 }
 
 /// The bound autopilot parameters do not validate (the autopilot's reason).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct CrossCheckError(pub String);
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(transparent)]
+pub struct CrossCheckError(#[from] pub AutopilotParamsError);
 
 /// A parameter value that changed (for the autopilot).
 #[derive(Clone, Debug, PartialEq)]
@@ -152,7 +154,7 @@ impl ParamTable {
         t.cross_check(&t.values)
             .map_err(|e| ParamTableError::BadRange {
                 name: "defaults".to_string(),
-                reason: e.0,
+                reason: e.to_string(),
             })?;
         Ok(t)
     }
