@@ -8,6 +8,7 @@
 #![allow(deprecated)]
 
 use super::common::gcs::{Gcs, Geo, HOLD, RTL};
+use super::common::mission::{download, upload, waypoint};
 use coreg::mavlink::dialect::*;
 use std::time::{Duration, Instant};
 
@@ -235,89 +236,15 @@ fn flight_termination_drops_the_vehicle_and_keeps_it_down() {
 }
 
 fn mission_item(seq: u16, at: Geo, boot: Geo) -> MISSION_ITEM_INT_DATA {
-    MISSION_ITEM_INT_DATA {
-        param1: 0.0,
-        param2: 0.5,
-        param3: 0.0,
-        param4: N,
-        x: (at.lat * 1e7).round() as i32,
-        y: (at.lon * 1e7).round() as i32,
-        z: (at.alt - boot.alt) as f32,
-        seq,
-        command: MavCmd::MAV_CMD_NAV_WAYPOINT,
-        target_system: 1,
-        target_component: 1,
-        frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-        current: (seq == 0) as u8,
-        autocontinue: 1,
-        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-    }
-}
-
-fn upload(g: &mut Gcs, items: &[MISSION_ITEM_INT_DATA]) {
-    g.send(&MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-        count: items.len() as u16,
-        target_system: 1,
-        target_component: 1,
-        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-        opaque_id: 0,
-    }));
-    let mut acked = None;
-    let end = Instant::now() + Duration::from_secs(5);
-    while acked.is_none() && Instant::now() < end {
-        for m in g.recv() {
-            match m {
-                MavMessage::MISSION_REQUEST(r) => {
-                    g.send(&MavMessage::MISSION_ITEM_INT(items[r.seq as usize].clone()))
-                }
-                MavMessage::MISSION_REQUEST_INT(r) => {
-                    g.send(&MavMessage::MISSION_ITEM_INT(items[r.seq as usize].clone()))
-                }
-                MavMessage::MISSION_ACK(a) => acked = Some(a.mavtype),
-                _ => {}
-            }
-        }
-    }
-    assert_eq!(acked, Some(MavMissionResult::MAV_MISSION_ACCEPTED));
+    waypoint(seq, at.lat, at.lon, (at.alt - boot.alt) as f32)
 }
 
 /// The stored mission: (x, y, z, command, frame) of each item.
-fn download(g: &mut Gcs) -> Vec<(i32, i32, f32, MavCmd, MavFrame)> {
-    g.send(&MavMessage::MISSION_REQUEST_LIST(
-        MISSION_REQUEST_LIST_DATA {
-            target_system: 1,
-            target_component: 1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-        },
-    ));
-    let count = match g.wait(3.0, |m| matches!(m, MavMessage::MISSION_COUNT(_))) {
-        Some(MavMessage::MISSION_COUNT(c)) => c.count,
-        _ => panic!("no MISSION_COUNT"),
-    };
-    let mut out = Vec::new();
-    for s in 0..count {
-        g.send(&MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
-            seq: s,
-            target_system: 1,
-            target_component: 1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-        }));
-        match g.wait(
-            3.0,
-            |m| matches!(m, MavMessage::MISSION_ITEM_INT(i) if i.seq == s),
-        ) {
-            Some(MavMessage::MISSION_ITEM_INT(i)) => out.push((i.x, i.y, i.z, i.command, i.frame)),
-            _ => panic!("no item {s}"),
-        }
-    }
-    g.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-        target_system: 1,
-        target_component: 1,
-        mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
-        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-        opaque_id: 0,
-    }));
-    out
+fn stored(g: &mut Gcs) -> Vec<(i32, i32, f32, MavCmd, MavFrame)> {
+    download(g)
+        .into_iter()
+        .map(|i| (i.x, i.y, i.z, i.command, i.frame))
+        .collect()
 }
 
 fn cruise(g: &mut Gcs) -> f32 {
@@ -345,7 +272,15 @@ fn reboot_restarts_on_the_ground_at_home_keeping_mission_and_parameters() {
         mission_item(0, boot.offset(2.0, 0.0, 3.0), boot),
         mission_item(1, boot.offset(2.0, 2.0, 3.0), boot),
     ];
-    upload(&mut g, &items);
+    let messages: Vec<MavMessage> = items
+        .iter()
+        .cloned()
+        .map(MavMessage::MISSION_ITEM_INT)
+        .collect();
+    assert_eq!(
+        upload(&mut g, &messages, 5.0),
+        Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+    );
     let id = coreg::mavlink::encode_char_array("MPC_XY_CRUISE");
     g.send(&MavMessage::PARAM_SET(PARAM_SET_DATA {
         param_value: 3.25,
@@ -410,7 +345,7 @@ fn reboot_restarts_on_the_ground_at_home_keeping_mission_and_parameters() {
         "home {home:?} is not the boot home {boot:?}"
     );
     // Kept: the mission and the parameter.
-    let stored = download(&mut g);
+    let stored = stored(&mut g);
     let sent: Vec<_> = items
         .iter()
         .map(|i| (i.x, i.y, i.z, i.command, i.frame))

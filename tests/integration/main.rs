@@ -14,6 +14,8 @@ mod control_fixtures;
 mod coregulation;
 mod coregulation_claims;
 mod daemon_commands;
+mod daemon_hostile;
+mod daemon_missions;
 mod daemon_scenarios;
 mod disturbances;
 mod engine;

@@ -27,6 +27,8 @@ pub struct Gcs {
     sock: UdpSocket,
     vehicle: std::net::SocketAddr,
     seq: u8,
+    /// The MAVLink version this station sends (V2 unless a test asks for V1).
+    pub version: MavlinkVersion,
     /// The daemon this station started, if it did (stopped when dropped).
     _daemon: Option<Daemon>,
 }
@@ -81,8 +83,16 @@ impl Gcs {
             sock,
             vehicle,
             seq: 0,
+            version: MavlinkVersion::V2,
             _daemon: None,
         }
+    }
+
+    /// This station, keeping `daemon` running until it is dropped (a test
+    /// that spawned the daemon itself).
+    pub fn owning(mut self, daemon: Daemon) -> Gcs {
+        self._daemon = Some(daemon);
+        self
     }
 
     /// Everything waiting on the socket now, without waiting for more.
@@ -108,7 +118,7 @@ impl Gcs {
             sequence: self.seq,
         };
         self.seq = self.seq.wrapping_add(1);
-        mavlink::write_versioned_msg(&mut buf, MavlinkVersion::V2, h, msg).expect("encodes");
+        mavlink::write_versioned_msg(&mut buf, self.version, h, msg).expect("encodes");
         self.sock.send_to(&buf, self.vehicle).expect("sends");
     }
 
@@ -208,6 +218,20 @@ impl Gcs {
         );
     }
 
+    /// Arm (MAV_CMD_COMPONENT_ARM_DISARM 1, the rest NaN as MAVSDK sends it).
+    pub fn arm(&mut self) {
+        let n = f32::NAN;
+        self.accept(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, n, n, n, n, n, n],
+        );
+    }
+
+    /// Send raw bytes to the vehicle (hostile or hand-built frames).
+    pub fn send_raw(&mut self, bytes: &[u8]) {
+        self.sock.send_to(bytes, self.vehicle).expect("sends");
+    }
+
     /// A STATUSTEXT containing `part` within `secs` wall seconds.
     pub fn says(&mut self, secs: f64, part: &str) -> bool {
         self.wait(secs, |m| match m {
@@ -246,12 +270,8 @@ impl Gcs {
     /// Arm, take off (NAV_TAKEOFF with NaN parameters, as MAVSDK) and wait
     /// until the vehicle holds in the air; the altitude it climbed, m.
     pub fn take_off(&mut self) -> f64 {
-        let n = f32::NAN;
-        self.accept(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, n, n, n, n, n, n],
-        );
-        self.accept(MavCmd::MAV_CMD_NAV_TAKEOFF, [n; 7]);
+        self.arm();
+        self.accept(MavCmd::MAV_CMD_NAV_TAKEOFF, [f32::NAN; 7]);
         let mut holding = false;
         let mut up = 0.0;
         let end = Instant::now() + Duration::from_secs(20);

@@ -1,6 +1,7 @@
 //! Shared set-up of the integration tests.
 
 pub mod gcs;
+pub mod mission;
 
 use coreg::experiments::runner::Context;
 use coreg::model::Params;
