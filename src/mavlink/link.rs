@@ -18,6 +18,7 @@
 //! [`super::codec`]) and hands the bytes to the transport's [`FrameSink`]
 //! ([`super::udp`], [`super::tcp`]).
 use super::dialect::MavMessage;
+use super::ftp::FtpServer;
 use super::MavId;
 use ::mavlink::SigningData;
 use std::future::Future;
@@ -272,12 +273,16 @@ impl Link {
         } = setup;
         let counters = Arc::new(LinkCounters::default());
         let (tx, rx) = LinkTx::with_counters(OUTBOUND_CAPACITY, counters.clone());
+        let files = super::metadata::metadata().files.clone();
         let reader = runtime.spawn(reader(LinkReader {
             index,
             counters: counters.clone(),
             inbound,
             stop: stop.clone(),
             signing: signing.clone(),
+            sysid,
+            ftp: Arc::new(Mutex::new(FtpServer::new(files))),
+            tx: tx.clone(),
         }));
         let writer = runtime.spawn(writer_task(
             sink,
@@ -337,6 +342,13 @@ pub(crate) struct LinkReader {
     inbound: SyncSender<Inbound>,
     stop: Arc<AtomicBool>,
     signing: Option<Arc<SigningData>>,
+    /// The vehicle's system id (FTP requests addressed to it are answered).
+    sysid: u8,
+    /// The link's MAVLink FTP server, shared by the link's connections (PX4
+    /// runs one per MAVLink instance).
+    ftp: Arc<Mutex<FtpServer>>,
+    /// The link's writer, where FTP replies go.
+    tx: LinkTx,
 }
 
 impl LinkReader {
@@ -352,10 +364,32 @@ impl LinkReader {
         decode_datagram_signed(self.index, bytes, &self.counters, self.signing.as_deref())
     }
 
-    /// Hand decoded messages to the flight thread ([`deliver`]); false once
-    /// it is gone.
+    /// Answer MAVLink FTP requests here, on the network runtime, and hand
+    /// the other decoded messages to the flight thread ([`deliver`]); false
+    /// once it is gone.
     pub(crate) fn deliver(&self, msgs: Vec<Inbound>) -> bool {
+        let msgs = msgs.into_iter().filter(|m| !self.answer_ftp(m)).collect();
         deliver(&self.inbound, msgs, &self.counters)
+    }
+
+    /// Send the FTP server's replies to `m` if it is a FILE_TRANSFER_PROTOCOL
+    /// message (true: it is consumed). A reply that does not fit the
+    /// writer is dropped and counted, as the flight thread's are; the
+    /// client resends and gets it again.
+    fn answer_ftp(&self, m: &Inbound) -> bool {
+        let Inbound::Msg {
+            from,
+            msg: MavMessage::FILE_TRANSFER_PROTOCOL(d),
+            ..
+        } = m
+        else {
+            return false;
+        };
+        let replies = super::ftp::reply(&mut lock(&self.ftp), d, *from, self.sysid);
+        for r in replies {
+            let _ = self.tx.send(Outbound::Msg(r));
+        }
+        true
     }
 }
 

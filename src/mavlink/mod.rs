@@ -15,6 +15,7 @@ pub mod commands;
 pub mod frames;
 pub mod ftp;
 pub mod link;
+pub mod metadata;
 pub mod mission_protocol;
 pub mod params_protocol;
 pub mod services;

@@ -1,7 +1,8 @@
 //! Small request/response services of the MAVLink face that PX4 answers
 //! outside the command and mission protocols: GET_MESSAGE_INTERVAL
 //! (answered with MESSAGE_INTERVAL) and TIMESYNC. Pure: the caller passes
-//! the schedule and the clock.
+//! the schedule and the clock. (MAVLink FTP is answered by each link's
+//! reader, [`super::ftp`], before messages reach the flight thread.)
 
 use super::dialect::*;
 use super::streams::Schedule;
@@ -55,12 +56,11 @@ pub fn get_message_interval(p1: f32, schedule: &Schedule) -> (MavResult, Option<
     )
 }
 
-/// The reply of the message services (TIMESYNC, MAVLink FTP) to `msg`, if
-/// it is one of theirs and wants a reply.
+/// The reply of the message services (TIMESYNC) to `msg`, if it is one of
+/// theirs and wants a reply.
 pub fn reply(msg: &MavMessage, from: MavId, sysid: u8, now_ns: i64) -> Option<MavMessage> {
     match msg {
         MavMessage::TIMESYNC(d) => timesync_reply(d, from, sysid, now_ns),
-        MavMessage::FILE_TRANSFER_PROTOCOL(d) => super::ftp::reply(d, from, sysid),
         _ => None,
     }
 }

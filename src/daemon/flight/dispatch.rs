@@ -109,7 +109,8 @@ impl Vehicle {
         if !out.send.is_empty() || !out.events.is_empty() {
             self.handle_mission_output(link, out);
         }
-        // TIMESYNC and MAVLink FTP answer at once (services::reply).
+        // TIMESYNC answers at once (services::reply); MAVLink FTP is
+        // answered by the link reader (mavlink::ftp).
         let now_ns = (self.wall() * 1e9) as i64;
         if let Some(m) = crate::mavlink::services::reply(&msg, from, self.sysid, now_ns) {
             self.send_link(link, m);

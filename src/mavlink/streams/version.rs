@@ -25,8 +25,9 @@ pub fn px4_version_word() -> u32 {
 /// AUTOPILOT_VERSION with the capabilities implemented: MISSION_FLOAT,
 /// PARAM_FLOAT, PARAM_ENCODE_BYTEWISE (INT32 parameters travel as the
 /// int's bytes, as PX4 sends them), MISSION_INT, COMMAND_INT,
-/// SET_POSITION_TARGET_LOCAL_NED, MAVLINK2 and the fence and rally mission
-/// types (no MAVLink FTP service: it is refused, so it is not claimed). `flight_custom_version` names
+/// SET_POSITION_TARGET_LOCAL_NED, MAVLINK2, the fence and rally mission
+/// types and FTP (read-only: listings, reads and the component metadata
+/// files, [`crate::mavlink::ftp`]). `flight_custom_version` names
 /// coreg (PX4 puts its git hash there); `uid` and `uid2` are derived from
 /// the system id.
 #[allow(deprecated)]
@@ -39,7 +40,8 @@ pub fn autopilot_version(sysid: u8) -> MavMessage {
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
-        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY;
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_FTP;
     let uid = 0xC0_4E_60_00 + sysid as u64;
     let mut uid2 = [0u8; 18];
     uid2[..8].copy_from_slice(&uid.to_be_bytes());
