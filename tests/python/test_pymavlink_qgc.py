@@ -2,8 +2,8 @@
 the AUTOPILOT_VERSION it checks (PX4 >= 1.4.1), its take-off order (NAV_TAKEOFF
 while disarmed, arm after ACCEPTED), its mode changes with SET_MODE (msg 11),
 and the stream services it relies on: MESSAGE_INTERVAL, TIMESYNC,
-SYSTEM_TIME, MAVLink FTP (refused at once so parameters load the classic
-way), and the standard modes protocol its mode menu is built from."""
+SYSTEM_TIME, MAVLink FTP (PX4's parameter file refused at once so
+parameters load the classic way), and the standard modes protocol its mode menu is built from."""
 
 import time
 
@@ -30,9 +30,8 @@ def test_autopilot_version_as_qgc_reads_it(serve):
                 "MISSION_FENCE", "MISSION_RALLY"):
         flag = getattr(ml, f"MAV_PROTOCOL_CAPABILITY_{bit}")
         assert caps & flag, f"capability {bit} missing"
-    # MAVLink FTP only refuses (no files are kept): not claimed, so QGC
-    # does not try it first.
-    assert not caps & ml.MAV_PROTOCOL_CAPABILITY_FTP
+    # MAVLink FTP serves the component metadata (read-only): claimed.
+    assert caps & ml.MAV_PROTOCOL_CAPABILITY_FTP
     assert v.vendor_id and v.product_id and v.uid
     assert bytes(v.flight_custom_version).startswith(b"coreg")
 

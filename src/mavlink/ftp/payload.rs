@@ -74,10 +74,6 @@ pub mod err {
     pub const FILE_NOT_FOUND: u8 = 10;
 }
 
-/// `EROFS`, the errno PX4 reports (after [`err::FAIL_ERRNO`]) when a write
-/// hits its read-only file system.
-pub const ERRNO_READ_ONLY_FS: u8 = 30;
-
 /// One payload, decoded. Every byte pattern decodes (a `size` beyond
 /// [`MAX_DATA`] is kept as sent, for the server to refuse).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

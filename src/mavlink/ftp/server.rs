@@ -14,7 +14,9 @@
 //!   (at the end of the file too); NAK EOF at or past the end.
 //! - CalcFileCRC32: ACK with the [`super::crc32`] of the file.
 //! - TerminateSession, ResetSessions as PX4; every writing opcode NAKs
-//!   FailErrno with EROFS, as PX4 answers on its read-only ROMFS.
+//!   FileProtected, as PX4 answers a write to a path it does not let
+//!   clients change (its `_validatePath`; on its read-only ROMFS the older
+//!   server gave FailErrno EROFS), which MAVSDK reports as FILE_PROTECTED.
 //! - A request identical to the previous one from the same sender (the
 //!   client resent it because the reply was lost) gets the same replies
 //!   again, as PX4 keeps its last reply.
@@ -26,7 +28,7 @@
 //! the old; PX4 would wait for its 10 s idle close).
 
 use super::files::{Entry, FileTree};
-use super::payload::{err, op, Payload, ERRNO_READ_ONLY_FS, MAX_DATA};
+use super::payload::{err, op, Payload, MAX_DATA};
 use crate::mavlink::MavId;
 use std::sync::Arc;
 
@@ -174,11 +176,7 @@ impl FtpServer {
             | op::REMOVE_DIRECTORY
             | op::OPEN_FILE_WO
             | op::TRUNCATE_FILE
-            | op::RENAME => {
-                let mut p = nak(req, err::FAIL_ERRNO);
-                p.set_data(&[err::FAIL_ERRNO, ERRNO_READ_ONLY_FS]);
-                p
-            }
+            | op::RENAME => nak(req, err::FILE_PROTECTED),
             _ => nak(req, err::UNKNOWN_COMMAND),
         };
         vec![one]

@@ -243,7 +243,7 @@ fn a_retransmitted_request_gets_the_same_answer() {
 }
 
 #[test]
-fn writes_are_refused_as_on_a_read_only_file_system() {
+fn writes_are_refused_as_protected() {
     let mut s = server(FileTree::new().with_file("a", pattern(5)));
     for opcode in [
         op::CREATE_FILE,
@@ -256,10 +256,10 @@ fn writes_are_refused_as_on_a_read_only_file_system() {
         op::RENAME,
     ] {
         let r = one(s.handle(&request(u16::from(opcode), opcode, 0, b"a"), GCS));
-        // FailErrno, errno 30 (EROFS).
+        // MAV_FTP_ERR_FILEPROTECTED.
         assert_eq!(
             (r.opcode, r.req_opcode, r.used()),
-            (op::NAK, opcode, &[2u8, 30][..])
+            (op::NAK, opcode, &[9u8][..])
         );
     }
     let r = one(s.handle(&request(40, 77, 0, &[]), GCS));
