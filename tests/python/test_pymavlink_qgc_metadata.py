@@ -9,11 +9,12 @@ with the expected sequence number (a new burst after each
 implementation of MAVLink's CRC32 independent of the vehicle's (zlib)."""
 
 import json
+import os
 import struct
 import time
 import zlib
 
-from conftest import Ground
+from conftest import Ground, free_port
 
 OPEN_FILE_RO, BURST_READ_FILE, RESET_SESSIONS, LIST_DIRECTORY = 4, 15, 2, 3
 ACK, NAK = 128, 129
@@ -29,8 +30,8 @@ class QgcFtp:
     sequence number + 1 (`_sendRequestExpectAck`), and replies are matched
     against `_expectedIncomingSeqNumber`."""
 
-    def __init__(self, g: Ground):
-        self.g = g
+    def __init__(self, m):
+        self.m = m   # a pymavlink connection (UDP or TCP)
         self.expected = 0
 
     def send(self, opcode, session=0, offset=0, size=0, data=b"", resend=False):
@@ -41,10 +42,11 @@ class QgcFtp:
         p = bytearray(251)
         struct.pack_into("<HBBBBBxI", p, 0, seq, session, opcode, size or len(data), 0, 0, offset)
         p[12:12 + len(data)] = data
-        self.g.m.mav.file_transfer_protocol_send(0, self.g.m.target_system, 1, bytes(p))
+        self.m.mav.file_transfer_protocol_send(0, self.m.target_system, 1, bytes(p))
 
     def recv(self, timeout=2.0):
-        m = self.g.wait(["FILE_TRANSFER_PROTOCOL"], timeout=timeout)
+        m = self.m.recv_match(type="FILE_TRANSFER_PROTOCOL", blocking=True, timeout=timeout)
+        assert m is not None, "no FTP reply"
         p = bytes(m.payload)
         seq, session, opcode, size, req, burst_complete, offset = struct.unpack_from("<HBBBBBxI", p)
         assert m.target_system == 255, "addressed to the sender"
@@ -102,7 +104,7 @@ def test_qgc_downloads_the_parameter_metadata(serve):
     _, file_crc = struct.unpack_from("<II", payload)
     uri = payload[8:108].split(b"\0")[0].decode()
     assert uri.startswith("mftp://"), uri
-    ftp = QgcFtp(g)
+    ftp = QgcFtp(g.m)
     general_bytes = ftp.download(uri[len("mftp://"):])
     assert mavlink_crc32(general_bytes) == file_crc, "COMPONENT_METADATA's CRC is the file's"
     general = json.loads(general_bytes)
@@ -111,6 +113,7 @@ def test_qgc_downloads_the_parameter_metadata(serve):
     params_bytes = ftp.download(params_type["uri"][len("mftp://"):])
     assert mavlink_crc32(params_bytes) == params_type["fileCrc"]
     elapsed = time.time() - t0
+    print(f"COMPONENT_METADATA and both files: {elapsed:.3f} s")
     params = {p["name"]: p for p in json.loads(params_bytes)["parameters"]}
     for name, units in (("CPS_RATE_REF", "Hz"), ("CPS_REF_ACC", "m/s^2"), ("CPS_GUST_DUR", "s")):
         assert params[name]["units"] == units, params[name]
@@ -123,7 +126,7 @@ def test_qgc_downloads_the_parameter_metadata(serve):
 def test_qgc_retransmitted_request_and_listing(serve):
     d = serve(69, speed=4.0)
     g = Ground(d)
-    ftp = QgcFtp(g)
+    ftp = QgcFtp(g.m)
     # A listing of PX4's metadata directory, paged by entry index.
     entries, offset = [], 0
     while True:
@@ -148,3 +151,18 @@ def test_qgc_retransmitted_request_and_listing(serve):
     assert first["opcode"] == ACK and again == first, (first, again)
     size = struct.unpack("<I", first["data"][:4])[0]
     assert size == int(names["parameters.json"].split("\t")[1])
+
+
+def test_qgc_download_over_tcp(serve):
+    """The TCP listener's connections share the link's FTP server (PX4:
+    one per MAVLink instance): a download works there too."""
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    port = free_port()
+    serve(70, speed=4.0, extra=["--tcp", str(port)])
+    m = mavutil.mavlink_connection(f"tcp:127.0.0.1:{port}", source_system=255, retries=20)
+    assert m.wait_heartbeat(timeout=10) is not None
+    data = QgcFtp(m).download("/etc/extras/parameters.json")
+    assert "CPS_RATE_REF" in {p["name"] for p in json.loads(data)["parameters"]}
+    m.close()
