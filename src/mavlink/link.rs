@@ -373,9 +373,10 @@ impl LinkReader {
     }
 
     /// Send the FTP server's replies to `m` if it is a FILE_TRANSFER_PROTOCOL
-    /// message (true: it is consumed). A reply that does not fit the
-    /// writer is dropped and counted, as the flight thread's are; the
-    /// client resends and gets it again.
+    /// message (true: it is consumed). When the writer is full the reply
+    /// is dropped and counted, as the flight thread's are, and so is the
+    /// rest of a burst (PX4 paces bursts by the free send buffer the same
+    /// way); the client asks again for what it missed.
     fn answer_ftp(&self, m: &Inbound) -> bool {
         let Inbound::Msg {
             from,
@@ -387,7 +388,9 @@ impl LinkReader {
         };
         let replies = super::ftp::reply(&mut lock(&self.ftp), d, *from, self.sysid);
         for r in replies {
-            let _ = self.tx.send(Outbound::Msg(r));
+            if self.tx.send(Outbound::Msg(r)).is_err() {
+                break;
+            }
         }
         true
     }

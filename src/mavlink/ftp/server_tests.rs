@@ -180,6 +180,12 @@ fn sessions_belong_to_their_sender() {
         err::FILE_NOT_FOUND,
         "PX4's parameter file is not packed"
     );
+    // MAVProxy's `param fetch` asks for it with defaults.
+    let mavproxy = request(1, op::OPEN_FILE_RO, 0, b"@PARAM/param.pck?withdefaults=1\0");
+    assert_eq!(
+        nak_code(&one(s.handle(&mavproxy, GCS))),
+        err::FILE_NOT_FOUND
+    );
     open(&mut s, 2, "a");
     let other = MavId::new(245, 1);
     let r = one(s.handle(&request(3, op::READ_FILE, 0, &[]), other));
