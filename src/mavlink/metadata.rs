@@ -15,7 +15,9 @@
 //!   enumerated values, so QGC shows the `CPS_*` parameters' docs.
 //!
 //! COMPONENT_METADATA (397), answered on MAV_CMD_REQUEST_MESSAGE, names the
-//! general file and its CRC (PX4 `streams/COMPONENT_METADATA.hpp`). The
+//! general file and its CRC (PX4 `streams/COMPONENT_METADATA.hpp`); so does
+//! the deprecated COMPONENT_INFORMATION (395) that older ground stations
+//! ask for, which PX4 answers too (`streams/COMPONENT_INFORMATION.hpp`). The
 //! files are served uncompressed (the spec's `.xz` is optional: clients
 //! decompress by file extension).
 
@@ -28,6 +30,8 @@ use std::sync::{Arc, LazyLock};
 
 /// Message id of COMPONENT_METADATA.
 pub const MSG_ID_COMPONENT_METADATA: u32 = 397;
+/// Message id of COMPONENT_INFORMATION (deprecated for COMPONENT_METADATA).
+pub const MSG_ID_COMPONENT_INFORMATION: u32 = 395;
 /// Where the general metadata file is served (PX4's directory).
 pub const GENERAL_PATH: &str = "etc/extras/component_general.json";
 /// Where the parameter metadata file is served.
@@ -171,6 +175,28 @@ pub fn component_metadata(time_boot_ms: u32) -> MavMessage {
     })
 }
 
+/// COMPONENT_INFORMATION as PX4 answers REQUEST_MESSAGE 395: the same
+/// general file, no peripherals file.
+#[allow(deprecated)]
+pub fn component_information(time_boot_ms: u32) -> MavMessage {
+    MavMessage::COMPONENT_INFORMATION(COMPONENT_INFORMATION_DATA {
+        time_boot_ms,
+        general_metadata_file_crc: metadata().general_crc,
+        general_metadata_uri: super::encode_char_array(&mftp_uri(GENERAL_PATH)),
+        ..Default::default()
+    })
+}
+
+/// The reply to REQUEST_MESSAGE for message `id`, if it is one of this
+/// module's.
+pub fn requested(id: u32, time_boot_ms: u32) -> Option<MavMessage> {
+    match id {
+        MSG_ID_COMPONENT_METADATA => Some(component_metadata(time_boot_ms)),
+        MSG_ID_COMPONENT_INFORMATION => Some(component_information(time_boot_ms)),
+        _ => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -203,6 +229,20 @@ mod tests {
             }
             m => panic!("{m:?}"),
         }
+        #[allow(deprecated)]
+        match requested(MSG_ID_COMPONENT_INFORMATION, 5) {
+            Some(MavMessage::COMPONENT_INFORMATION(m)) => {
+                let uri = crate::mavlink::decode_char_array(&*m.general_metadata_uri);
+                assert_eq!(uri, "mftp://etc/extras/component_general.json");
+                assert_eq!(m.general_metadata_file_crc, metadata().general_crc);
+                assert_eq!(
+                    crate::mavlink::decode_char_array(&*m.peripherals_metadata_uri),
+                    ""
+                );
+            }
+            m => panic!("{m:?}"),
+        }
+        assert!(requested(396, 5).is_none());
     }
 
     #[test]

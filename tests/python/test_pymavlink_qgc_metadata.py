@@ -121,6 +121,14 @@ def test_qgc_downloads_the_parameter_metadata(serve):
     assert params["CPS_MODE"]["type"] == "Int32"
     assert [v["value"] for v in params["CPS_WIND_TURB"]["values"]] == [0, 1, 2, 3]
     assert elapsed < 3.0, f"metadata took {elapsed:.1f} s"
+    # QGC's fallback for autopilots without COMPONENT_METADATA: the
+    # deprecated COMPONENT_INFORMATION names the same file (time_boot_ms,
+    # general CRC, peripherals CRC, general URI char[100], ...).
+    assert g.command(ml.MAV_CMD_REQUEST_MESSAGE, 395) == ml.MAV_RESULT_ACCEPTED
+    frame = bytes(g.wait(["UNKNOWN_395"], timeout=5).data)
+    payload = frame[10:10 + frame[1]].ljust(212, b"\0")
+    _, info_crc, _ = struct.unpack_from("<III", payload)
+    assert (payload[12:112].split(b"\0")[0].decode(), info_crc) == (uri, file_crc)
 
 
 def test_qgc_retransmitted_request_and_listing(serve):

@@ -142,13 +142,11 @@ impl Vehicle {
         if id == 148 {
             return Some(vec![streams::autopilot_version(self.sysid)]);
         }
-        // COMPONENT_METADATA: the general metadata file's mftp:// URI and
-        // CRC (PX4 streams/COMPONENT_METADATA.hpp).
-        if id == crate::mavlink::metadata::MSG_ID_COMPONENT_METADATA {
-            let time_boot_ms = (self.wall() * 1e3) as u32;
-            return Some(vec![crate::mavlink::metadata::component_metadata(
-                time_boot_ms,
-            )]);
+        // COMPONENT_METADATA / COMPONENT_INFORMATION: the general metadata
+        // file's mftp:// URI and CRC (PX4 streams/COMPONENT_METADATA.hpp).
+        let time_boot_ms = (self.wall() * 1e3) as u32;
+        if let Some(m) = crate::mavlink::metadata::requested(id, time_boot_ms) {
+            return Some(vec![m]);
         }
         // AVAILABLE_MODES: param2 the 1-based index, 0 all (PX4
         // AVAILABLE_MODES.hpp); an index past the last is not answered.
