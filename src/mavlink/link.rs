@@ -386,7 +386,8 @@ impl LinkReader {
         else {
             return false;
         };
-        let replies = super::ftp::reply(&mut lock(&self.ftp), d, *from, self.sysid);
+        let now = std::time::Instant::now();
+        let replies = super::ftp::reply(&mut lock(&self.ftp), d, *from, self.sysid, now);
         for r in replies {
             if self.tx.send(Outbound::Msg(r)).is_err() {
                 break;

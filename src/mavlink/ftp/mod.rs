@@ -22,14 +22,16 @@ pub use server::FtpServer;
 use super::dialect::*;
 use super::MavId;
 
-/// The replies to a FILE_TRANSFER_PROTOCOL message from `from`, if it is
-/// addressed to this vehicle (`sysid`, or broadcast) and its autopilot
-/// component (1, or broadcast), each addressed back to the sender.
+/// The replies to a FILE_TRANSFER_PROTOCOL message from `from` received at
+/// `now`, if it is addressed to this vehicle (`sysid`, or broadcast) and
+/// its autopilot component (1, or broadcast), each addressed back to the
+/// sender.
 pub fn reply(
     server: &mut FtpServer,
     d: &FILE_TRANSFER_PROTOCOL_DATA,
     from: MavId,
     sysid: u8,
+    now: std::time::Instant,
 ) -> Vec<MavMessage> {
     let for_us = (d.target_system == 0 || d.target_system == sysid)
         && (d.target_component == 0 || d.target_component == MavId::VEHICLE.component);
@@ -37,7 +39,7 @@ pub fn reply(
         return Vec::new();
     }
     server
-        .handle(&Payload::parse(&d.payload), from)
+        .handle_at(&Payload::parse(&d.payload), from, now)
         .iter()
         .map(|p| {
             MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {

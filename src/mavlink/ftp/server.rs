@@ -25,12 +25,14 @@
 //! multi-session rewrite gave every client session 0, and MAVSDK always
 //! sends 0), at most [`MAX_SESSIONS`] senders at once. A sender that opens
 //! again while its session is open gets a fresh one (it has evidently lost
-//! the old; PX4 would wait for its 10 s idle close).
+//! the old), and a session without a request from its sender for
+//! [`SESSION_IDLE_CLOSE`] is closed, as PX4's `MavlinkFTP::send` does.
 
 use super::files::{Entry, FileTree};
 use super::payload::{err, op, Payload, MAX_DATA};
 use crate::mavlink::MavId;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// Most packets of one burst before `burst_complete`: 64 x 239 bytes is
 /// 15 KB, well inside a socket's receive buffer, so a burst to a local
@@ -44,9 +46,15 @@ pub const MAX_SESSIONS: usize = 4;
 /// The id of every session this server opens.
 pub const SESSION_ID: u8 = 0;
 
+/// A session whose sender has sent nothing for this long is closed (PX4:
+/// "Session was closed without activity" after 10 s).
+pub const SESSION_IDLE_CLOSE: Duration = Duration::from_secs(10);
+
 struct Session {
     owner: MavId,
     file: Arc<[u8]>,
+    /// The sender's last request ([`FtpServer::handle_at`]).
+    active: Option<Instant>,
 }
 
 struct LastReply {
@@ -123,6 +131,21 @@ impl FtpServer {
     /// Number of open sessions.
     pub fn open_sessions(&self) -> usize {
         self.sessions.len()
+    }
+
+    /// [`Self::handle`] at the instant `now`: sessions idle for
+    /// [`SESSION_IDLE_CLOSE`] are closed first, and the sender's session
+    /// counts as active now.
+    pub fn handle_at(&mut self, req: &Payload, from: MavId, now: Instant) -> Vec<Payload> {
+        self.sessions.retain(|s| {
+            s.active
+                .is_none_or(|t| now.saturating_duration_since(t) < SESSION_IDLE_CLOSE)
+        });
+        let replies = self.handle(req, from);
+        if let Some(s) = self.sessions.iter_mut().find(|s| s.owner == from) {
+            s.active = Some(now);
+        }
+        replies
     }
 
     /// The replies to `req` from `from`, in the order to send them. ACKs
@@ -205,7 +228,11 @@ impl FtpServer {
             return nak(req, err::NO_SESSIONS_AVAILABLE);
         }
         let size = u32::try_from(file.len()).unwrap_or(u32::MAX);
-        self.sessions.push(Session { owner: from, file });
+        self.sessions.push(Session {
+            owner: from,
+            file,
+            active: None,
+        });
         let mut p = ack_u32(req, size);
         p.session = SESSION_ID;
         p

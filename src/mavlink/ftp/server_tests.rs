@@ -2,12 +2,13 @@
 //! the spec's byte layout and the bytes the tests put in the tree.
 
 use super::payload::{err, op, Payload, MAX_DATA, PAYLOAD_LEN};
-use super::server::{FtpServer, BURST_PACKETS, MAX_SESSIONS};
+use super::server::{FtpServer, BURST_PACKETS, MAX_SESSIONS, SESSION_IDLE_CLOSE};
 use super::{reply, FileTree};
 use crate::mavlink::dialect::*;
 use crate::mavlink::MavId;
 use proptest::prelude::*;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 const GCS: MavId = MavId::new(255, 190);
 
@@ -225,6 +226,29 @@ fn sessions_belong_to_their_sender() {
 }
 
 #[test]
+fn idle_sessions_are_closed_after_ten_seconds() {
+    let mut s = server(FileTree::new().with_file("a", pattern(10)));
+    let t0 = Instant::now();
+    let other = MavId::new(245, 1);
+    let at = |secs: u64| t0 + Duration::from_secs(secs);
+    let r = one(s.handle_at(&request(1, op::OPEN_FILE_RO, 0, b"a"), GCS, t0));
+    assert_eq!(r.opcode, op::ACK);
+    one(s.handle_at(&request(1, op::OPEN_FILE_RO, 0, b"a"), other, t0));
+    // Activity keeps GCS's session: a read at 9 s, another at 18 s.
+    let read = |seq| request(seq, op::READ_FILE, 0, &[]);
+    assert_eq!(one(s.handle_at(&read(2), GCS, at(9))).opcode, op::ACK);
+    assert_eq!(one(s.handle_at(&read(3), GCS, at(18))).opcode, op::ACK);
+    assert_eq!(
+        s.open_sessions(),
+        1,
+        "the other sender's session, idle 18 s, is closed"
+    );
+    assert_eq!(SESSION_IDLE_CLOSE, Duration::from_secs(10));
+    let r = one(s.handle_at(&read(4), GCS, at(28)));
+    assert_eq!(nak_code(&r), err::INVALID_SESSION, "idle for exactly 10 s");
+}
+
+#[test]
 fn a_retransmitted_request_gets_the_same_answer() {
     let mut s = server(FileTree::new().with_file("a", pattern(600)));
     open(&mut s, 1, "a");
@@ -294,13 +318,13 @@ fn messages_addressed_elsewhere_get_no_reply() {
         target_component: component,
         payload: request(1, op::OPEN_FILE_RO, 0, b"a").to_bytes(),
     };
-    assert!(reply(&mut s, &msg(9, 1), GCS, 1).is_empty());
-    assert!(reply(&mut s, &msg(1, 100), GCS, 1).is_empty());
+    assert!(reply(&mut s, &msg(9, 1), GCS, 1, Instant::now()).is_empty());
+    assert!(reply(&mut s, &msg(1, 100), GCS, 1, Instant::now()).is_empty());
     assert!(
-        reply(&mut s, &msg(1, 1), MavId::new(1, 1), 1).is_empty(),
+        reply(&mut s, &msg(1, 1), MavId::new(1, 1), 1, Instant::now()).is_empty(),
         "our own echo"
     );
-    match reply(&mut s, &msg(0, 0), GCS, 1).as_slice() {
+    match reply(&mut s, &msg(0, 0), GCS, 1, Instant::now()).as_slice() {
         [MavMessage::FILE_TRANSFER_PROTOCOL(r)] => {
             assert_eq!((r.target_system, r.target_component), (255, 190));
             assert_eq!(r.payload[3], op::ACK);
