@@ -1,7 +1,7 @@
 //! The FTP session state machine of one link, as PX4's `MavlinkFTP`
 //! answers (`src/modules/mavlink/mavlink_ftp.cpp`; PX4 runs one per
-//! MAVLink instance), over a read-only [`FileTree`]. Pure: a request and
-//! its sender in, the reply payloads out.
+//! MAVLink instance), over a read-only [`FileTree`]. Pure: a request, its
+//! sender and the time in, the reply payloads out.
 //!
 //! - ListDirectory: entries `F<name>\t<size>\0` / `D<name>\0` from entry
 //!   `offset` on, as many as fit; NAK EOF when asked past the last entry,
