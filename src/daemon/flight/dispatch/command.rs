@@ -142,6 +142,12 @@ impl Vehicle {
         if id == 148 {
             return Some(vec![streams::autopilot_version(self.sysid)]);
         }
+        // COMPONENT_METADATA / COMPONENT_INFORMATION: the general metadata
+        // file's mftp:// URI and CRC (PX4 streams/COMPONENT_METADATA.hpp).
+        let time_boot_ms = (self.wall() * 1e3) as u32;
+        if let Some(m) = crate::mavlink::metadata::requested(id, time_boot_ms) {
+            return Some(vec![m]);
+        }
         // AVAILABLE_MODES: param2 the 1-based index, 0 all (PX4
         // AVAILABLE_MODES.hpp); an index past the last is not answered.
         if id == 435 {
