@@ -203,6 +203,11 @@ fn flight_termination_drops_the_vehicle_and_keeps_it_down() {
         }
     }
     assert!(disarmed, "still armed after the termination");
+    // PX4's HEARTBEAT says so, disarmed too (streams/HEARTBEAT.hpp).
+    assert_eq!(
+        g.heartbeat().system_status,
+        MavState::MAV_STATE_FLIGHT_TERMINATION
+    );
     assert!(z > -0.1, "not on the ground: z {z} m (NED)");
     let free_fall = (2.0 * 9.80665 * (up - 0.5)).sqrt() as f32;
     assert!(
@@ -228,6 +233,7 @@ fn flight_termination_drops_the_vehicle_and_keeps_it_down() {
         MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
         [1.0, N, N, N, N, N, N],
     );
+    assert_eq!(g.heartbeat().system_status, MavState::MAV_STATE_STANDBY);
     g.accept(
         MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
         [1.0, N, N, N, N, N, N],

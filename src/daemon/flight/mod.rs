@@ -292,8 +292,8 @@ impl Vehicle {
             armed: self.ap.armed(),
             mode: self.ap.mode(),
             landed: self.ap.landed_state(),
-            // A terminated flight is a failsafe too (system_status CRITICAL).
-            failsafe: self.ap.data_link_lost() || self.ap.terminated(),
+            failsafe: self.ap.data_link_lost(),
+            terminated: self.ap.terminated(),
             battery: self.battery,
             rate_hz: self.rate_hz,
             rate_ref_hz: self.rate_ref.0,

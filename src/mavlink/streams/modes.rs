@@ -39,6 +39,10 @@ pub fn mode_from_px4(main: u32, sub: u32) -> Option<FlightMode> {
 
 /// HEARTBEAT: quadrotor, PX4, base_mode per PX4's recipe (CUSTOM_MODE_ENABLED
 /// always, AUTO|GUIDED|STABILIZE in auto modes, SAFETY_ARMED when armed).
+/// system_status as PX4's `streams/HEARTBEAT.hpp` sets it: ACTIVE armed,
+/// CRITICAL armed in a failsafe, STANDBY disarmed, and FLIGHT_TERMINATION
+/// over all of these once the flight was terminated (PX4: `lockdown` or
+/// NAVIGATION_STATE_TERMINATION, which last until a reboot), armed or not.
 pub fn heartbeat(s: &Snapshot) -> MavMessage {
     let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
     if s.mode != FlightMode::Offboard {
@@ -52,10 +56,11 @@ pub fn heartbeat(s: &Snapshot) -> MavMessage {
     if s.armed {
         base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
     }
-    let status = match (s.armed, s.failsafe) {
-        (true, true) => MavState::MAV_STATE_CRITICAL,
-        (true, false) => MavState::MAV_STATE_ACTIVE,
-        _ => MavState::MAV_STATE_STANDBY,
+    let status = match (s.terminated, s.armed, s.failsafe) {
+        (true, _, _) => MavState::MAV_STATE_FLIGHT_TERMINATION,
+        (false, true, true) => MavState::MAV_STATE_CRITICAL,
+        (false, true, false) => MavState::MAV_STATE_ACTIVE,
+        (false, false, _) => MavState::MAV_STATE_STANDBY,
     };
     MavMessage::HEARTBEAT(HEARTBEAT_DATA {
         custom_mode: px4_custom_mode(s.mode),
@@ -69,7 +74,60 @@ pub fn heartbeat(s: &Snapshot) -> MavMessage {
 
 #[cfg(test)]
 mod tests {
+    use super::super::Battery;
     use super::*;
+    use crate::autopilot::LandedState;
+    use crate::mavlink::frames::GeoOrigin;
+    use crate::model::Vec3;
+
+    fn at_rest(armed: bool, failsafe: bool, terminated: bool) -> Snapshot {
+        Snapshot {
+            t: 1.0,
+            position: Vec3::zeros(),
+            velocity: Vec3::zeros(),
+            euler: (0.0, 0.0, 0.0),
+            euler_rates: (0.0, 0.0, 0.0),
+            origin: GeoOrigin::PX4_DEFAULT,
+            home: Vec3::zeros(),
+            armed,
+            mode: FlightMode::Hold,
+            landed: LandedState::OnGround,
+            failsafe,
+            terminated,
+            battery: Battery::full_3s_2200(),
+            rate_hz: 50.0,
+            rate_ref_hz: 50.0,
+            utilisation: 0.0,
+            throttle: 0.0,
+            sysid: 1,
+            setpoint: None,
+        }
+    }
+
+    #[test]
+    fn system_status_follows_px4_heartbeat_stream() {
+        // PX4 streams/HEARTBEAT.hpp: the arming state picks STANDBY /
+        // ACTIVE / CRITICAL (failsafe), and a termination overrides it.
+        let status =
+            |armed, failsafe, terminated| match heartbeat(&at_rest(armed, failsafe, terminated)) {
+                MavMessage::HEARTBEAT(h) => h.system_status,
+                other => panic!("{other:?}"),
+            };
+        use MavState::*;
+        assert_eq!(status(false, false, false), MAV_STATE_STANDBY);
+        assert_eq!(status(false, true, false), MAV_STATE_STANDBY);
+        assert_eq!(status(true, false, false), MAV_STATE_ACTIVE);
+        assert_eq!(status(true, true, false), MAV_STATE_CRITICAL);
+        // Terminated: while still armed (the lockdown before
+        // COM_KILL_DISARM) and after the disarm, failsafe or not.
+        for (armed, failsafe) in [(true, false), (true, true), (false, false), (false, true)] {
+            assert_eq!(
+                status(armed, failsafe, true),
+                MAV_STATE_FLIGHT_TERMINATION,
+                "armed {armed} failsafe {failsafe}"
+            );
+        }
+    }
 
     #[test]
     fn custom_modes_match_px4_table() {

@@ -105,6 +105,9 @@ pub struct Snapshot {
     pub landed: LandedState,
     /// A failsafe is active (HEARTBEAT system_status CRITICAL).
     pub failsafe: bool,
+    /// The flight was terminated (MAV_CMD_DO_FLIGHTTERMINATION): HEARTBEAT
+    /// system_status FLIGHT_TERMINATION until a reboot.
+    pub terminated: bool,
     pub battery: Battery,
     /// Control rate of the last hold, Hz.
     pub rate_hz: f64,

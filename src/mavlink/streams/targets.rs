@@ -249,6 +249,7 @@ mod tests {
             mode: FlightMode::Hold,
             landed: LandedState::InAir,
             failsafe: false,
+            terminated: false,
             battery: Battery::full_3s_2200(),
             rate_hz: 50.0,
             rate_ref_hz: 50.0,
