@@ -97,12 +97,13 @@ fn setpoint_streams_leave_at_px4_sitl_rates_on_both_links() {
     // longer than 20 ms the schedule sends a 50 Hz stream somewhat less
     // often (about 45 Hz here); these two keep ATTITUDE's pace, which is
     // 50 Hz on the same link.
-    for (id, hz) in [(85, 50.0), (83, 50.0), (87, 1.0), (62, 1.0)] {
+    // SERVO_OUTPUT_RAW (36) is boosted to 50 Hz there too.
+    for (id, hz) in [(85, 50.0), (83, 50.0), (36, 50.0), (87, 1.0), (62, 1.0)] {
         assert_rate(&heard[0], id, hz, "GCS");
     }
     let attitude = heard[0].get(&30).copied().unwrap_or(0.0);
     eprintln!("GCS: ATTITUDE at {attitude:.2} Hz");
-    for id in [85, 83] {
+    for id in [85, 83, 36] {
         let got = heard[0].get(&id).copied().unwrap_or(0.0);
         assert!(
             (got - attitude).abs() <= 0.05 * attitude,
@@ -110,7 +111,7 @@ fn setpoint_streams_leave_at_px4_sitl_rates_on_both_links() {
         );
     }
     // API link: PX4 onboard mode, 10 Hz each.
-    for id in [85, 83, 87, 62] {
+    for id in [85, 83, 87, 62, 36] {
         assert_rate(&heard[1], id, 10.0, "API");
     }
     // SET_MESSAGE_INTERVAL works for them: POSITION_TARGET_GLOBAL_INT at

@@ -3,8 +3,9 @@
 //! [`super::frames`]), and ONE rate table ([`RATES`]) with PX4 SITL's rates
 //! per link mode (PX4 `mavlink_main.cpp configure_streams`: normal mode for
 //! the GCS link, with the 50 Hz attitude / position / position-target /
-//! attitude-target boosts of PX4 SITL's `px4-rc.mavlink`; onboard mode for
-//! the API link).
+//! attitude-target / servo-output boosts of PX4 SITL's
+//! `ROMFS/px4fmu_common/init.d-posix/px4-rc.mavlink`; onboard mode for the
+//! API link).
 //!
 //! Rates are in sim time (the daemon's `--speed` scales them). The default
 //! rates are capped at [`MAX_WALL_RATE_HZ`] of wall time so that a fast run
@@ -103,7 +104,9 @@ pub const RATES: [(Stream, u32, f64, f64); 23] = [
     (Stream::BatteryStatus, 147, 0.5, 0.5),
     (Stream::MissionCurrent, 42, 1.0, 1.0),
     (Stream::CoRegulation, 251, 2.0, 5.0),
-    (Stream::ServoOutputRaw, 36, 1.0, 10.0),
+    // PX4 normal mode 1 Hz, boosted to 50 Hz on the GCS link by PX4 SITL's
+    // px4-rc.mavlink (`SERVO_OUTPUT_RAW_0`); onboard mode 10 Hz.
+    (Stream::ServoOutputRaw, 36, 50.0, 10.0),
     (Stream::Odometry, 331, 0.0, 30.0),
     (Stream::HighresImu, 105, 0.0, 50.0),
     (Stream::SystemTime, 2, 1.0, 1.0),
@@ -164,5 +167,37 @@ pub fn messages(stream: Stream, s: &Snapshot, mission_current: &MavMessage) -> V
         Stream::AttitudeTarget => vec![attitude_target(s)],
         Stream::NavControllerOutput => nav_controller_output(s).into_iter().collect(),
         Stream::CurrentMode => vec![current_mode(s)],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gcs_link_has_px4_sitl_boosts() {
+        // PX4 SITL's px4-rc.mavlink, GCS link (`mavlink stream -r 50 -s ...
+        // -u $udp_gcs_port_local`): these seven streams at 50 Hz. RC_CHANNELS
+        // (20 Hz) and OPTICAL_FLOW_RAD (10 Hz) are boosted there too, but a
+        // vehicle without RC or flow sensor sends neither.
+        let boosted = [
+            ("POSITION_TARGET_LOCAL_NED", 85),
+            ("LOCAL_POSITION_NED", 32),
+            ("GLOBAL_POSITION_INT", 33),
+            ("ATTITUDE", 30),
+            ("ATTITUDE_QUATERNION", 31),
+            ("ATTITUDE_TARGET", 83),
+            ("SERVO_OUTPUT_RAW", 36),
+        ];
+        for (name, id) in boosted {
+            let stream = stream_of(id).unwrap_or_else(|| panic!("{name} not streamed"));
+            assert_eq!(default_rate(stream, LinkMode::Normal), 50.0, "{name}");
+        }
+        // The API link keeps PX4's onboard-mode rate (mavlink_main.cpp,
+        // MAVLINK_MODE_ONBOARD: SERVO_OUTPUT_RAW_0 at 10 Hz).
+        assert_eq!(
+            default_rate(Stream::ServoOutputRaw, LinkMode::Onboard),
+            10.0
+        );
     }
 }
