@@ -424,3 +424,27 @@ fn reboot_restarts_on_the_ground_at_home_keeping_mission_and_parameters() {
     assert_eq!(stored, sent);
     assert_eq!(cruise(&mut g), 3.25);
 }
+
+#[test]
+fn request_message_without_an_answer_is_denied_with_the_reason() {
+    let mut g = Gcs::start(8.0);
+    let ask = |g: &mut Gcs, id: f32, p2: f32| {
+        g.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, [id, p2, N, N, N, N, 0.0])
+    };
+    // PX4 MavlinkReceiver::handle_request_message_command: DENIED when no
+    // stream has the id, or when the stream has nothing to send.
+    // An id nothing here sends (DEBUG_VECT, 250):
+    assert_eq!(ask(&mut g, 250.0, N), MavResult::MAV_RESULT_DENIED);
+    assert!(g.says(2.0, "message 250 is not available"));
+    // POSITION_TARGET_GLOBAL_INT on the ground, disarmed: no target.
+    assert_eq!(ask(&mut g, 87.0, N), MavResult::MAV_RESULT_DENIED);
+    assert!(g.says(2.0, "message 87 is not available"));
+    // AVAILABLE_MODES past the last index.
+    assert_eq!(ask(&mut g, 435.0, 200.0), MavResult::MAV_RESULT_DENIED);
+    assert!(g.says(2.0, "message 435 is not available"));
+    // What is there is still answered: ACCEPTED and the message.
+    assert_eq!(ask(&mut g, 242.0, N), MavResult::MAV_RESULT_ACCEPTED);
+    assert!(g
+        .wait(2.0, |m| matches!(m, MavMessage::HOME_POSITION(_)))
+        .is_some());
+}

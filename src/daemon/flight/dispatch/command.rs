@@ -32,7 +32,7 @@ impl Vehicle {
             Action::Refused(result, r) => (result, Some(r)),
             Action::RebootShutdown(req) => self.reboot_shutdown(req),
             Action::RequestMessage(id, p2) => match self.requested_message(id, p2) {
-                Some(msgs) => {
+                Some(msgs) if !msgs.is_empty() => {
                     // ACK first, then the message (MAVSDK accepts either order).
                     self.send_link(
                         link,
@@ -43,7 +43,15 @@ impl Vehicle {
                     }
                     return;
                 }
-                None => (MavResult::MAV_RESULT_UNSUPPORTED, None),
+                // Nothing to send (no such message here, or none now: no
+                // target for POSITION_TARGET_GLOBAL_INT, an AVAILABLE_MODES
+                // index past the last): DENIED, as PX4's
+                // `MavlinkReceiver::handle_request_message_command` answers
+                // when no stream has the id or the stream sends nothing.
+                _ => (
+                    MavResult::MAV_RESULT_DENIED,
+                    Some(format!("REQUEST_MESSAGE: message {id} is not available")),
+                ),
             },
             Action::SetMessageInterval {
                 msg_id,
