@@ -5,6 +5,30 @@
 //! NaN (what MAVSDK sends for unset parameters) and, where 0 is not a
 //! meaningful value (altitudes, lat/lon of take-off and land), 0 mean
 //! "keep current / default".
+//!
+//! # Frames of the location commands
+//!
+//! One rule, in [`location_altitude`], for the commands that carry a
+//! position (NAV_TAKEOFF, DO_ORBIT, DO_SET_HOME with a location,
+//! DO_REPOSITION):
+//! - COMMAND_LONG (no frame), MAV_FRAME_GLOBAL and GLOBAL_INT: latitude,
+//!   longitude, altitude AMSL. This is how PX4 reads every one of them
+//!   (v1.15/1.16 and main: `MavlinkReceiver::handle_message_command_int`
+//!   copies `z` into param7 whatever the frame, and the navigator,
+//!   `FlightTaskOrbit` and `HomePosition` take param7 as AMSL).
+//! - GLOBAL_RELATIVE_ALT(_INT): DO_ORBIT and DO_SET_HOME read the altitude
+//!   AMSL, as PX4 does, because MAVSDK depends on it: its `do_orbit` and
+//!   `set_home` send an AMSL altitude in a COMMAND_INT left at
+//!   `MavlinkCommandSender::CommandInt`'s default frame, GLOBAL_RELATIVE_ALT.
+//!   DO_REPOSITION and NAV_TAKEOFF read it above home, as the frame says:
+//!   no common client sends them an AMSL altitude in that frame (MAVSDK's
+//!   `goto_location` and QGroundControl's "go to" send DO_REPOSITION in
+//!   GLOBAL / GLOBAL_INT, their take-offs go as COMMAND_LONG), so this
+//!   differs from PX4 only where PX4 would fly to an altitude hundreds of
+//!   metres below the ground (PX4 issue 28257).
+//! - Every other frame (local, terrain, mission, body) is refused with
+//!   MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME and the reason, as PX4 main
+//!   answers a COMMAND_INT frame it cannot honour (pull request 26408).
 
 use super::dialect::*;
 use super::frames::GeoOrigin;
@@ -143,10 +167,39 @@ fn nan_or_zero(v: f64) -> bool {
     v.is_nan() || v == 0.0
 }
 
-/// Decode a global target: lat/lon (degrees, NaN/0 = keep current), altitude
-/// (NaN = keep current; AMSL, or above home for the RELATIVE_ALT frames).
+/// What a location command's altitude is measured from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Altitude {
+    /// Mean sea level.
+    Amsl,
+    /// Home.
+    AboveHome,
+}
+
+/// The altitude reference of location command `a` in its frame, or the
+/// refusal of a frame it cannot take: the frame rule of the module docs.
 #[allow(deprecated)]
-fn global_target(a: &CommandArgs, ctx: &Context) -> Result<Vec3, String> {
+fn location_altitude(a: &CommandArgs, name: &str) -> Result<Altitude, Action> {
+    use MavFrame::*;
+    match a.frame {
+        None | Some(MAV_FRAME_GLOBAL) | Some(MAV_FRAME_GLOBAL_INT) => Ok(Altitude::Amsl),
+        Some(MAV_FRAME_GLOBAL_RELATIVE_ALT) | Some(MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) => {
+            Ok(match a.command {
+                // DO_ORBIT, DO_SET_HOME: AMSL (PX4, and what MAVSDK sends).
+                34 | 179 => Altitude::Amsl,
+                _ => Altitude::AboveHome,
+            })
+        }
+        Some(f) => Err(Action::Refused(
+            MavResult::MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME,
+            format!("{name}: frame {f:?} not supported (global frames only)"),
+        )),
+    }
+}
+
+/// Decode a global target: lat/lon (degrees, NaN/0 = keep current), altitude
+/// (NaN = keep current) from `altitude`'s reference.
+fn global_target(a: &CommandArgs, ctx: &Context, altitude: Altitude) -> Result<Vec3, String> {
     let cur = ctx.position;
     let (lat, lon) = (a.x, a.y);
     let mut p = if nan_or_zero(lat) || nan_or_zero(lon) {
@@ -163,20 +216,11 @@ fn global_target(a: &CommandArgs, ctx: &Context) -> Result<Vec3, String> {
     } else if !z.is_finite() {
         return Err("altitude must be finite".to_string());
     } else {
-        match a.frame {
-            Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT)
-            | Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) => ctx.home.z + z,
-            Some(MavFrame::MAV_FRAME_LOCAL_NED) => -z,
-            Some(MavFrame::MAV_FRAME_LOCAL_ENU) => z,
-            _ => z - ctx.origin.alt_m,
+        match altitude {
+            Altitude::AboveHome => ctx.home.z + z,
+            Altitude::Amsl => z - ctx.origin.alt_m,
         }
     };
-    if let Some(MavFrame::MAV_FRAME_LOCAL_NED) = a.frame {
-        if !nan_or_zero(a.x) || !nan_or_zero(a.y) {
-            p.x = a.y;
-            p.y = a.x;
-        }
-    }
     Ok(p)
 }
 
@@ -197,24 +241,26 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
                 Action::Denied(format!("ARM_DISARM: param1 must be 0 or 1, got {}", p[0]))
             }
         }
-        // MAV_CMD_NAV_TAKEOFF: param7 altitude AMSL (PX4). Values at or below
-        // home's AMSL altitude are read as "above home" (the ArduPilot habit
-        // many pymavlink scripts follow); NaN or 0: MIS_TAKEOFF_ALT.
+        // MAV_CMD_NAV_TAKEOFF: param7 the altitude in its frame (module
+        // docs). An AMSL value at or below home's AMSL altitude is read as
+        // "above home" (the ArduPilot habit many pymavlink scripts follow;
+        // as AMSL it would be a take-off into the ground); NaN or 0:
+        // MIS_TAKEOFF_ALT.
         22 => {
+            let reference = match location_altitude(a, "NAV_TAKEOFF") {
+                Ok(r) => r,
+                Err(refused) => return refused,
+            };
             let z = a.z as f64;
+            let home_amsl = ctx.origin.alt_m + ctx.home.z;
             let altitude = if nan_or_zero(z) {
                 None
             } else if !z.is_finite() {
                 return Action::Denied("NAV_TAKEOFF: altitude must be finite".into());
-            } else if matches!(
-                a.frame,
-                Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT)
-                    | Some(MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-            ) || z <= ctx.origin.alt_m + ctx.home.z
-            {
+            } else if reference == Altitude::AboveHome || z <= home_amsl {
                 Some(z)
             } else {
-                Some(z - ctx.origin.alt_m - ctx.home.z)
+                Some(z - home_amsl)
             };
             Action::Autopilot(Command::Takeoff { altitude })
         }
@@ -262,14 +308,15 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
         }
         // MAV_CMD_DO_ORBIT: radius (signed, NaN keep), tangential speed (NaN
         // keep), yaw behaviour (NaN: MC_ORBIT_YAW_MOD), orbits (PX4 ignores
-        // it on multicopters), centre lat/lon/alt (NaN: the vehicle's).
-        // The altitude is AMSL whatever the frame: PX4's
-        // FlightTaskOrbit::applyCommandParameters takes `alt0 - param7`, and
-        // MAVSDK's do_orbit sends COMMAND_INT's default frame,
-        // GLOBAL_RELATIVE_ALT, with an AMSL altitude.
+        // it on multicopters), centre lat/lon/alt (NaN: the vehicle's). The
+        // altitude is AMSL in every global frame (module docs): PX4's
+        // FlightTaskOrbit::applyCommandParameters takes `alt0 - param7`.
         34 => {
-            let amsl = CommandArgs { frame: None, ..*a };
-            let centre = match global_target(&amsl, ctx) {
+            let reference = match location_altitude(a, "DO_ORBIT") {
+                Ok(r) => r,
+                Err(refused) => return refused,
+            };
+            let centre = match global_target(a, ctx, reference) {
                 Ok(c) => c,
                 Err(e) => return Action::Denied(format!("DO_ORBIT: {e}")),
             };
@@ -373,37 +420,21 @@ pub fn decode(a: &CommandArgs, ctx: &Context) -> Action {
 /// MAV_CMD_DO_SET_HOME. param1 > 0.5: the current position (PX4
 /// `Commander.cpp`, `use_current = cmd.param1 > 0.5f`). Otherwise latitude,
 /// longitude and altitude, all finite (else DENIED, as PX4), the altitude
-/// AMSL in every global frame: PX4 v1.15/1.16 read param7 as AMSL whatever
-/// the frame (`mavlink_receiver.cpp` drops the COMMAND_INT frame,
-/// `HomePosition::setManually` takes it as AMSL), and MAVSDK's
+/// AMSL in every global frame (module docs): PX4 v1.15/1.16 read param7 as
+/// AMSL whatever the frame (`HomePosition::setManually`), and MAVSDK's
 /// `Action::set_home` relies on it: it sends its `absolute_altitude_m` in a
 /// COMMAND_INT left at `MavlinkCommandSender::CommandInt`'s default frame,
 /// MAV_FRAME_GLOBAL_RELATIVE_ALT (`mavlink_command_sender.h`). Reading that
 /// altitude as relative to home put home one origin altitude (some 488 m)
-/// too high. Local and other frames are refused with
-/// MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME, as PX4 answers a COMMAND_INT
-/// frame it cannot honour since pull request 26408.
-#[allow(deprecated)]
+/// too high.
 fn set_home(a: &CommandArgs, ctx: &Context) -> Action {
-    use MavFrame::*;
     if a.p[0] > 0.5 {
         return Action::Autopilot(Command::SetHome(ctx.position));
     }
-    match a.frame {
-        None
-        | Some(MAV_FRAME_GLOBAL)
-        | Some(MAV_FRAME_GLOBAL_INT)
-        | Some(MAV_FRAME_GLOBAL_RELATIVE_ALT)
-        | Some(MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) => {}
-        Some(f) => {
-            return Action::Refused(
-                MavResult::MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME,
-                format!(
-                    "DO_SET_HOME: frame {f:?} not supported (global frames only, altitude AMSL)"
-                ),
-            )
-        }
-    }
+    let reference = match location_altitude(a, "DO_SET_HOME") {
+        Ok(r) => r,
+        Err(refused) => return refused,
+    };
     let (lat, lon, alt) = (a.x, a.y, a.z as f64);
     if !(lat.is_finite() && lon.is_finite() && alt.is_finite()) {
         return Action::Denied(format!(
@@ -415,16 +446,25 @@ fn set_home(a: &CommandArgs, ctx: &Context) -> Action {
             "DO_SET_HOME: latitude/longitude {lat}, {lon} out of range"
         ));
     }
-    Action::Autopilot(Command::SetHome(ctx.origin.to_local(lat, lon, alt)))
+    let amsl = match reference {
+        Altitude::Amsl => alt,
+        Altitude::AboveHome => ctx.origin.alt_m + ctx.home.z + alt,
+    };
+    Action::Autopilot(Command::SetHome(ctx.origin.to_local(lat, lon, amsl)))
 }
 
 /// MAV_CMD_DO_REPOSITION: param1 ground speed (<= 0 or NaN: default),
 /// param2 MAV_DO_REPOSITION_FLAGS (bit 0 CHANGE_MODE; any other bit is
 /// UNSUPPORTED, as PX4 `Commander.cpp` answers), param4 yaw in radians as
 /// PX4's `navigator_main.cpp` reads it and MAVSDK's `goto_location` sends it
-/// (NaN: keep), x/y/z the target (NaN: the current position / altitude).
+/// (NaN: keep), x/y/z the target in its frame (module docs; NaN: the
+/// current position / altitude).
 fn reposition(a: &CommandArgs, ctx: &Context) -> Action {
     let p = a.p;
+    let reference = match location_altitude(a, "DO_REPOSITION") {
+        Ok(r) => r,
+        Err(refused) => return refused,
+    };
     let flags = if p[1].is_finite() && p[1] >= 0.0 {
         p[1] as u32
     } else {
@@ -436,7 +476,7 @@ fn reposition(a: &CommandArgs, ctx: &Context) -> Action {
             format!("DO_REPOSITION: flags {flags:#x} not supported (only CHANGE_MODE, 1)"),
         );
     }
-    let target = match global_target(a, ctx) {
+    let target = match global_target(a, ctx, reference) {
         Ok(t) => t,
         Err(e) => return Action::Denied(format!("DO_REPOSITION: {e}")),
     };

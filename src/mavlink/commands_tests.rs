@@ -393,3 +393,91 @@ fn standard_mode_requests_and_the_modes_list() {
         Action::RequestMessage(435, 2.0)
     );
 }
+
+#[test]
+fn location_commands_share_one_frame_rule() {
+    // Home 2 m above the origin; the target 10 m east, 20 m north, and an
+    // altitude of 5 m in the frame's reference. Expected local z, worked out
+    // by hand from the rule in the module docs: AMSL 5 m is 483 m below the
+    // origin (488 m AMSL), 5 m above home is z = 7 m.
+    let c = Context {
+        home: Vec3::new(0.0, 0.0, 2.0),
+        ..ctx()
+    };
+    let (lat, lon, _) = c.origin.to_global(&Vec3::new(10.0, 20.0, 0.0));
+    let amsl_z = 5.0 - 488.0;
+    let above_home_z = 7.0;
+    use MavFrame::*;
+    let global = [
+        (MAV_FRAME_GLOBAL, amsl_z, amsl_z),
+        (MAV_FRAME_GLOBAL_INT, amsl_z, amsl_z),
+        // (DO_REPOSITION / NAV_TAKEOFF, DO_ORBIT / DO_SET_HOME)
+        (MAV_FRAME_GLOBAL_RELATIVE_ALT, above_home_z, amsl_z),
+        (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, above_home_z, amsl_z),
+    ];
+    let z_of = |a: &CommandArgs| match decode(a, &c) {
+        Action::Autopilot(Command::Reposition(r)) => r.target.z,
+        Action::Autopilot(Command::Orbit(o)) => o.center.z,
+        Action::Autopilot(Command::SetHome(h)) => h.z,
+        // Takeoff altitudes are above home; as local z:
+        Action::Autopilot(Command::Takeoff { altitude: Some(h) }) => c.home.z + h,
+        other => panic!("{other:?}"),
+    };
+    for (frame, guided_z, amsl_only_z) in global {
+        for (cmd, want) in [
+            (MavCmd::MAV_CMD_DO_REPOSITION, guided_z),
+            (MavCmd::MAV_CMD_DO_ORBIT, amsl_only_z),
+            (MavCmd::MAV_CMD_DO_SET_HOME, amsl_only_z),
+        ] {
+            let a = int(cmd, frame, [0.0, 0.0, 0.0, f32::NAN], lat, lon, 5.0);
+            let z = z_of(&a);
+            assert!(
+                (z - want).abs() < 1e-3,
+                "{cmd:?} {frame:?}: z {z} want {want}"
+            );
+        }
+    }
+    // NAV_TAKEOFF: 5 m in a RELATIVE_ALT frame is 5 m above home; in an AMSL
+    // frame 5 m is below home, so it is read as above home too (the
+    // ArduPilot habit), while 500 m AMSL is 10 m above home.
+    for (frame, z, above_home) in [
+        (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 5.0, 5.0),
+        (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 500.0, 500.0),
+        (MAV_FRAME_GLOBAL, 5.0, 5.0),
+        (MAV_FRAME_GLOBAL_INT, 500.0, 10.0),
+    ] {
+        let a = int(MavCmd::MAV_CMD_NAV_TAKEOFF, frame, [0.0; 4], 0.0, 0.0, z);
+        assert_eq!(
+            decode(&a, &c),
+            Action::Autopilot(Command::Takeoff {
+                altitude: Some(above_home)
+            }),
+            "{frame:?} {z}"
+        );
+    }
+    // Every other frame: COMMAND_UNSUPPORTED_MAV_FRAME, naming the frame,
+    // for all four commands (local x/y are never read as lat/lon).
+    for frame in [
+        MAV_FRAME_LOCAL_NED,
+        MAV_FRAME_LOCAL_ENU,
+        MAV_FRAME_MISSION,
+        MAV_FRAME_GLOBAL_TERRAIN_ALT,
+        MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+        MAV_FRAME_BODY_FRD,
+    ] {
+        for cmd in [
+            MavCmd::MAV_CMD_DO_REPOSITION,
+            MavCmd::MAV_CMD_DO_ORBIT,
+            MavCmd::MAV_CMD_DO_SET_HOME,
+            MavCmd::MAV_CMD_NAV_TAKEOFF,
+        ] {
+            let a = int(cmd, frame, [0.0; 4], lat, lon, 5.0);
+            let name = format!("{frame:?}");
+            assert!(
+                matches!(decode(&a, &c), Action::Refused(MavResult::MAV_RESULT_COMMAND_UNSUPPORTED_MAV_FRAME, ref r) if r.contains(&name)),
+                "{cmd:?} {frame:?}: {:?}",
+                decode(&a, &c)
+            );
+        }
+    }
+}
