@@ -343,6 +343,14 @@ fn cruise(g: &mut Gcs) -> f32 {
     }
 }
 
+/// time_boot_ms of the next ATTITUDE.
+fn boot_ms(g: &mut Gcs) -> u32 {
+    match g.wait(2.0, |m| matches!(m, MavMessage::ATTITUDE(_))) {
+        Some(MavMessage::ATTITUDE(a)) => a.time_boot_ms,
+        _ => panic!("no ATTITUDE"),
+    }
+}
+
 #[test]
 fn reboot_restarts_on_the_ground_at_home_keeping_mission_and_parameters() {
     let mut g = Gcs::start(8.0);
@@ -397,10 +405,17 @@ fn reboot_restarts_on_the_ground_at_home_keeping_mission_and_parameters() {
     );
     assert!(g.says(2.0, "Shutdown denied"));
     // Reboot: ACCEPTED; disarmed, HOLD, on the ground at the boot home.
+    let before = boot_ms(&mut g);
     g.accept(
         MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
         [1.0, N, N, N, N, N, N],
     );
+    // The boot time restarts at 0 (a rebooted PX4's time_boot_ms) and
+    // counts on. Before, the flight and landing took well over 10 s.
+    let after = boot_ms(&mut g);
+    assert!(before > 10_000, "time_boot_ms {before} before the reboot");
+    assert!(after < 2_000, "time_boot_ms {after} just after the reboot");
+    assert!(boot_ms(&mut g) > after);
     let h = g.heartbeat();
     assert!(!armed(&h));
     assert_eq!(h.custom_mode, HOLD);

@@ -112,6 +112,9 @@ pub(super) struct Vehicle {
     statustext_id: u16,
     last_mission_current: Option<(u16, MissionState, u8)>,
     last_link_refresh: f64,
+    /// Sim time of the last (re)boot, s: the MAVLink time stamps
+    /// (time_boot_ms, time_usec) count from it, as a rebooted PX4's do.
+    booted_at: f64,
     // Figures of the last hold.
     rate_hz: f64,
     utilisation: f64,
@@ -206,6 +209,7 @@ impl Vehicle {
             statustext_id: 0,
             last_mission_current: None,
             last_link_refresh: 0.0,
+            booted_at: 0.0,
             rate_hz: 1.0 / 0.02,
             utilisation: 0.0,
             throttle: 0.0,
@@ -282,7 +286,7 @@ impl Vehicle {
     fn snapshot(&self) -> Snapshot {
         let x = self.sim.state();
         Snapshot {
-            t: self.sim.time(),
+            t: self.sim.time() - self.booted_at,
             position: Vec3::new(x[idx::X], x[idx::Y], x[idx::Z]),
             velocity: Vec3::new(x[idx::VX], x[idx::VY], x[idx::VZ]),
             euler: (x[idx::PHI], x[idx::THETA], x[idx::PSI]),

@@ -17,7 +17,9 @@ impl Vehicle {
     /// bound from it, saved in the state directory as PX4 saves its
     /// parameters) and the mission, geofence and rally plans (PX4 keeps them
     /// in dataman storage); the mission starts again from its first item.
-    /// Sim time, the links and their stream rates go on (the process is the
+    /// The boot time restarts at 0 (the MAVLink time stamps count from the
+    /// reboot, as a rebooted PX4's `time_boot_ms` does); sim time, the
+    /// pacing, the links and their stream rates go on (the process is the
     /// same), and so does the wind. Fails, changing nothing, only if the
     /// stored parameters cannot build an autopilot or a controller.
     pub(super) fn reboot(&mut self) -> Result<(), String> {
@@ -35,6 +37,7 @@ impl Vehicle {
         self.rate_ref = rate_ref;
         self.apply_cyber_gains();
         self.sim.set_state(boot_state());
+        self.booted_at = self.sim.time();
         let items = self.store.items().clone();
         if !items.is_empty() {
             let converted = self.convert_mission(&items);

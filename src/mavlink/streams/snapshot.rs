@@ -86,7 +86,10 @@ pub struct Setpoint {
 /// body, ZYX Euler angles), copied out of the flight state once per tick.
 #[derive(Clone, Debug)]
 pub struct Snapshot {
-    /// Sim time, s.
+    /// Time since boot, s: the sim time since the autopilot last booted,
+    /// which the messages' time_boot_ms and time_usec carry (a reboot
+    /// restarts it at 0, as it restarts PX4's boot clock,
+    /// `hrt_absolute_time`).
     pub t: f64,
     /// Position, m (ENU).
     pub position: Vec3,
