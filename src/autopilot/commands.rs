@@ -197,11 +197,14 @@ impl Autopilot {
     }
 
     /// Take off to `altitude` m above home (`MIS_TAKEOFF_ALT` if None or NaN).
+    /// In the air, as PX4's `Takeoff::set_takeoff_position` for a
+    /// multicopter: the default is `MIS_TAKEOFF_ALT` above the current
+    /// altitude, and a target below it holds the current altitude ("Already
+    /// higher than takeoff altitude"): a take-off never descends.
     fn takeoff(&mut self, altitude: Option<f64>) -> Result<Accepted, Refusal> {
         use RefusalKind::*;
-        let alt = altitude
-            .filter(|a| !a.is_nan())
-            .unwrap_or(self.p.mis_takeoff_alt);
+        let explicit = altitude.filter(|a| !a.is_nan());
+        let alt = explicit.unwrap_or(self.p.mis_takeoff_alt);
         if !(alt.is_finite() && alt > 0.0) {
             return self.refused(
                 Denied,
@@ -226,7 +229,21 @@ impl Autopilot {
         if self.mode == FlightMode::Takeoff {
             return Ok(Accepted { changed: false });
         }
-        let target = self.takeoff_target(alt);
+        let mut target = self.takeoff_target(alt);
+        if self.in_air() {
+            let here = self.motion.carrot.pos.z;
+            if explicit.is_none() {
+                target.z = here + alt;
+            }
+            if target.z < here {
+                target.z = here;
+                self.emit(
+                    EventKind::Info,
+                    Severity::Warning,
+                    "Already higher than takeoff altitude".into(),
+                );
+            }
+        }
         self.set_mode(FlightMode::Takeoff);
         self.start_climb(target);
         Ok(Accepted { changed: true })
@@ -335,6 +352,61 @@ mod tests {
         assert_eq!(
             a.handle(0.1, &x, Command::Arm),
             Ok(Accepted { changed: false })
+        );
+    }
+
+    #[test]
+    fn a_takeoff_in_the_air_climbs_from_where_it_is_and_never_descends() {
+        // PX4 Takeoff::set_takeoff_position (multicopter): NaN altitude is
+        // MIS_TAKEOFF_ALT above the current altitude; an altitude below the
+        // current one holds it.
+        use crate::autopilot::motion::tests::flying_at;
+        let x = PhysState::zeros();
+        let mut a = flying_at(Vec3::new(3.0, 4.0, 20.0));
+        let default_alt = a.p.mis_takeoff_alt;
+        a.handle(0.0, &x, Command::Takeoff { altitude: None })
+            .unwrap();
+        assert_eq!(a.mode, FlightMode::Takeoff);
+        assert_eq!(
+            a.motion.task,
+            Task::Climb {
+                target: Vec3::new(3.0, 4.0, 20.0 + default_alt)
+            }
+        );
+        let mut a = flying_at(Vec3::new(3.0, 4.0, 20.0));
+        a.handle(
+            0.0,
+            &x,
+            Command::Takeoff {
+                altitude: Some(5.0),
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            a.motion.task,
+            Task::Climb {
+                target: Vec3::new(3.0, 4.0, 20.0)
+            }
+        );
+        assert!(a
+            .events
+            .iter()
+            .any(|e| e.text.contains("Already higher than takeoff altitude")));
+        // Above the current altitude: that altitude above home.
+        let mut a = flying_at(Vec3::new(3.0, 4.0, 20.0));
+        a.handle(
+            0.0,
+            &x,
+            Command::Takeoff {
+                altitude: Some(30.0),
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            a.motion.task,
+            Task::Climb {
+                target: Vec3::new(3.0, 4.0, 30.0)
+            }
         );
     }
 
