@@ -2,7 +2,9 @@
 its command prompt on a pipe, as a user types: connect on the GCS port,
 `param fetch` (under 3 s: MAVProxy asks MAVLink FTP first and must be
 refused at once), `wp load` / `wp list`, `mode` with PX4's names, `arm
-throttle`, `takeoff`."""
+throttle`, `takeoff`. Each session runs twice in a row against the same
+daemon, a new MAVProxy each time, as a user starts it again: the second finds
+the vehicle as the first left it."""
 
 import os
 import queue
@@ -56,9 +58,14 @@ class MavProxy:
                              + "\n".join(self.log[-30:]))
 
     def close(self):
+        """`exit`, and a kill if MAVProxy's threads keep the process up
+        after a second (MAVProxy 1.8.75 often does not end on `exit` with
+        its input on a pipe)."""
+        if self.p.poll() is not None:
+            return
         try:
             self.send("exit")
-            self.p.wait(timeout=5)
+            self.p.wait(timeout=1)
         except Exception:
             self.p.kill()
             self.p.wait()
@@ -91,9 +98,18 @@ def waypoint_file(path: Path):
     path.write_text(text)
 
 
-def test_mavproxy_connect_params_waypoints(serve, mavproxy, tmp_path):
-    d = serve(61, speed=4.0)
-    m = mavproxy(d)
+def twice(session, d, mavproxy, *args):
+    """Run `session(m, *args)` twice, each with its own MAVProxy (closed
+    after, so that the next one can listen on the port)."""
+    for _ in range(2):
+        m = mavproxy(d)
+        try:
+            session(m, *args)
+        finally:
+            m.close()
+
+
+def connect_params_waypoints(m, tmp_path):
     m.expect("online system", timeout=15)
     t0 = time.time()
     m.send("param fetch")
@@ -111,6 +127,11 @@ def test_mavproxy_connect_params_waypoints(serve, mavproxy, tmp_path):
     assert fetch_s < 3.0, f"param fetch took {fetch_s:.1f} s"
 
 
+def test_mavproxy_connect_params_waypoints(serve, mavproxy, tmp_path):
+    d = serve(61, speed=4.0)
+    twice(connect_params_waypoints, d, mavproxy, tmp_path)
+
+
 @pytest.mark.xfail(strict=True, reason="client bug, PX4 SITL fails the same way: MAVProxy "
                    "1.8.75 passes pymavlink's PX4 mode tuple to set_mode, which packs it as "
                    "a float ('required argument is not a float'); nothing is sent")
@@ -123,9 +144,7 @@ def test_mavproxy_mode_with_px4_names(serve, mavproxy):
     m.expect("MISSION> ", timeout=10)
 
 
-def test_mavproxy_arm_takeoff_land(serve, mavproxy):
-    d = serve(60, speed=4.0)
-    m = mavproxy(d)
+def arm_takeoff_land(m):
     m.expect("online system", timeout=15)
     # MAVProxy's prompt names the mode: PX4's Hold is its LOITER.
     m.expect("LOITER> ", timeout=10)
@@ -140,3 +159,8 @@ def test_mavproxy_arm_takeoff_land(serve, mavproxy):
     m.send("long DO_SET_MODE 1 4 6")
     m.expect("LAND> ", timeout=10)
     m.expect("DISARMED", timeout=60, exact=True)
+
+
+def test_mavproxy_arm_takeoff_land(serve, mavproxy):
+    d = serve(60, speed=4.0)
+    twice(arm_takeoff_land, d, mavproxy)

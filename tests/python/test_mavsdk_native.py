@@ -6,8 +6,11 @@ followed by a check that the vehicle did what the example asked.
 
 Every script runs on the API link (udpin on 14540 + instance) at real time
 (`--speed 1`) unless it only waits on events, since the examples sleep in
-wall time. Tests of features that `coreg serve` does not have yet are
-marked xfail(strict): they flip to a failure (and must be unmarked) as
+wall time. Each script runs twice in a row against the same daemon, as a
+user re-runs an example: the second run finds the vehicle as the first
+left it (in the air, in the mode it ended in, with the mission, fence and
+parameters it set). Tests of features that `coreg serve` does not have yet
+are marked xfail(strict): they flip to a failure (and must be unmarked) as
 soon as the feature lands."""
 
 import asyncio
@@ -93,6 +96,12 @@ class Track:
     def last_yaw(self):
         return self.att[-1][3]
 
+    async def yaw(self):
+        """The latest yaw, deg, once the first attitude has arrived."""
+        while not self.att:
+            await asyncio.sleep(0.05)
+        return self.last_yaw()
+
     def max_up(self):
         return max((-d for _, _, _, d in self.ned), default=0.0)
 
@@ -112,6 +121,12 @@ def run(script, timeout, *args):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=timeout + 30)
     assert r.returncode == 0, f"{script.__name__} failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+
+
+def run_twice(script, timeout, *args):
+    """Run the example twice in a row against the same daemon."""
+    for _ in range(2):
+        run(script, timeout, *args)
 
 
 def _child(name, args, timeout):
@@ -157,7 +172,7 @@ async def takeoff_and_land(port):
 
 def test_takeoff_and_land(serve):
     d = serve(41, speed=2.0)
-    run(takeoff_and_land, 120, d.api_port)
+    run_twice(takeoff_and_land, 120, d.api_port)
 
 
 # ------------------------------------------------------------------------ goto
@@ -189,7 +204,7 @@ async def goto(port):
 
 def test_goto(serve):
     d = serve(42, speed=4.0)
-    run(goto, 120, d.api_port)
+    run_twice(goto, 120, d.api_port)
 
 
 # ----------------------------------------------------------------------- orbit
@@ -222,7 +237,7 @@ async def orbit(port):
 
 def test_orbit(serve):
     d = serve(43, speed=2.0)
-    run(orbit, 120, d.api_port)
+    run_twice(orbit, 120, d.api_port)
 
 
 # -------------------------------------------------------------------- offboard
@@ -274,7 +289,7 @@ async def offboard_velocity_ned(port):
 
 def test_offboard_velocity_ned_from_the_ground(serve):
     d = serve(44, speed=1.0)
-    run(offboard_velocity_ned, 120, d.api_port)
+    run_twice(offboard_velocity_ned, 120, d.api_port)
 
 
 async def offboard_position_ned(port):
@@ -320,7 +335,7 @@ async def offboard_position_ned(port):
 
 def test_offboard_position_ned_with_yaw(serve):
     d = serve(45, speed=1.0)
-    run(offboard_position_ned, 120, d.api_port)
+    run_twice(offboard_position_ned, 120, d.api_port)
 
 
 async def offboard_velocity_body(port):
@@ -334,6 +349,7 @@ async def offboard_velocity_body(port):
     await offboard.set_velocity_body(VelocityBodyYawspeed(0.0, 0.0, 0.0, 0.0))
     print("-- Starting offboard")
     await offboard.start()
+    yaw0 = await track.yaw()
     print("-- Turn clock-wise and climb")
     await offboard.set_velocity_body(VelocityBodyYawspeed(0.0, 0.0, -1.0, 60.0))
     await asyncio.sleep(5)
@@ -356,8 +372,10 @@ async def offboard_velocity_body(port):
     await offboard.stop()
     track.stop()
     assert up > 3.0, f"climbed only {up:.1f} m in 5 s at 1 m/s"
-    # 60 deg/s for 5 s is 300 deg clockwise, i.e. -60 deg.
-    assert yaw_error(yaw1, 300.0) < 30.0, yaw1
+    # 60 deg/s for 5 s is 300 deg clockwise, i.e. -60 deg, from the heading
+    # it started with (north at boot; a second run starts where the first
+    # left it).
+    assert yaw_error(yaw1, yaw0 + 300.0) < 30.0, (yaw0, yaw1)
     # A 5 m/s circle at 30 deg/s has a radius of ~9.5 m: it leaves the start by ~19 m.
     assert spread > 10.0, f"circle spread only {spread:.1f} m"
     assert track.max_tilt() < 35.0
@@ -365,7 +383,7 @@ async def offboard_velocity_body(port):
 
 def test_offboard_velocity_body(serve):
     d = serve(46, speed=1.0)
-    run(offboard_velocity_body, 120, d.api_port)
+    run_twice(offboard_velocity_body, 120, d.api_port)
 
 
 # --------------------------------------------------------------------- mission
@@ -406,7 +424,7 @@ async def mission_example(port):
 
 def test_official_mission_example(serve):
     d = serve(47, speed=4.0)
-    run(mission_example, 180, d.api_port)
+    run_twice(mission_example, 180, d.api_port)
 
 
 async def mission_camera_gimbal(port):
@@ -437,7 +455,7 @@ async def mission_camera_gimbal(port):
 
 def test_mission_with_camera_and_gimbal(serve):
     d = serve(48, speed=4.0)
-    run(mission_camera_gimbal, 150, d.api_port)
+    run_twice(mission_camera_gimbal, 150, d.api_port)
 
 
 # -------------------------------------------------------------------- geofence
@@ -467,16 +485,16 @@ async def geofence(port):
 
 def test_geofence_upload(serve):
     d = serve(49, speed=4.0)
-    run(geofence, 60, d.api_port)
+    run_twice(geofence, 60, d.api_port)
 
 
 # ------------------------------------------------------------------ parameters
 
-async def params_int(port, sysid):
+async def params_int(port, sysid, nav_dll_act):
     mavsdk, drone, telemetry = await connect(port)
     param = ParamAsync(drone)
     assert await param.get_param_int("MAV_SYS_ID") == sysid
-    assert await param.get_param_int("NAV_DLL_ACT") == 0
+    assert await param.get_param_int("NAV_DLL_ACT") == nav_dll_act
     await param.set_param_int("NAV_DLL_ACT", 2)
     assert await param.get_param_int("NAV_DLL_ACT") == 2
     all_params = await param.get_all_params()
@@ -485,7 +503,9 @@ async def params_int(port, sysid):
 
 def test_params_int(serve):
     d = serve(50, speed=4.0)
-    run(params_int, 60, d.api_port, d.sysid)
+    # PX4's default first; the second run finds the value the first set.
+    run(params_int, 60, d.api_port, d.sysid, 0)
+    run(params_int, 60, d.api_port, d.sysid, 2)
 
 
 async def params_float(port):
@@ -500,7 +520,7 @@ async def params_float(port):
 
 def test_params_float(serve):
     d = serve(51, speed=4.0)
-    run(params_float, 60, d.api_port)
+    run_twice(params_float, 60, d.api_port)
 
 
 # ------------------------------------------------------------------- telemetry
@@ -527,7 +547,7 @@ async def telemetry_streams(port):
 
 def test_telemetry_odometry_imu_unix_epoch_time(serve):
     d = serve(52, speed=1.0)
-    run(telemetry_streams, 60, d.api_port)
+    run_twice(telemetry_streams, 60, d.api_port)
 
 
 async def autopilot_version(port):
@@ -544,7 +564,7 @@ async def autopilot_version(port):
 
 def test_info_version_and_identification(serve):
     d = serve(53, speed=4.0)
-    run(autopilot_version, 60, d.api_port)
+    run_twice(autopilot_version, 60, d.api_port)
 
 
 # -------------------------------------------------------------- manual_control
@@ -586,12 +606,15 @@ async def manual_control(port):
         await manual.set_manual_control_input(roll, pitch, throttle, yaw)
         await asyncio.sleep(0.1)
     in_position = modes[-1]
-    # Then full forward stick for 3 s (the vehicle faces north) and centred for 3 s.
-    n0 = track.last_ned()[0]
+    # Then full forward stick for 3 s and centred for 3 s. Forward is the
+    # heading it has then (north at boot; a second run starts with the
+    # heading the first left).
+    p0, heading = track.last_ned(), math.radians(track.last_yaw())
     for _ in range(30):
         await manual.set_manual_control_input(1.0, 0.0, 0.5, 0.0)
         await asyncio.sleep(0.1)
-    moved_north = track.last_ned()[0] - n0
+    p1 = track.last_ned()
+    moved_forward = (p1[0] - p0[0]) * math.cos(heading) + (p1[1] - p0[1]) * math.sin(heading)
     # Centred: it brakes at MPC_ACC_HOR (from about 5 m/s), then holds.
     for _ in range(50):
         await manual.set_manual_control_input(0.0, 0.0, 0.5, 0.0)
@@ -615,7 +638,7 @@ async def manual_control(port):
     assert in_position == FlightMode.POSCTL, in_position
     assert in_altitude == FlightMode.ALTCTL, in_altitude
     assert after_loss == FlightMode.RETURN_TO_LAUNCH, after_loss
-    assert moved_north > 3.0, f"full forward stick for 3 s moved {moved_north:.1f} m north"
+    assert moved_forward > 3.0, f"full forward stick for 3 s moved {moved_forward:.1f} m forward"
     assert drift < 0.5, f"centred sticks drifted {drift:.2f} m in 1 s"
     assert track.max_tilt() < 35.0, f"tilted {track.max_tilt():.0f} deg"
     assert all(a for w, a in track.armed if w > track.armed[0][0] + 1.0), "disarmed in flight"
@@ -623,4 +646,4 @@ async def manual_control(port):
 
 def test_manual_control_position_and_altitude(serve):
     d = serve(54, speed=1.0)
-    run(manual_control, 90, d.api_port)
+    run_twice(manual_control, 90, d.api_port)

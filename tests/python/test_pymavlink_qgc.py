@@ -3,21 +3,33 @@ the AUTOPILOT_VERSION it checks (PX4 >= 1.4.1), its take-off order (NAV_TAKEOFF
 while disarmed, arm after ACCEPTED), its mode changes with SET_MODE (msg 11),
 and the stream services it relies on: MESSAGE_INTERVAL, TIMESYNC,
 SYSTEM_TIME, MAVLink FTP (refused at once so parameters load the classic
-way), and the standard modes protocol its mode menu is built from."""
+way), and the standard modes protocol its mode menu is built from.
+
+Each flow runs twice in a row against the same daemon, each time on a new
+connection as a re-started ground station makes it: the second finds the
+vehicle as the first left it."""
 
 import time
 
-import pytest
 from conftest import Ground
+
+
+def twice(flow, d):
+    """Run `flow(g)` twice, each on its own ground connection (closed after,
+    so that the next one can listen on the port)."""
+    for _ in range(2):
+        g = Ground(d)
+        try:
+            flow(g)
+        finally:
+            g.m.close()
 
 
 def version_tuple(v):
     return (v >> 24 & 0xff, v >> 16 & 0xff, v >> 8 & 0xff, v & 0xff)
 
 
-def test_autopilot_version_as_qgc_reads_it(serve):
-    d = serve(55, speed=4.0)
-    g = Ground(d)
+def autopilot_version_as_qgc_reads_it(g):
     ml = g.mavutil.mavlink
     assert g.command(ml.MAV_CMD_REQUEST_MESSAGE, 148) == ml.MAV_RESULT_ACCEPTED
     v = g.wait(["AUTOPILOT_VERSION"], timeout=5)
@@ -37,9 +49,12 @@ def test_autopilot_version_as_qgc_reads_it(serve):
     assert bytes(v.flight_custom_version).startswith(b"coreg")
 
 
-def test_message_interval_get_and_set_at_any_rate(serve):
-    d = serve(56, speed=1.0)
-    g = Ground(d)
+def test_autopilot_version_as_qgc_reads_it(serve):
+    d = serve(55, speed=4.0)
+    twice(autopilot_version_as_qgc_reads_it, d)
+
+
+def message_interval_get_and_set_at_any_rate(g):
     ml = g.mavutil.mavlink
     # GET_MESSAGE_INTERVAL answers MESSAGE_INTERVAL with the current rate.
     assert g.command(ml.MAV_CMD_GET_MESSAGE_INTERVAL, 30) == ml.MAV_RESULT_ACCEPTED
@@ -61,9 +76,12 @@ def test_message_interval_get_and_set_at_any_rate(serve):
     assert mi.interval_us == 0
 
 
-def test_timesync_system_time_and_ftp_refusal(serve):
-    d = serve(57, speed=1.0)
-    g = Ground(d)
+def test_message_interval_get_and_set_at_any_rate(serve):
+    d = serve(56, speed=1.0)
+    twice(message_interval_get_and_set_at_any_rate, d)
+
+
+def timesync_system_time_and_ftp_refusal(g):
     ml = g.mavutil.mavlink
     st = g.wait(["SYSTEM_TIME"], timeout=5)
     assert abs(st.time_unix_usec / 1e6 - time.time()) < 5.0
@@ -90,9 +108,12 @@ def test_timesync_system_time_and_ftp_refusal(serve):
     assert dt < 1.0
 
 
-def test_qgc_takeoff_order(serve):
-    d = serve(58, speed=4.0)
-    g = Ground(d)
+def test_timesync_system_time_and_ftp_refusal(serve):
+    d = serve(57, speed=1.0)
+    twice(timesync_system_time_and_ftp_refusal, d)
+
+
+def qgc_takeoff_order(g):
     ml = g.mavutil.mavlink
     nan = float("nan")
     assert g.command(ml.MAV_CMD_NAV_TAKEOFF, -1, 0, 0, nan, nan, nan, nan) == \
@@ -101,65 +122,86 @@ def test_qgc_takeoff_order(serve):
     g.wait(["GLOBAL_POSITION_INT"], lambda p: p.relative_alt > 2000, timeout=30)
 
 
-def test_qgc_set_mode_message(serve):
-    d = serve(59, speed=4.0)
-    g = Ground(d)
+def test_qgc_takeoff_order(serve):
+    d = serve(58, speed=4.0)
+    twice(qgc_takeoff_order, d)
+
+
+def qgc_set_mode_message(g):
     ml = g.mavutil.mavlink
     g.m.wait_heartbeat()
     assert g.command(ml.MAV_CMD_COMPONENT_ARM_DISARM, 1) == ml.MAV_RESULT_ACCEPTED
     # Takeoff: main 4 (AUTO), sub 2 (TAKEOFF), as QGC's PX4 plugin sends it.
     custom = 4 << 16 | 2 << 24
     g.m.mav.set_mode_send(g.m.target_system, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom)
-    g.wait(["HEARTBEAT"], lambda h: h.get_srcSystem() == d.sysid and
+    g.wait(["HEARTBEAT"], lambda h: h.get_srcSystem() == g.m.target_system and
            h.custom_mode == custom, timeout=5)
     g.wait(["GLOBAL_POSITION_INT"], lambda p: p.relative_alt > 2000, timeout=30)
     # Hold (loiter): main 4, sub 3.
     custom = 4 << 16 | 3 << 24
     g.m.mav.set_mode_send(g.m.target_system, ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom)
-    g.wait(["HEARTBEAT"], lambda h: h.get_srcSystem() == d.sysid and
+    g.wait(["HEARTBEAT"], lambda h: h.get_srcSystem() == g.m.target_system and
            h.custom_mode == custom, timeout=5)
 
 
-def test_qgc_available_modes_sequence(serve):
+def test_qgc_set_mode_message(serve):
+    d = serve(59, speed=4.0)
+    twice(qgc_set_mode_message, d)
+
+
+def qgc_available_modes_sequence(g, boot):
     """QGC's StandardModes.cc: REQUEST_MESSAGE AVAILABLE_MODES with param2 =
     1, then the next index until mode_index reaches number_modes; the menu
     lists the modes by custom_mode, named by standard mode or mode_name.
     CURRENT_MODE streams the mode in force; DO_SET_STANDARD_MODE switches.
-    pymavlink 2.4.50 has these messages in its development dialect only."""
+    `boot`: the vehicle is as it booted (in Hold)."""
+    ml = g.mavutil.mavlink
+    modes, index = {}, 1
+    while True:
+        assert g.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AVAILABLE_MODES,
+                         index) == ml.MAV_RESULT_ACCEPTED
+        m = g.wait(["AVAILABLE_MODES"], lambda x: x.mode_index == index, timeout=5)
+        name = m.mode_name.rstrip("\x00") if isinstance(m.mode_name, str) else \
+            bytes(m.mode_name).rstrip(b"\x00").decode()
+        modes[m.custom_mode] = (m.standard_mode, name)
+        if m.mode_index >= m.number_modes:
+            break
+        index += 1
+    assert len(modes) == 9, modes
+    px4 = lambda main, sub=0: main << 16 | sub << 24
+    assert modes[px4(3)] == (ml.MAV_STANDARD_MODE_POSITION_HOLD, "")
+    assert modes[px4(2)] == (ml.MAV_STANDARD_MODE_ALTITUDE_HOLD, "")
+    assert modes[px4(4, 5)] == (ml.MAV_STANDARD_MODE_SAFE_RECOVERY, "")
+    assert modes[px4(4, 3)] == (ml.MAV_STANDARD_MODE_NON_STANDARD, "Hold")
+    assert modes[px4(6)] == (ml.MAV_STANDARD_MODE_NON_STANDARD, "Offboard")
+    # The HEARTBEAT's custom mode is one of the listed ones, and
+    # CURRENT_MODE says the same (Hold at boot).
+    hb = g.wait(["HEARTBEAT"], lambda h: h.get_srcSystem() == g.m.target_system)
+    cur = g.wait(["CURRENT_MODE"], timeout=10)
+    assert cur.custom_mode == hb.custom_mode and cur.custom_mode in modes
+    if boot:
+        assert cur.custom_mode == px4(4, 3)
+    # DO_SET_STANDARD_MODE: SAFE_RECOVERY is RTL; CRUISE is not offered.
+    assert g.command(ml.MAV_CMD_DO_SET_STANDARD_MODE,
+                     ml.MAV_STANDARD_MODE_CRUISE) == ml.MAV_RESULT_DENIED
+    assert g.command(ml.MAV_CMD_DO_SET_STANDARD_MODE,
+                     ml.MAV_STANDARD_MODE_SAFE_RECOVERY) == ml.MAV_RESULT_ACCEPTED
+    g.wait(["CURRENT_MODE"], lambda c: c.custom_mode == px4(4, 5), timeout=10)
+
+
+def test_qgc_available_modes_sequence(serve):
+    """pymavlink 2.4.50 has the standard modes messages in its development
+    dialect only. Twice: the second run finds the vehicle in RTL."""
     from pymavlink import mavutil
 
     d = serve(60, speed=4.0)
     try:
         mavutil.set_dialect("development")
-        g = Ground(d)
-        ml = mavutil.mavlink
-        modes, index = {}, 1
-        while True:
-            assert g.command(ml.MAV_CMD_REQUEST_MESSAGE, ml.MAVLINK_MSG_ID_AVAILABLE_MODES,
-                             index) == ml.MAV_RESULT_ACCEPTED
-            m = g.wait(["AVAILABLE_MODES"], lambda x: x.mode_index == index, timeout=5)
-            name = m.mode_name.rstrip("\x00") if isinstance(m.mode_name, str) else \
-                bytes(m.mode_name).rstrip(b"\x00").decode()
-            modes[m.custom_mode] = (m.standard_mode, name)
-            if m.mode_index >= m.number_modes:
-                break
-            index += 1
-        assert len(modes) == 9, modes
-        px4 = lambda main, sub=0: main << 16 | sub << 24
-        assert modes[px4(3)] == (ml.MAV_STANDARD_MODE_POSITION_HOLD, "")
-        assert modes[px4(2)] == (ml.MAV_STANDARD_MODE_ALTITUDE_HOLD, "")
-        assert modes[px4(4, 5)] == (ml.MAV_STANDARD_MODE_SAFE_RECOVERY, "")
-        assert modes[px4(4, 3)] == (ml.MAV_STANDARD_MODE_NON_STANDARD, "Hold")
-        assert modes[px4(6)] == (ml.MAV_STANDARD_MODE_NON_STANDARD, "Offboard")
-        # The HEARTBEAT's custom mode is one of the listed ones, and
-        # CURRENT_MODE says the same.
-        cur = g.wait(["CURRENT_MODE"], timeout=10)
-        assert cur.custom_mode == px4(4, 3) and cur.custom_mode in modes
-        # DO_SET_STANDARD_MODE: SAFE_RECOVERY is RTL; CRUISE is not offered.
-        assert g.command(ml.MAV_CMD_DO_SET_STANDARD_MODE,
-                         ml.MAV_STANDARD_MODE_CRUISE) == ml.MAV_RESULT_DENIED
-        assert g.command(ml.MAV_CMD_DO_SET_STANDARD_MODE,
-                         ml.MAV_STANDARD_MODE_SAFE_RECOVERY) == ml.MAV_RESULT_ACCEPTED
-        g.wait(["CURRENT_MODE"], lambda c: c.custom_mode == px4(4, 5), timeout=10)
+        for boot in (True, False):
+            g = Ground(d)
+            try:
+                qgc_available_modes_sequence(g, boot)
+            finally:
+                g.m.close()
     finally:
         mavutil.set_dialect("ardupilotmega")
