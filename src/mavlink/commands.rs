@@ -8,7 +8,7 @@
 //!
 //! # Frames of the location commands
 //!
-//! One rule, in [`location_altitude`], for the commands that carry a
+//! One rule, in `location_altitude`, for the commands that carry a
 //! position (NAV_TAKEOFF, DO_ORBIT, DO_SET_HOME with a location,
 //! DO_REPOSITION):
 //! - COMMAND_LONG (no frame), MAV_FRAME_GLOBAL and GLOBAL_INT: latitude,
