@@ -204,6 +204,11 @@ fn flight_termination_drops_the_vehicle_and_keeps_it_down() {
         }
     }
     assert!(disarmed, "still armed after the termination");
+    // PX4's HEARTBEAT says so, disarmed too (streams/HEARTBEAT.hpp).
+    assert_eq!(
+        g.heartbeat().system_status,
+        MavState::MAV_STATE_FLIGHT_TERMINATION
+    );
     assert!(z > -0.1, "not on the ground: z {z} m (NED)");
     let free_fall = (2.0 * 9.80665 * (up - 0.5)).sqrt() as f32;
     assert!(
@@ -229,6 +234,7 @@ fn flight_termination_drops_the_vehicle_and_keeps_it_down() {
         MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
         [1.0, N, N, N, N, N, N],
     );
+    assert_eq!(g.heartbeat().system_status, MavState::MAV_STATE_STANDBY);
     g.accept(
         MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
         [1.0, N, N, N, N, N, N],
@@ -261,6 +267,14 @@ fn cruise(g: &mut Gcs) -> f32 {
     ) {
         Some(MavMessage::PARAM_VALUE(v)) => v.param_value,
         _ => panic!("no PARAM_VALUE"),
+    }
+}
+
+/// time_boot_ms of the next ATTITUDE.
+fn boot_ms(g: &mut Gcs) -> u32 {
+    match g.wait(2.0, |m| matches!(m, MavMessage::ATTITUDE(_))) {
+        Some(MavMessage::ATTITUDE(a)) => a.time_boot_ms,
+        _ => panic!("no ATTITUDE"),
     }
 }
 
@@ -326,10 +340,17 @@ fn reboot_restarts_on_the_ground_at_home_keeping_mission_and_parameters() {
     );
     assert!(g.says(2.0, "Shutdown denied"));
     // Reboot: ACCEPTED; disarmed, HOLD, on the ground at the boot home.
+    let before = boot_ms(&mut g);
     g.accept(
         MavCmd::MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
         [1.0, N, N, N, N, N, N],
     );
+    // The boot time restarts at 0 (a rebooted PX4's time_boot_ms) and
+    // counts on. Before, the flight and landing took well over 10 s.
+    let after = boot_ms(&mut g);
+    assert!(before > 10_000, "time_boot_ms {before} before the reboot");
+    assert!(after < 2_000, "time_boot_ms {after} just after the reboot");
+    assert!(boot_ms(&mut g) > after);
     let h = g.heartbeat();
     assert!(!armed(&h));
     assert_eq!(h.custom_mode, HOLD);
@@ -352,4 +373,28 @@ fn reboot_restarts_on_the_ground_at_home_keeping_mission_and_parameters() {
         .collect();
     assert_eq!(stored, sent);
     assert_eq!(cruise(&mut g), 3.25);
+}
+
+#[test]
+fn request_message_without_an_answer_is_denied_with_the_reason() {
+    let mut g = Gcs::start(8.0);
+    let ask = |g: &mut Gcs, id: f32, p2: f32| {
+        g.command(MavCmd::MAV_CMD_REQUEST_MESSAGE, [id, p2, N, N, N, N, 0.0])
+    };
+    // PX4 MavlinkReceiver::handle_request_message_command: DENIED when no
+    // stream has the id, or when the stream has nothing to send.
+    // An id nothing here sends (DEBUG_VECT, 250):
+    assert_eq!(ask(&mut g, 250.0, N), MavResult::MAV_RESULT_DENIED);
+    assert!(g.says(2.0, "message 250 is not available"));
+    // POSITION_TARGET_GLOBAL_INT on the ground, disarmed: no target.
+    assert_eq!(ask(&mut g, 87.0, N), MavResult::MAV_RESULT_DENIED);
+    assert!(g.says(2.0, "message 87 is not available"));
+    // AVAILABLE_MODES past the last index.
+    assert_eq!(ask(&mut g, 435.0, 200.0), MavResult::MAV_RESULT_DENIED);
+    assert!(g.says(2.0, "message 435 is not available"));
+    // What is there is still answered: ACCEPTED and the message.
+    assert_eq!(ask(&mut g, 242.0, N), MavResult::MAV_RESULT_ACCEPTED);
+    assert!(g
+        .wait(2.0, |m| matches!(m, MavMessage::HOME_POSITION(_)))
+        .is_some());
 }
