@@ -32,7 +32,7 @@ impl Vehicle {
             Action::Refused(result, r) => (result, Some(r)),
             Action::RebootShutdown(req) => self.reboot_shutdown(req),
             Action::RequestMessage(id, p2) => match self.requested_message(id, p2) {
-                Some(msgs) => {
+                Some(msgs) if !msgs.is_empty() => {
                     // ACK first, then the message (MAVSDK accepts either order).
                     self.send_link(
                         link,
@@ -43,7 +43,15 @@ impl Vehicle {
                     }
                     return;
                 }
-                None => (MavResult::MAV_RESULT_UNSUPPORTED, None),
+                // Nothing to send (no such message here, or none now: no
+                // target for POSITION_TARGET_GLOBAL_INT, an AVAILABLE_MODES
+                // index past the last): DENIED, as PX4's
+                // `MavlinkReceiver::handle_request_message_command` answers
+                // when no stream has the id or the stream sends nothing.
+                _ => (
+                    MavResult::MAV_RESULT_DENIED,
+                    Some(format!("REQUEST_MESSAGE: message {id} is not available")),
+                ),
             },
             Action::SetMessageInterval {
                 msg_id,
@@ -141,6 +149,12 @@ impl Vehicle {
     pub(super) fn requested_message(&self, id: u32, param2: f32) -> Option<Vec<MavMessage>> {
         if id == 148 {
             return Some(vec![streams::autopilot_version(self.sysid)]);
+        }
+        // COMPONENT_METADATA / COMPONENT_INFORMATION: the general metadata
+        // file's mftp:// URI and CRC (PX4 streams/COMPONENT_METADATA.hpp).
+        let time_boot_ms = (self.wall() * 1e3) as u32;
+        if let Some(m) = crate::mavlink::metadata::requested(id, time_boot_ms) {
+            return Some(vec![m]);
         }
         // AVAILABLE_MODES: param2 the 1-based index, 0 all (PX4
         // AVAILABLE_MODES.hpp); an index past the last is not answered.
