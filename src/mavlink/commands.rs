@@ -178,7 +178,10 @@ enum Altitude {
 
 /// The altitude reference of location command `a` in its frame, or the
 /// refusal of a frame it cannot take: the frame rule of the module docs.
-#[allow(deprecated)]
+// The refusal is an `Action`, whose largest variant carries a `Command`
+// (an offboard setpoint with its acceleration and attitude parts, 160
+// bytes); it is returned once per command, so it is not boxed.
+#[allow(deprecated, clippy::result_large_err)]
 fn location_altitude(a: &CommandArgs, name: &str) -> Result<Altitude, Action> {
     use MavFrame::*;
     match a.frame {

@@ -5,9 +5,9 @@ as accelerations: `set_acceleration_ned`, `set_position_velocity_acceleration_ne
 by a check that the vehicle did what the script asked.
 
 The house pattern of test_mavsdk_native.py: each script runs in its own
-process (`run`), connects as the examples do (`connect`) and records the
-flight in the background (`Track`), at real time since the scripts sleep in
-wall time. The attitude setpoints are flown as the acceleration their thrust
+process (`run`), twice in a row against the same daemon (`run_twice`),
+connects as the examples do (`connect`) and records the flight in the
+background (`Track`), at real time since the scripts sleep in wall time. The attitude setpoints are flown as the acceleration their thrust
 gives (thrust / MPC_THR_HOVER x g along the body up axis, less gravity;
 MPC_THR_HOVER is PX4's 0.5), within MPC_ACC_HOR (2 m/s^2 here)."""
 
@@ -40,6 +40,14 @@ def run(script, timeout, *args):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        timeout=timeout + 30)
     assert r.returncode == 0, f"{name} failed:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}"
+
+
+def run_twice(script, timeout, *args):
+    """Run the script twice in a row against the same daemon (the second
+    run starts from where the first left the vehicle), as
+    test_mavsdk_native.run_twice does."""
+    for _ in range(2):
+        run(script, timeout, *args)
 
 
 class TrackVelocity(Track):
@@ -107,7 +115,7 @@ async def offboard_acceleration_ned(port):
 
 def test_offboard_acceleration_ned(serve):
     d = serve(81, speed=1.0)
-    run(offboard_acceleration_ned, 90, d.api_port)
+    run_twice(offboard_acceleration_ned, 90, d.api_port)
 
 
 # ------------------------------------- position, velocity and acceleration NED
@@ -164,7 +172,7 @@ async def offboard_position_velocity_acceleration_ned(port):
 
 def test_offboard_position_velocity_acceleration_ned(serve):
     d = serve(82, speed=1.0)
-    run(offboard_position_velocity_acceleration_ned, 90, d.api_port)
+    run_twice(offboard_position_velocity_acceleration_ned, 90, d.api_port)
 
 
 # -------------------------------------------------------------------- attitude
@@ -218,7 +226,7 @@ async def offboard_attitude(port):
 
 def test_offboard_attitude(serve):
     d = serve(83, speed=1.0)
-    run(offboard_attitude, 90, d.api_port)
+    run_twice(offboard_attitude, 90, d.api_port)
 
 
 # --------------------------------------------------------------- attitude rate
@@ -259,4 +267,4 @@ async def offboard_attitude_rate(port):
 
 def test_offboard_attitude_rate(serve):
     d = serve(84, speed=1.0)
-    run(offboard_attitude_rate, 60, d.api_port)
+    run_twice(offboard_attitude_rate, 60, d.api_port)
