@@ -353,7 +353,7 @@ async def offboard_velocity_body(port):
     print("-- Turn clock-wise and climb")
     await offboard.set_velocity_body(VelocityBodyYawspeed(0.0, 0.0, -1.0, 60.0))
     await asyncio.sleep(5)
-    up, yaw1 = track.max_up(), track.last_yaw()
+    yaw1 = track.last_yaw()
     print("-- Turn back anti-clockwise")
     await offboard.set_velocity_body(VelocityBodyYawspeed(0.0, 0.0, 0.0, -60.0))
     await asyncio.sleep(5)
@@ -371,6 +371,10 @@ async def offboard_velocity_body(port):
     print("-- Stopping offboard")
     await offboard.stop()
     track.stop()
+    # The climb is read at the end: nothing after it asks a vertical speed,
+    # and samples still queued in a loaded client (it handles 50 Hz
+    # telemetry in Python) have arrived by then.
+    up = track.max_up()
     assert up > 3.0, f"climbed only {up:.1f} m in 5 s at 1 m/s"
     # 60 deg/s for 5 s is 300 deg clockwise, i.e. -60 deg, from the heading
     # it started with (north at boot; a second run starts where the first
