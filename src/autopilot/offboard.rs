@@ -66,6 +66,20 @@ pub(super) struct Setpoint {
     pub held: Option<Tilt>,
 }
 
+/// `v` within `horizontal` (magnitude, direction kept) and
+/// `[-down, up]` vertically: PX4's split of horizontal and vertical
+/// speed and acceleration limits.
+pub(super) fn clamp_cylinder(v: Vec3, horizontal: f64, down: f64, up: f64) -> Vec3 {
+    let mut out = v;
+    let h = out.xy().norm();
+    if h > horizontal {
+        out.x *= horizontal / h;
+        out.y *= horizontal / h;
+    }
+    out.z = out.z.clamp(-down, up);
+    out
+}
+
 impl Autopilot {
     /// Take an offboard setpoint, the vehicle in state `x`; refused
     /// (Denied) if a part it uses is not finite.
@@ -190,13 +204,7 @@ impl Autopilot {
             return;
         }
         let p = &self.p;
-        let mut want = v;
-        let h = want.xy().norm();
-        if h > p.mpc_xy_vel_max {
-            want.x *= p.mpc_xy_vel_max / h;
-            want.y *= p.mpc_xy_vel_max / h;
-        }
-        want.z = want.z.clamp(-p.mpc_z_vel_max_dn, p.mpc_z_vel_max_up);
+        let want = clamp_cylinder(v, p.mpc_xy_vel_max, p.mpc_z_vel_max_dn, p.mpc_z_vel_max_up);
         // The acceleration heads for what brings the velocity to `want`
         // without overshoot under the jerk limit (`a <= sqrt(2 j |dv|)`),
         // within the acceleration limits, and moves there at the jerk

@@ -8,7 +8,7 @@
 #![allow(deprecated)]
 
 use super::common::gcs::{Gcs, Geo, HOLD, RTL};
-use super::common::mission::{download, upload, waypoint};
+use super::common::mission::{ack_download, download, upload, waypoint};
 use coreg::mavlink::dialect::*;
 use std::time::{Duration, Instant};
 
@@ -247,7 +247,9 @@ fn mission_item(seq: u16, at: Geo, boot: Geo) -> MISSION_ITEM_INT_DATA {
 
 /// The stored mission: (x, y, z, command, frame) of each item.
 fn stored(g: &mut Gcs) -> Vec<(i32, i32, f32, MavCmd, MavFrame)> {
-    download(g)
+    let items = download(g);
+    ack_download(g);
+    items
         .into_iter()
         .map(|i| (i.x, i.y, i.z, i.command, i.frame))
         .collect()

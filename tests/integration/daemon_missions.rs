@@ -7,7 +7,7 @@
 #![allow(deprecated)]
 
 use super::common::gcs::Gcs;
-use super::common::mission::{download, key, key_of, upload, wp_int};
+use super::common::mission::{ack_download, download, key, key_of, upload, wp_int};
 use coreg::daemon::{self, ServeConfig};
 use coreg::mavlink::dialect::*;
 use coreg::model::Params;
@@ -32,6 +32,7 @@ fn upload_download_fly_land_disarm() {
     );
     // Download and compare.
     let stored = download(&mut g);
+    ack_download(&mut g);
     assert_eq!(stored.len(), 3);
     for (a, b) in stored.iter().zip(&items) {
         let MavMessage::MISSION_ITEM_INT(b) = b else {

@@ -29,14 +29,7 @@ impl Autopilot {
     /// and `[-MPC_ACC_DOWN_MAX, MPC_ACC_UP_MAX]` vertically.
     pub(super) fn clamp_acceleration(&self, a: Vec3) -> Vec3 {
         let p = &self.p;
-        let mut out = a;
-        let h = out.xy().norm();
-        if h > p.mpc_acc_hor {
-            out.x *= p.mpc_acc_hor / h;
-            out.y *= p.mpc_acc_hor / h;
-        }
-        out.z = out.z.clamp(-p.mpc_acc_down_max, p.mpc_acc_up_max);
-        out
+        super::clamp_cylinder(a, p.mpc_acc_hor, p.mpc_acc_down_max, p.mpc_acc_up_max)
     }
 
     /// `v` within `MPC_XY_VEL_MAX` horizontally (magnitude, direction kept)

@@ -82,8 +82,8 @@ pub fn upload(g: &mut Gcs, items: &[MavMessage], secs: f64) -> Option<MavMission
     None
 }
 
-/// The stored mission, item by item, asked for like MAVSDK (0.5 s retries)
-/// and acknowledged.
+/// The stored mission, item by item, asked for like MAVSDK (0.5 s retries);
+/// not acknowledged ([`ack_download`]).
 pub fn download(g: &mut Gcs) -> Vec<MISSION_ITEM_INT_DATA> {
     // Drain what queued up while this socket was not read (a full receive
     // buffer drops the answer), then ask, retrying like MAVSDK (0.5 s).
@@ -122,6 +122,11 @@ pub fn download(g: &mut Gcs) -> Vec<MISSION_ITEM_INT_DATA> {
             other => panic!("no item {s}: {other:?}"),
         }
     }
+    out
+}
+
+/// End a download as MAVSDK does, with MISSION_ACK ACCEPTED.
+pub fn ack_download(g: &mut Gcs) {
     g.send(&MavMessage::MISSION_ACK(MISSION_ACK_DATA {
         target_system: 1,
         target_component: 1,
@@ -129,7 +134,6 @@ pub fn download(g: &mut Gcs) -> Vec<MISSION_ITEM_INT_DATA> {
         mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
         opaque_id: 0,
     }));
-    out
 }
 
 /// What identifies a waypoint item: x, y and the bits of z.
