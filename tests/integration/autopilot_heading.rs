@@ -83,12 +83,7 @@ fn offboard_velocity_lifts_off_turns_and_flies_the_turned_frame() {
 #[test]
 fn orbit_circles_the_centre_facing_it() {
     let mut rig = Rig::new(scenario_params());
-    rig.cmd(Command::Arm).unwrap();
-    rig.cmd(Command::Takeoff {
-        altitude: Some(3.0),
-    })
-    .unwrap();
-    assert!(rig.run_until(20.0, |r| r.ap.mode() == FlightMode::Hold));
+    rig.take_off_to(Some(3.0), 20.0);
     let center = Vec3::new(8.0, 0.0, 4.0);
     rig.cmd(Command::Orbit(OrbitCommand {
         center,

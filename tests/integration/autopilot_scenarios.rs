@@ -145,6 +145,14 @@ impl Rig {
         false
     }
 
+    /// Arm, take off to `altitude` (None: MIS_TAKEOFF_ALT) and require
+    /// HOLD within `within` seconds of simulated time.
+    pub(crate) fn take_off_to(&mut self, altitude: Option<f64>, within: f64) {
+        self.cmd(Command::Arm).unwrap();
+        self.cmd(Command::Takeoff { altitude }).unwrap();
+        assert!(self.run_until(within, |r| r.ap.mode() == FlightMode::Hold));
+    }
+
     pub(crate) fn run_for(&mut self, seconds: f64) {
         let end = self.t() + seconds;
         while self.t() < end - 1e-9 {
@@ -314,9 +322,7 @@ fn mission_with_implicit_takeoff_reaches_every_item_then_lands_and_disarms() {
 }
 
 fn take_off(rig: &mut Rig) {
-    rig.cmd(Command::Arm).unwrap();
-    rig.cmd(Command::Takeoff { altitude: None }).unwrap();
-    assert!(rig.run_until(15.0, |r| r.ap.mode() == FlightMode::Hold));
+    rig.take_off_to(None, 15.0);
 }
 
 #[test]

@@ -71,12 +71,7 @@ fn mavsdk_attitude_rate(roll: f64, pitch: f64, yaw: f64, thrust: f32) -> Command
 /// Armed, taken off to 3 m, holding.
 fn hovering() -> Rig {
     let mut rig = Rig::new(scenario_params());
-    rig.cmd(Command::Arm).unwrap();
-    rig.cmd(Command::Takeoff {
-        altitude: Some(3.0),
-    })
-    .unwrap();
-    assert!(rig.run_until(20.0, |r| r.ap.mode() == FlightMode::Hold));
+    rig.take_off_to(Some(3.0), 20.0);
     rig.run_for(3.0);
     rig
 }
