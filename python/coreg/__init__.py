@@ -119,7 +119,8 @@ def fly(
         rate_ref: co-regulation's rate reference, Hz (default: the params').
         gain_source: ``"schedule"``, ``"dare"``, ``"fprb"`` (forward Riccati from
             the DARE solution), ``"fprb-q"`` or ``"fprb-zero"`` (from P_0 = Q or 0).
-        saturation: ``"rotor"``, ``"channel"`` or ``"none"``.
+        saturation: ``"rotor"``, ``"px4"`` (yaw mixed last, as ``coreg serve``
+            does), ``"channel"`` or ``"none"``.
         reference: ``"timed"`` waypoints or the LSPB ``"trajectory"``.
         seed: seed of every random stream (turbulence, sensor noise).
         disturbance: wind, turbulence, gusts and kicks (see

@@ -43,6 +43,11 @@ pub fn saturation() -> impl TypedValueParser<Value = SaturationMode> {
             "Rotor thrusts brought into [T_min, T_max], roll/pitch first (physical)",
             SaturationMode::Rotor,
         ),
+        (
+            "px4",
+            "As rotor, with yaw mixed last as PX4 does: yaw never raises the thrust (serve's)",
+            SaturationMode::Px4,
+        ),
     ])
 }
 

@@ -24,8 +24,13 @@ pub enum SaturationMode {
     /// the inputs are independent), see [`ChannelLimits`].
     Channel,
     /// Mix to rotor thrusts, bring them into `[T_min, T_max]` with roll/pitch
-    /// priority ([`desaturate`]), mix back (physical, the daemon's default).
+    /// priority ([`desaturate`]), mix back (physical; the reproductions'
+    /// default, and the mode their measured constants come from).
     Rotor,
+    /// As `Rotor`, but yaw mixed last the way PX4's allocator does it
+    /// ([`desaturate_yaw_last`]): a yaw torque never raises the collective
+    /// thrust (the daemon's, which imitates PX4).
+    Px4,
 }
 
 /// Rotor thrusts for an input `U_p` (the inverse mixer).
@@ -141,8 +146,12 @@ impl Actuators {
                     saturated,
                 }
             }
-            SaturationMode::Rotor => {
-                let thrusts = desaturate(p, cmd);
+            SaturationMode::Rotor | SaturationMode::Px4 => {
+                let thrusts = if self.mode == SaturationMode::Rotor {
+                    desaturate(p, cmd)
+                } else {
+                    desaturate_yaw_last(p, cmd)
+                };
                 let raw = mix(p, cmd);
                 let saturated =
                     (0..4).any(|i| (thrusts[i] - raw[i]).abs() > 1e-12 * (1.0 + raw[i].abs()));
@@ -204,6 +213,67 @@ pub fn desaturate(p: &VehicleParams, cmd: &Input) -> RotorThrusts {
     let c_hi = hi - diff.max();
     let c = collective.clamp(c_lo, c_hi.max(c_lo));
     let mut t = diff.add_scalar(c);
+    for v in t.iter_mut() {
+        *v = v.clamp(lo, hi);
+    }
+    t
+}
+
+/// Headroom above `T_max` the yaw share may use before the collective is
+/// lowered to make room for it, as a fraction of `T_max - T_min` (PX4's
+/// `mixYaw`: 15 %, "allow some yaw response at maximum thrust").
+const YAW_HEADROOM: f64 = 0.15;
+
+/// Rotor thrusts inside `[T_min, T_max]` in the order of PX4's allocator with
+/// roll/pitch airmode (`ControlAllocationSequentialDesaturation::mixAirmodeRP`,
+/// `MC_AIRMODE` 1; roll/pitch airmode because the thesis LQR needs its whole
+/// attitude torque to stay upright):
+///
+/// 1. Roll/pitch and the collective as [`desaturate`] brings them in with no
+///    yaw: roll/pitch scaled down only if they alone span more than
+///    `T_max - T_min`, the collective moved as little as keeps them inside.
+/// 2. Yaw added at the largest share of the command (at most all of it) that
+///    keeps every rotor above `T_min` and at most [`YAW_HEADROOM`] above
+///    `T_max`; then the collective lowered (never raised) until no rotor is
+///    above `T_max`.
+///
+/// A yaw demand thus never lifts the vehicle. [`desaturate`] raises the
+/// collective to make room for yaw, and near hover the Hummingbird has only
+/// 1.0 N per rotor below it (2.7 N above): the random sticks of MAVSDK's
+/// manual-control example climbed at 2 m/s in the turns, and when the
+/// controller cut thrust to stop the climb it lost the attitude torque and
+/// tilted past 45 deg.
+///
+/// Non-finite commands give hover thrust on every rotor.
+pub fn desaturate_yaw_last(p: &VehicleParams, cmd: &Input) -> RotorThrusts {
+    let (lo, hi) = (p.rotor_thrust_min, p.rotor_thrust_max);
+    if !cmd.iter().all(|v| v.is_finite()) {
+        return RotorThrusts::repeat(p.mass * p.gravity / 4.0);
+    }
+    let raw = mix(p, cmd);
+    if raw.iter().all(|&t| t >= lo && t <= hi) {
+        return raw;
+    }
+    let hover = p.mass * p.gravity / 4.0;
+    let base = desaturate(p, &Input::new(cmd[0], cmd[1], 0.0, cmd[3]));
+    let yaw = mix(p, &Input::new(0.0, 0.0, cmd[2], 0.0)).add_scalar(-hover);
+    let yaw_hi = hi + YAW_HEADROOM * (hi - lo);
+    let mut share: f64 = 1.0;
+    for i in 0..4 {
+        let room = if yaw[i] > 0.0 {
+            yaw_hi - base[i]
+        } else {
+            lo - base[i]
+        };
+        if yaw[i] != 0.0 {
+            share = share.min((room / yaw[i]).max(0.0));
+        }
+    }
+    let mut t = base + yaw * share;
+    let over = t.max() - hi;
+    if over > 0.0 {
+        t = t.add_scalar(-over);
+    }
     for v in t.iter_mut() {
         *v = v.clamp(lo, hi);
     }
@@ -294,6 +364,56 @@ mod tests {
                 out.thrusts[i] >= p.rotor_thrust_min - 1e-12
                     && out.thrusts[i] <= p.rotor_thrust_max + 1e-12
             );
+        }
+    }
+
+    #[test]
+    fn px4_mode_never_lifts_the_vehicle_for_yaw() {
+        let p = Params::hummingbird().vehicle;
+        let a = Actuators::new(&p, SaturationMode::Px4);
+        let (lo, hi) = (p.rotor_thrust_min, p.rotor_thrust_max);
+        let hover = p.mass * p.gravity / 4.0;
+        // Hover plus a yaw torque that would need rotors 2 and 4 below T_min:
+        // the yaw share stops where they reach it, the collective stays.
+        let cmd = Input::new(0.0, 0.0, 0.1, 0.0);
+        let out = a.actuate(&cmd);
+        assert!(out.saturated);
+        assert!(
+            out.applied[3].abs() < 1e-12,
+            "collective {}",
+            out.applied[3]
+        );
+        let room = hover - lo;
+        let want_yaw = 4.0 * p.yaw_moment_coefficient * room;
+        assert!((out.applied[2] - want_yaw).abs() < 1e-12, "{}", out.applied);
+        assert!((out.thrusts[1] - lo).abs() < 1e-12 && (out.thrusts[3] - lo).abs() < 1e-12);
+        // The reproductions' rotor mode buys the yaw with extra thrust.
+        let old = Actuators::new(&p, SaturationMode::Rotor).actuate(&cmd);
+        assert!(old.applied[3] > 0.1, "{}", old.applied);
+        // With a roll torque as well, roll is kept whole and yaw gives way.
+        let cmd = Input::new(0.05, 0.0, 0.1, 0.0);
+        let out = a.actuate(&cmd);
+        assert!((out.applied[0] - 0.05).abs() < 1e-12, "{}", out.applied);
+        assert!(out.applied[2] > 0.0 && out.applied[2] < want_yaw);
+        assert!(out.applied[3].abs() < 1e-12);
+        // At full collective yaw still gets a response, bought by lowering
+        // the collective by at most the 15 % headroom.
+        let cmd = Input::new(0.0, 0.0, 0.02, 4.0 * (hi - hover));
+        let out = a.actuate(&cmd);
+        assert!(out.applied[2] > 0.0 && out.applied[3] < cmd[3]);
+        assert!(out.thrusts.sum() >= 4.0 * (hi - YAW_HEADROOM * (hi - lo)) - 1e-9);
+        // Unsaturated commands pass untouched, like every mode.
+        let small = Input::new(0.001, 0.001, 0.0001, 0.01);
+        let out = a.actuate(&small);
+        assert!(!out.saturated && (out.applied - small).norm() < 1e-12);
+        for cmd in [
+            Input::new(5.0, -3.0, 1.0, 40.0),
+            Input::new(0.0, 0.0, -1.0, -9.0),
+        ] {
+            let out = a.actuate(&cmd);
+            for i in 0..4 {
+                assert!(out.thrusts[i] >= lo - 1e-12 && out.thrusts[i] <= hi + 1e-12);
+            }
         }
     }
 

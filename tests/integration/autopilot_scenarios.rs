@@ -11,6 +11,7 @@ use coreg::control::gains::GainSourceKind;
 use coreg::control::physical::FixedRateDlqr;
 use coreg::guidance::lspb::{Limits, LspbTrajectory, MissionTiming};
 use coreg::guidance::ReferenceSource;
+use coreg::model::rotors::SaturationMode;
 use coreg::model::{tilt, Params, PhysState, Vec3};
 use coreg::sim::{EngineConfig, Ground, Simulation};
 
@@ -73,6 +74,8 @@ impl Rig {
                 z: 0.0,
                 crash_speed: 3.0,
             },
+            // The daemon's allocation order, so the rig flies as serve does.
+            saturation: SaturationMode::Px4,
             ..Default::default()
         };
         Rig {
@@ -85,6 +88,17 @@ impl Rig {
             max_tilt: 0.0,
             trace: Vec::new(),
         }
+    }
+
+    /// Fly co-regulation at the rate reference `hz` instead of the DLQR,
+    /// with the gain schedule, as `coreg serve` does by default.
+    pub(crate) fn coregulated(mut self, hz: f64) -> Self {
+        let p = Params::hummingbird();
+        let cyber = p.cyber.clone().expect("[cyber] section");
+        let coreg =
+            CoRegulated::new(&p, &cyber, hz, GainSourceKind::Schedule).expect("co-regulated");
+        self.ctl = MotorGate::new(coreg, p.vehicle.mass * p.vehicle.gravity);
+        self
     }
 
     pub(crate) fn t(&self) -> f64 {

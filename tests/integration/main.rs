@@ -6,6 +6,7 @@ mod common;
 mod architecture;
 mod autopilot_heading;
 mod autopilot_logic;
+mod autopilot_manual;
 mod autopilot_scenarios;
 mod baseline;
 mod chapter5_constants;

@@ -29,7 +29,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     ap.add_argument("--rate-ref", type=float, default=30.0, help="rate reference, Hz")
     ap.add_argument("--cr-weight", type=float, default=1.0, help="weight of the CR term")
     ap.add_argument("--samples", type=int, default=64, help="points to score (trials)")
-    ap.add_argument("--saturation", default="rotor", help="rotor, channel or none")
+    ap.add_argument("--saturation", default="rotor", help="rotor, px4, channel or none")
     ap.add_argument("--gain-source", default="schedule", help="schedule, fprb or dare")
     ap.add_argument("--params", help="parameter file (default: the bundled Hummingbird set)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random search")

@@ -173,7 +173,8 @@ impl Vehicle {
                 z: 0.0,
                 crash_speed: 3.0,
             },
-            saturation: SaturationMode::Rotor,
+            // PX4's allocation order: the daemon flies as PX4 would.
+            saturation: SaturationMode::Px4,
             ..Default::default()
         };
         let sim = Simulation::new(&params.vehicle, engine, boot_state(), false);
