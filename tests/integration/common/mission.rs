@@ -62,7 +62,24 @@ pub fn upload(g: &mut Gcs, items: &[MavMessage], secs: f64) -> Option<MavMission
             let seq = match m {
                 MavMessage::MISSION_REQUEST(r) => r.seq,
                 MavMessage::MISSION_REQUEST_INT(r) => r.seq,
-                MavMessage::MISSION_ACK(a) => return Some(a.mavtype),
+                MavMessage::MISSION_ACK(a)
+                    if a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION =>
+                {
+                    // As MAVSDK (`UploadWorkItem::process_mission_ack`): an
+                    // error ends the upload at any point, but ACCEPTED counts
+                    // only once the last item went out; before that it is a
+                    // late duplicate of an earlier transfer's ACK (a lossy link
+                    // makes the vehicle answer a re-sent last item twice), and
+                    // MAVSDK reports a protocol error.
+                    let done = last_sent.is_some_and(|s| s + 1 == items.len()) || items.is_empty();
+                    return Some(
+                        if a.mavtype != MavMissionResult::MAV_MISSION_ACCEPTED || done {
+                            a.mavtype
+                        } else {
+                            MavMissionResult::MAV_MISSION_ERROR
+                        },
+                    );
+                }
                 _ => continue,
             } as usize;
             if let Some(it) = items.get(seq) {
