@@ -165,6 +165,19 @@ impl Actuators {
     }
 }
 
+/// What every rotor mode does before desaturating: hover thrust for a
+/// non-finite command, the plain mix when it fits the rotor limits, else
+/// None.
+fn unsaturated(p: &VehicleParams, cmd: &Input) -> Option<RotorThrusts> {
+    if !cmd.iter().all(|v| v.is_finite()) {
+        return Some(RotorThrusts::repeat(p.mass * p.gravity / 4.0));
+    }
+    let raw = mix(p, cmd);
+    raw.iter()
+        .all(|&t| t >= p.rotor_thrust_min && t <= p.rotor_thrust_max)
+        .then_some(raw)
+}
+
 /// Rotor thrusts inside `[T_min, T_max]` that keep as much of the command as
 /// possible, in priority order roll/pitch, then yaw, then collective thrust
 /// (the desaturation of PX4's multicopter mixer): a naive per-rotor clip would
@@ -179,14 +192,10 @@ impl Actuators {
 ///
 /// Non-finite commands give hover thrust on every rotor.
 pub fn desaturate(p: &VehicleParams, cmd: &Input) -> RotorThrusts {
+    if let Some(t) = unsaturated(p, cmd) {
+        return t;
+    }
     let (lo, hi) = (p.rotor_thrust_min, p.rotor_thrust_max);
-    if !cmd.iter().all(|v| v.is_finite()) {
-        return RotorThrusts::repeat(p.mass * p.gravity / 4.0);
-    }
-    let raw = mix(p, cmd);
-    if raw.iter().all(|&t| t >= lo && t <= hi) {
-        return raw;
-    }
     let collective = (p.mass * p.gravity + cmd[3]) / 4.0;
     let rp = mix(p, &Input::new(cmd[0], cmd[1], 0.0, 0.0)).add_scalar(-p.mass * p.gravity / 4.0);
     let yaw = mix(p, &Input::new(0.0, 0.0, cmd[2], 0.0)).add_scalar(-p.mass * p.gravity / 4.0);
@@ -246,14 +255,10 @@ const YAW_HEADROOM: f64 = 0.15;
 ///
 /// Non-finite commands give hover thrust on every rotor.
 pub fn desaturate_yaw_last(p: &VehicleParams, cmd: &Input) -> RotorThrusts {
+    if let Some(t) = unsaturated(p, cmd) {
+        return t;
+    }
     let (lo, hi) = (p.rotor_thrust_min, p.rotor_thrust_max);
-    if !cmd.iter().all(|v| v.is_finite()) {
-        return RotorThrusts::repeat(p.mass * p.gravity / 4.0);
-    }
-    let raw = mix(p, cmd);
-    if raw.iter().all(|&t| t >= lo && t <= hi) {
-        return raw;
-    }
     let hover = p.mass * p.gravity / 4.0;
     let base = desaturate(p, &Input::new(cmd[0], cmd[1], 0.0, cmd[3]));
     let yaw = mix(p, &Input::new(0.0, 0.0, cmd[2], 0.0)).add_scalar(-hover);

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import threading
 from typing import Any, Callable, Optional
 
 from .spec import Job, Spec
@@ -92,10 +94,18 @@ def run(
             jobs = [(index[j.mission], j.options_json()) for j in batch]
             pending[remote.remote(params_ref, ms, jobs)] = batch
 
+    # Ctrl-C stops the sweep at the next batch boundary, whatever native code
+    # (Ray's wait, Arrow's writer) the signal lands in: the handler only
+    # notes it, and the loop, which wakes at least every 0.2 s, acts on it.
+    interrupted = threading.Event()
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, lambda *_: interrupted.set()) if in_main else None
     try:
         submit()
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            if interrupted.is_set():
+                raise KeyboardInterrupt
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
             for ref in ready:
                 batch = pending.pop(ref)
                 results = ray.get(ref)
@@ -110,6 +120,8 @@ def run(
                     on_part(path)
             submit()
     finally:
+        if in_main:
+            signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
         if bar is not None:
             bar.close()
     return counts
