@@ -180,9 +180,10 @@ fn unsaturated(p: &VehicleParams, cmd: &Input) -> Option<RotorThrusts> {
 
 /// Rotor thrusts inside `[T_min, T_max]` that keep as much of the command as
 /// possible, in priority order roll/pitch, then yaw, then collective thrust
-/// (the desaturation of PX4's multicopter mixer): a naive per-rotor clip would
-/// remove the torque differential whenever the collective saturates, and the
-/// vehicle would tumble.
+/// (as PX4's allocator with full airmode, `MC_AIRMODE` 2, which may raise the
+/// collective for yaw too; [`desaturate_yaw_last`] follows `MC_AIRMODE` 1): a
+/// naive per-rotor clip would remove the torque differential whenever the
+/// collective saturates, and the vehicle would tumble.
 ///
 /// 1. Differential thrusts `d_i = T_i - mean(T)`. If the roll/pitch part alone
 ///    spans more than `T_max - T_min`, it is scaled down to fit and yaw is
